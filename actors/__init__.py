@@ -1,0 +1,1 @@
+"""The MetalPhoenix actors: body, controller, agent and logger, each a separate process."""

@@ -1,0 +1,1 @@
+"""The bridge: Zenoh transport, key expressions, message schemas and the actor runtime."""

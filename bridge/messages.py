@@ -1,0 +1,269 @@
+"""Every message MetalPhoenix puts on the wire, and its JSON encoding.
+
+Messages are frozen msgspec Structs tagged with their class name; each carries the schema
+version ``v`` so that a peer rejects a message from a newer (or older) schema with a clear error
+rather than misreading it. The Zenoh encoding of a payload is ``application/json;<MessageName>``,
+so a stock Zenoh subscriber prints readable JSON and tools can decode without knowing the key.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, TypeAlias, Union
+
+import msgspec
+
+SCHEMA_VERSION = 1
+"""Bump on any change that is not a pure addition of an optional trailing field."""
+
+
+class SchemaError(ValueError):
+    """A payload that is not a valid message of the expected type and schema version."""
+
+
+class Message(msgspec.Struct, frozen=True, tag=True, kw_only=True, forbid_unknown_fields=False):
+    """Base of every wire message: tagged with its class name, versioned by ``v``."""
+
+    v: int = SCHEMA_VERSION
+
+
+# --- body <-> controller -----------------------------------------------------------------
+
+
+class Frame(Message, frozen=True):
+    """One sensor frame from a body: the three proximity readings, yaw and the gate.
+
+    Distances are metres inside the sensor window, None outside it ("open, no wall").
+    ``t_s`` is robot time (simulated or on-board clock), the controller's only clock.
+    """
+
+    seq: int
+    t_s: float
+    front_m: float | None
+    left_m: float | None
+    right_m: float | None
+    yaw_deg: float
+    gate: bool = False
+
+
+class WheelCommand(Message, frozen=True):
+    """Wheel speeds (rad/s) answering frame ``seq``: left pair and right pair (skid-steer)."""
+
+    seq: int
+    left_rad_s: float
+    right_rad_s: float
+
+
+class Truth(Message, frozen=True):
+    """Simulator ground truth for inspection and results only; controllers never read it."""
+
+    seq: int
+    t_s: float
+    x_m: float
+    y_m: float
+    yaw_deg: float
+    distance_m: float
+    contacts: int
+    """Number of distinct contact events between the robot and a wall so far."""
+    in_contact: bool
+
+
+# --- controller -> world -----------------------------------------------------------------
+
+CommandPair: TypeAlias = tuple[str, str | None]
+"""A decision [Command, Compass] by names, e.g. ("ROTATE", "WEST") or ("STOP", None)."""
+
+
+class Decision(Message, frozen=True):
+    """One Sense-Think-Act cycle's decision, published every cycle."""
+
+    seq: int
+    t_s: float
+    mode: str
+    state: str
+    position: str
+    candidates: list[CommandPair]
+    chosen: CommandPair
+    node: str
+
+
+class TreeSnapshot(Message, frozen=True):
+    """The exploration tree in the report's build_tree_dict format, sent when it changes."""
+
+    seq: int
+    t_s: float
+    tree_dict: dict[str, dict[str, str]]
+    number_of_nodes: int
+    number_of_dead_end: int
+    current: str
+
+
+class RunResult(Message, frozen=True):
+    """The controller's end of a run: solved or the failure reason, and what it performed."""
+
+    solved: bool
+    failure: str | None
+    t_s: float
+    number_of_nodes: int
+    number_of_dead_end: int
+    tree_dict: dict[str, dict[str, str]]
+    trajectory: list[str]
+    performed_com_actions: list[CommandPair]
+    rotations: int
+    balance_events: int
+    cycles: int
+
+
+# --- agent -> controller (a tagged union of commands) ------------------------------------
+
+
+class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
+    """The controller's parameters (SPEC §8 [ROBOT]); validated by the agent's config loader."""
+
+    speed: float = 8.0
+    rot_speed: float = 2.0
+    safe_dist: float = 0.20
+    safe_side_dist: float = 0.12
+    max_rot_attempts: int = 20
+    priority_list: list[str] = msgspec.field(
+        default_factory=lambda: ["NORTH", "WEST", "EAST", "SOUTH"]
+    )
+    intelligence: Literal["low", "mid", "high"] = "low"
+    auto_balancing: bool = True
+    seed: int = 0
+    junction_distance_m: float = 0.235
+    """Half the corridor width: how far past a side opening the junction centre lies."""
+    time_budget_s: float = 3600.0
+    """Robot-time budget; exceeding it ends the run cleanly as a failure."""
+
+
+class Start(Message, frozen=True):
+    """Begin exploring with this configuration."""
+
+    config: ControllerConfig
+    run_id: str
+
+
+class Configure(Message, frozen=True):
+    """Hot reload: apply this configuration from the next cycle on."""
+
+    config: ControllerConfig
+
+
+class Abort(Message, frozen=True):
+    """End the run now, as a failure with this reason (motors stop)."""
+
+    reason: str
+
+
+AgentCommand: TypeAlias = Union[Start, Configure, Abort]
+
+
+# --- runtime -----------------------------------------------------------------------------
+
+
+class LogRecord(Message, frozen=True):
+    """One log line of a component, published by its logging handler to the logger actor."""
+
+    component: str
+    level: int
+    levelname: str
+    time_s: float
+    """Wall-clock seconds since the epoch (the line's [HH:MM:SS])."""
+    message: str
+    seq: int = 0
+    """Per-component sequence number, so that the logger can count what it received."""
+
+
+class Heartbeat(Message, frozen=True):
+    """Published by every actor's event loop; a stalled loop stops its heartbeat."""
+
+    actor: str
+    seq: int
+    period_s: float
+
+
+class Shutdown(Message, frozen=True):
+    """Asks every actor of a robot to stop cleanly (sent by launch or the agent)."""
+
+    reason: str
+
+
+ALL_MESSAGES: tuple[type[Message], ...] = (
+    Frame,
+    WheelCommand,
+    Truth,
+    Decision,
+    TreeSnapshot,
+    RunResult,
+    Start,
+    Configure,
+    Abort,
+    LogRecord,
+    Heartbeat,
+    Shutdown,
+)
+BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in ALL_MESSAGES}
+
+_ENCODER = msgspec.json.Encoder()
+_DECODERS: dict[object, msgspec.json.Decoder] = {}
+_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]
+
+
+def encode(msg: Message) -> bytes:
+    """JSON bytes of a message (the encoder is shared and reused)."""
+    return _ENCODER.encode(msg)
+
+
+def encoding_of(msg_type: type[Message]) -> str:
+    """The Zenoh encoding string of a message type: ``application/json;<Name>``."""
+    return f"application/json;{msg_type.__name__}"
+
+
+def _decoder(msg_type: object) -> msgspec.json.Decoder:
+    dec = _DECODERS.get(msg_type)
+    if dec is None:
+        dec = _DECODERS[msg_type] = msgspec.json.Decoder(msg_type)
+    return dec
+
+
+def decode(payload: bytes, msg_type: object = _ANY) -> Message:
+    """Decode and validate a payload as msg_type (a Message class or a Union of them).
+
+    Raises SchemaError with a one-line reason on malformed JSON, a wrong type or a wrong
+    schema version.
+    """
+    try:
+        msg = _decoder(msg_type).decode(payload)
+    except msgspec.ValidationError as exc:
+        version = _peek_version(payload)
+        if version is not None and version != SCHEMA_VERSION:
+            raise SchemaError(
+                f"schema version {version} on the wire, this peer speaks {SCHEMA_VERSION}"
+            ) from None
+        raise SchemaError(f"invalid message: {exc}") from None
+    except msgspec.DecodeError as exc:
+        raise SchemaError(f"malformed JSON: {exc}") from None
+    if msg.v != SCHEMA_VERSION:
+        raise SchemaError(
+            f"{type(msg).__name__} has schema version {msg.v}, this peer speaks {SCHEMA_VERSION}"
+        )
+    return msg
+
+
+def _peek_version(payload: bytes) -> int | None:
+    try:
+        raw = msgspec.json.decode(payload)
+    except msgspec.DecodeError:
+        return None
+    if isinstance(raw, dict) and isinstance(raw.get("v"), int):
+        return raw["v"]
+    return None
+
+
+def decode_any(payload: bytes, encoding: str | None = None) -> Message:
+    """Decode a payload of any known message, using the encoding's schema name if given."""
+    if encoding and ";" in encoding:
+        name = encoding.split(";", 1)[1]
+        if name in BY_NAME:
+            return decode(payload, BY_NAME[name])
+    return decode(payload)
