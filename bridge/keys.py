@@ -24,7 +24,6 @@ TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
     "tree": ("controller/tree", m.TreeSnapshot),
     "result": ("controller/result", m.RunResult),
     "control": ("agent/control", m.AgentCommand),
-    "shutdown": ("shutdown", m.Shutdown),
 }
 """Topic name -> (key suffix under the robot, message type or union)."""
 

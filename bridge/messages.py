@@ -182,12 +182,6 @@ class Heartbeat(Message, frozen=True):
     period_s: float
 
 
-class Shutdown(Message, frozen=True):
-    """Asks every actor of a robot to stop cleanly (sent by launch or the agent)."""
-
-    reason: str
-
-
 ALL_MESSAGES: tuple[type[Message], ...] = (
     Frame,
     WheelCommand,
@@ -200,7 +194,6 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Abort,
     LogRecord,
     Heartbeat,
-    Shutdown,
 )
 BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in ALL_MESSAGES}
 

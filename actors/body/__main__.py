@@ -1,0 +1,55 @@
+"""``python -m actors.body --kind KIND --maze FILE``: run a body actor alone.
+
+On the car's Raspberry Pi, for example: ``python -m actors.body --kind freenove
+--listen tcp/0.0.0.0:7447`` and on the laptop ``python launch.py --body remote --connect
+tcp/<pi>:7447``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bridge.actor import run_actor
+from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge.session import DEFAULT_HUB
+from actors.body.actor import BodyActor
+from actors.body.registry import body_kinds, get_body
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m actors.body", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--kind", default="pybullet", choices=body_kinds(), help="body kind (default %(default)s)")
+    parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file (simulated bodies)")
+    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
+    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+    parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="sensor noise sigma, metres")
+    parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    parser.add_argument("--gui", action="store_true", help="PyBullet window")
+    parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,))
+    args = parser.parse_args(argv)
+    kind = get_body(args.kind)
+    try:
+        from world.geometry import build_world
+        from world.maze_file import load_maze
+
+        world = build_world(load_maze(args.maze), corridor_m=args.corridor_m, wall_m=args.wall_m)
+    except ValueError as exc:
+        print(f"body: {exc}", file=sys.stderr)
+        return 2
+
+    def make_core():  # type: ignore[no-untyped-def]
+        return kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui)
+
+    actor = BodyActor(
+        make_core=make_core, kind=args.kind, lockstep=kind.lockstep and not args.realtime,
+        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity,
+    )
+    return run_actor(actor)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

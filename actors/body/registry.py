@@ -1,0 +1,82 @@
+"""The registry of body kinds: every body speaks the same keys and messages.
+
+A kind is a name and a factory for the body's simulation (or hardware) core, an object with
+``dt_s``, ``time_s``, ``sense()``, ``apply(left_rad_s, right_rad_s)``, ``truth()`` and
+``close()``. ``python -m actors.body --kind NAME`` runs any of them; tests are parametrised
+over ``body_kinds()``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+
+class BodyCore(Protocol):
+    """What the body actor drives, simulated or real."""
+
+    @property
+    def dt_s(self) -> float: ...
+
+    @property
+    def time_s(self) -> float: ...
+
+    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]: ...
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None: ...
+
+    def truth(self) -> tuple[float, float, float, float, int, bool] | None: ...
+
+    def close(self) -> None: ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class BodyKind:
+    """A registered body: how to build its core and whether it can run in lockstep."""
+
+    name: str
+    make: Callable[..., BodyCore]
+    """make(world=World, noise_sigma_m=float, seed=int, gui=bool) -> BodyCore."""
+    lockstep: bool = True
+    description: str = ""
+
+
+_REGISTRY: dict[str, BodyKind] = {}
+
+
+def register(kind: BodyKind) -> None:
+    """Add a body kind (a name can be registered once)."""
+    if kind.name in _REGISTRY:
+        raise ValueError(f"body kind {kind.name!r} is already registered")
+    _REGISTRY[kind.name] = kind
+
+
+def body_kinds() -> tuple[str, ...]:
+    """Names of every registered body kind."""
+    return tuple(_REGISTRY)
+
+
+def get_body(name: str) -> BodyKind:
+    """The body kind called name; a one-line error lists the known kinds."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown body kind {name!r}; known: {', '.join(_REGISTRY)}") from None
+
+
+def _kinematic(**kw: Any) -> BodyCore:
+    from actors.body.kinematic_sim import KinematicSim
+
+    kw.pop("gui", None)
+    return KinematicSim(**kw)
+
+
+def _pybullet(**kw: Any) -> BodyCore:
+    from actors.body.pybullet_sim import PyBulletSim
+
+    return PyBulletSim(**kw)
+
+
+register(BodyKind(name="pybullet", make=_pybullet, description="PyBullet physics of the Freenove 4WD (default)"))
+register(BodyKind(name="kinematic", make=_kinematic, description="exact skid-steer kinematics, no physics: fast, deterministic"))

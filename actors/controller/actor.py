@@ -1,0 +1,82 @@
+"""The controller actor: runs the report's Sense-Think-Act on every frame of the body.
+
+It waits for the agent's Start (which carries the configuration), then answers each frame
+with a wheel command, publishing the cycle's Decision and the tree when it changes. A frame
+seen twice (the body re-publishes while waiting) is answered with the same command. When the
+run ends it publishes the RunResult and stops answering.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bridge.actor import Actor
+from bridge.messages import Abort, Configure, Frame, RunResult, Start, TreeSnapshot, WheelCommand
+from actors.controller.core import Controller
+
+
+class ControllerActor(Actor):
+    """Hosts one Controller per run on the robot's keys."""
+
+    name = "controller"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.controller: Controller | None = None
+        self.run_id: str | None = None
+        self._last: WheelCommand | None = None
+
+    def info(self) -> dict[str, Any]:
+        return {**super().info(), "run_id": self.run_id}
+
+    async def main(self) -> int:
+        self._wheels = self.topic_publisher("wheels")
+        self._decisions = self.topic_publisher("decision")
+        self._trees = self.topic_publisher("tree", block=True)
+        self._results = self.topic_publisher("result", block=True)
+        self.subscribe_topic("control", self._on_control)
+        self.subscribe_topic("frame", self._on_frame)
+        await self.stop_requested.wait()
+        return 0
+
+    def _on_control(self, cmd: Start | Configure | Abort) -> None:
+        if isinstance(cmd, Start):
+            if cmd.run_id == self.run_id:
+                return  # the agent repeats Start until it sees us answer
+            try:
+                self.controller = Controller(config=cmd.config)
+            except ValueError as exc:
+                self.log.error("cannot start run %s: %s", cmd.run_id, exc)
+                self._results.put(RunResult(
+                    solved=False, failure=str(exc), t_s=0.0, number_of_nodes=0, number_of_dead_end=0,
+                    tree_dict={}, trajectory=[], performed_com_actions=[], rotations=0, balance_events=0, cycles=0,
+                ))
+                return
+            self.run_id = cmd.run_id
+            self._last = None
+            self.log.info("run %s started", cmd.run_id)
+        elif self.controller is None:
+            self.log.warning("%s ignored: no run started", type(cmd).__name__)
+        elif isinstance(cmd, Configure):
+            self.controller.configure(cmd.config)
+            self.log.info("configuration updated")
+        else:
+            self.controller.abort(cmd.reason)
+
+    def _on_frame(self, frame: Frame) -> None:
+        ctl = self.controller
+        if ctl is None:
+            return
+        if self._last is not None and frame.seq == self._last.seq:
+            self._wheels.put(self._last)
+            return
+        if ctl.finished:
+            return
+        left, right = ctl.step(frame)
+        self._last = WheelCommand(seq=frame.seq, left_rad_s=left, right_rad_s=right)
+        self._wheels.put(self._last)
+        for event in ctl.drain_events():
+            (self._trees if isinstance(event, TreeSnapshot) else self._decisions).put(event)
+        if ctl.finished and ctl.result is not None:
+            self._results.put(ctl.result)
+            self.log.info("run %s finished: %s", self.run_id, "solved" if ctl.result.solved else ctl.result.failure)

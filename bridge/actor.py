@@ -1,0 +1,373 @@
+"""The actor runtime: one asyncio process, one Zenoh session, typed pub/sub, clean shutdown.
+
+An actor opens its session, declares its liveliness token (``<ns>/<robot>/alive/<name>``),
+publishes a heartbeat from its event loop, forwards its ``logging`` records to the logger actor
+and runs ``main()``. On SIGINT/SIGTERM it cancels ``main()``, flushes its logs, undeclares and
+closes the session within 2 s. Zenoh's callbacks run on Zenoh's threads: every sample is handed
+to the loop with ``call_soon_threadsafe`` and decoded there; a malformed payload is logged (rate
+limited, once per key and kind of fault) and dropped, never raised into the actor.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Awaitable, Callable
+from typing import Any
+
+import zenoh
+
+from bridge import messages as m
+from bridge.keys import Keys, TOPICS, actor_of
+from bridge.logs import threshold
+from bridge.session import Endpoints, open_session
+
+Handler = Callable[[Any], None]
+
+STOP_GRACE_S = 1.5
+"""How long main() may take to finish after a stop request before it is cancelled."""
+
+
+class Publisher:
+    """A declared Zenoh publisher of one message type on one key."""
+
+    def __init__(self, *, pub: zenoh.Publisher) -> None:
+        self._pub = pub
+
+    def put(self, msg: m.Message) -> None:
+        """Encode and publish msg; the encoding names its type (application/json;<Name>)."""
+        self._pub.put(m.encode(msg), encoding=zenoh.Encoding(m.encoding_of(type(msg))))
+
+
+class RejectCounter:
+    """Counts accepted/rejected samples per key and rate-limits the warnings about them."""
+
+    def __init__(self, *, log: logging.Logger, interval_s: float = 5.0) -> None:
+        self.accepted = 0
+        self.rejected = 0
+        self._log = log
+        self._interval_s = interval_s
+        self._last: dict[tuple[str, str], float] = {}
+
+    def reject(self, key: str, reason: str) -> None:
+        self.rejected += 1
+        kind = reason.split(":", 1)[0]
+        now = time.monotonic()
+        last = self._last.get((key, kind))
+        if last is None or now - last >= self._interval_s:
+            self._last[(key, kind)] = now
+            self._log.warning("dropped a message on %s: %s", key, reason)
+
+
+class ZenohLogHandler(logging.Handler):
+    """Publishes log records to ``<ns>/<robot>/log/<component>``.
+
+    Records are buffered until the logger actor's liveliness token is seen (so none is lost
+    to a subscriber that is not there yet) and published with congestion control BLOCK.
+    """
+
+    def __init__(self, *, session: zenoh.Session, keys: Keys, component: str) -> None:
+        super().__init__(level=logging.NOTSET)
+        self._component = component
+        self._pub = session.declare_publisher(
+            keys.log(component),
+            encoding=zenoh.Encoding(m.encoding_of(m.LogRecord)),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        self._pending: deque[m.LogRecord] = deque()
+        self._ready = False
+        self._seq = 0
+        self._lock = threading.Lock()
+        self._closed = False
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+        except Exception:  # a bad format string must not kill the actor
+            text = str(record.msg)
+        with self._lock:
+            if self._closed:
+                return
+            self._seq += 1
+            rec = m.LogRecord(
+                component=self._component,
+                level=record.levelno,
+                levelname=record.levelname,
+                time_s=record.created,
+                message=text,
+                seq=self._seq,
+            )
+            if self._ready:
+                self._pub.put(m.encode(rec))
+            else:
+                self._pending.append(rec)
+
+    def logger_ready(self) -> None:
+        """The logger is listening: publish what was buffered, then publish directly."""
+        with self._lock:
+            while self._pending:
+                self._pub.put(m.encode(self._pending.popleft()))
+            self._ready = True
+
+    @property
+    def published(self) -> int:
+        return self._seq
+
+    def close(self) -> None:
+        with self._lock:
+            if not self._closed:
+                self._closed = True
+                try:
+                    self._pub.undeclare()
+                except zenoh.ZError:
+                    pass
+        super().close()
+
+
+class Actor:
+    """Base class of every MetalPhoenix actor process. Subclasses implement ``main()``."""
+
+    name: str = "actor"
+    """The actor's name: its liveliness token, heartbeat and log component."""
+    needs_logger: bool = True
+    """Wait (up to logger_wait_s) for the logger actor before publishing log records."""
+
+    def __init__(
+        self,
+        *,
+        keys: Keys,
+        endpoints: Endpoints,
+        severity: str = "mid",
+        heartbeat_period_s: float = 0.2,
+        logger_wait_s: float = 5.0,
+        name: str | None = None,
+    ) -> None:
+        if name is not None:
+            self.name = name
+        self.keys = keys
+        self.endpoints = endpoints
+        self.severity = severity
+        self.heartbeat_period_s = heartbeat_period_s
+        self.logger_wait_s = logger_wait_s
+        self.log = logging.getLogger(self.name)
+        self.session: zenoh.Session | None = None
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.stop_requested = asyncio.Event()
+        self.rejects = RejectCounter(log=self.log)
+        self._undeclare: list[Callable[[], None]] = []
+        self._log_handler: ZenohLogHandler | None = None
+        self._logger_seen = asyncio.Event()
+        self._tasks: list[asyncio.Task[Any]] = []
+
+    # --- to override ---------------------------------------------------------------------
+
+    async def main(self) -> int:
+        """The actor's work; return the process exit status."""
+        await self.stop_requested.wait()
+        return 0
+
+    async def on_stop(self) -> None:
+        """Called after main() ends or is cancelled, before the session closes (stop motors...)."""
+
+    def info(self) -> dict[str, Any]:
+        """What the actor tells about itself on ``<root>/info/<name>`` queries."""
+        return {"actor": self.name, "pid": os.getpid()}
+
+    # --- pub/sub helpers -----------------------------------------------------------------
+
+    def publisher(self, key: str, *, block: bool = False) -> Publisher:
+        """Declare a publisher on key (block=True: never drop under congestion)."""
+        assert self.session is not None
+        pub = self.session.declare_publisher(
+            key,
+            congestion_control=zenoh.CongestionControl.BLOCK if block else None,
+            express=True,
+        )
+        self._undeclare.append(pub.undeclare)
+        return Publisher(pub=pub)
+
+    def topic_publisher(self, topic: str, *, block: bool = False) -> Publisher:
+        """A publisher on one of the robot's named topics (bridge.keys.TOPICS)."""
+        return self.publisher(self.keys.topic(topic), block=block)
+
+    def subscribe(self, key: str, msg_type: object, handler: Handler) -> None:
+        """Call handler(msg) on the loop for every valid msg_type sample on key."""
+        assert self.session is not None and self.loop is not None
+        loop = self.loop
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            payload = sample.payload.to_bytes()
+            loop.call_soon_threadsafe(self._dispatch, str(sample.key_expr), payload, msg_type, handler)
+
+        sub = self.session.declare_subscriber(key, on_sample)
+        self._undeclare.append(sub.undeclare)
+
+    def subscribe_topic(self, topic: str, handler: Handler) -> None:
+        """Subscribe to one of the robot's named topics with its message type."""
+        self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler)
+
+    def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
+        try:
+            msg = m.decode(payload, msg_type)
+        except m.SchemaError as exc:
+            self.rejects.reject(key, str(exc))
+            return
+        self.rejects.accepted += 1
+        try:
+            handler(msg)
+        except Exception:
+            self.log.exception("handler for %s failed", key)
+
+    def watch_alive(self, on_change: Callable[[str, bool], None]) -> None:
+        """Call on_change(actor, alive) for every liveliness change of this robot's actors."""
+        assert self.session is not None and self.loop is not None
+        loop = self.loop
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            alive = sample.kind == zenoh.SampleKind.PUT
+            loop.call_soon_threadsafe(on_change, actor_of(str(sample.key_expr)), alive)
+
+        sub = self.session.liveliness().declare_subscriber(self.keys.alive_all, on_sample, history=True)
+        self._undeclare.append(sub.undeclare)
+
+    async def query(self, selector: str, *, timeout_s: float = 2.0) -> list[bytes]:
+        """Async get(): the payloads of every reply, once the query completes."""
+        assert self.session is not None and self.loop is not None
+        loop = self.loop
+        done: asyncio.Future[list[bytes]] = loop.create_future()
+        replies: list[bytes] = []
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            if reply.ok is not None:
+                replies.append(reply.ok.payload.to_bytes())
+
+        def on_done() -> None:
+            loop.call_soon_threadsafe(lambda: done.done() or done.set_result(replies))
+
+        self.session.get(selector, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout_s)
+        return await done
+
+    def serve(self, key: str, answer: Callable[[], bytes]) -> None:
+        """Answer queries on key with answer() (the Query is dropped at once so get() ends)."""
+        assert self.session is not None
+
+        def on_query(query: zenoh.Query) -> None:
+            with query:
+                query.reply(key, answer(), encoding=zenoh.Encoding.APPLICATION_JSON)
+
+        qbl = self.session.declare_queryable(key, on_query)
+        self._undeclare.append(qbl.undeclare)
+
+    # --- lifecycle -----------------------------------------------------------------------
+
+    def request_stop(self) -> None:
+        """Ask main() to finish (signal handlers and peers call this)."""
+        self.stop_requested.set()
+
+    def spawn(self, coro: Awaitable[Any]) -> asyncio.Task[Any]:
+        """Run a background coroutine that is cancelled when the actor stops."""
+        task = asyncio.ensure_future(coro)
+        self._tasks.append(task)
+        return task
+
+    async def _heartbeat(self) -> None:
+        pub = self.publisher(self.keys.heartbeat(self.name))
+        seq = 0
+        while True:
+            pub.put(m.Heartbeat(actor=self.name, seq=seq, period_s=self.heartbeat_period_s))
+            seq += 1
+            await asyncio.sleep(self.heartbeat_period_s)
+
+    def _setup_logging(self) -> None:
+        assert self.session is not None
+        self._log_handler = ZenohLogHandler(session=self.session, keys=self.keys, component=self.name)
+        root = logging.getLogger()
+        root.setLevel(threshold(self.severity) if self.severity != "none" else logging.CRITICAL + 10)
+        root.addHandler(self._log_handler)
+        # Warnings and errors also reach stderr, so an actor started alone is never silent.
+        console = logging.StreamHandler(sys.stderr)
+        console.setLevel(logging.WARNING)
+        console.setFormatter(logging.Formatter(f"{self.name}: %(message)s"))
+        root.addHandler(console)
+
+        def on_alive(actor: str, alive: bool) -> None:
+            if actor == "logger" and alive and self._log_handler is not None:
+                self._log_handler.logger_ready()
+                self._logger_seen.set()
+
+        self.watch_alive(on_alive)
+
+    async def run(self) -> int:
+        """Open the session, run main(), and always clean up. Returns the exit status."""
+        self.loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self.loop.add_signal_handler(sig, self.request_stop)
+        self.session = open_session(self.endpoints)
+        status = 1
+        try:
+            self._setup_logging()
+            token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+            self._undeclare.insert(0, token.undeclare)
+            self.serve(f"{self.keys.root}/info/{self.name}", lambda: m.msgspec.json.encode(self.info()))
+            self.spawn(self._heartbeat())
+            if self.needs_logger:
+                try:
+                    await asyncio.wait_for(self._logger_seen.wait(), self.logger_wait_s)
+                except asyncio.TimeoutError:
+                    self.log.warning("no logger actor after %.0f s: log records stay local", self.logger_wait_s)
+            status = await self._run_main()
+        finally:
+            await self._shutdown()
+        return status
+
+    async def _run_main(self) -> int:
+        main = asyncio.ensure_future(self.main())
+        stop = asyncio.ensure_future(self.stop_requested.wait())
+        await asyncio.wait({main, stop}, return_when=asyncio.FIRST_COMPLETED)
+        if not main.done():
+            try:
+                return await asyncio.wait_for(main, STOP_GRACE_S)
+            except asyncio.TimeoutError:
+                return 0
+            except Exception as exc:
+                self.log.error("%s failed while stopping: %s", self.name, exc)
+                return 1
+        stop.cancel()
+        try:
+            return main.result()
+        except Exception as exc:  # reported in one line; the traceback goes to the log file
+            self.log.debug("main() failed", exc_info=True)
+            self.log.error("%s failed: %s", self.name, exc)
+            return 1
+
+    async def _shutdown(self) -> None:
+        try:
+            await asyncio.wait_for(self.on_stop(), 0.3)
+        except Exception:
+            self.log.exception("on_stop failed")
+        for task in self._tasks:
+            task.cancel()
+        await asyncio.gather(*self._tasks, return_exceptions=True)
+        if self._log_handler is not None:
+            logging.getLogger().removeHandler(self._log_handler)
+            if self._logger_seen.is_set():
+                self._log_handler.logger_ready()
+            self._log_handler.close()
+        for undeclare in self._undeclare:
+            try:
+                undeclare()
+            except zenoh.ZError:
+                pass
+        if self.session is not None:
+            self.session.close()
+
+
+def run_actor(actor: Actor) -> int:
+    """Run an actor to completion in a fresh event loop and return its exit status."""
+    return asyncio.run(actor.run())

@@ -1,0 +1,65 @@
+"""Zenoh session setup: peer mode, no multicast scouting, loopback unless configured.
+
+Nothing listens beyond 127.0.0.1 unless the user passes a ``--listen`` endpoint that does.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+from dataclasses import dataclass, field
+
+import zenoh
+
+DEFAULT_HUB = "tcp/127.0.0.1:7447"
+"""Where launch's hub listens and where tools connect by default."""
+EPHEMERAL_LOOPBACK = "tcp/127.0.0.1:0"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Endpoints:
+    """How a session joins the Zenoh network."""
+
+    mode: str = "peer"
+    listen: tuple[str, ...] = (EPHEMERAL_LOOPBACK,)
+    connect: tuple[str, ...] = ()
+    lease_ms: int = 1000
+    """Link lease: a frozen peer is noticed within about this long (Zenoh's default is 10 s)."""
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("peer", "client", "router"):
+            raise ValueError(f"zenoh mode {self.mode!r} is not one of peer, client, router")
+        for endpoint in (*self.listen, *self.connect):
+            if "/" not in endpoint:
+                raise ValueError(f"zenoh endpoint {endpoint!r} is not of the form tcp/HOST:PORT")
+
+
+def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
+    """A Zenoh config for these endpoints with multicast scouting off."""
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", json.dumps(endpoints.mode))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("listen/endpoints", json.dumps(list(endpoints.listen)))
+    cfg.insert_json5("connect/endpoints", json.dumps(list(endpoints.connect)))
+    cfg.insert_json5("transport/link/tx/lease", str(endpoints.lease_ms))
+    # Retry a connect endpoint instead of failing at open: a body may come up after the hub.
+    cfg.insert_json5("connect/timeout_ms", "-1")
+    cfg.insert_json5("connect/exit_on_failure", "false")
+    return cfg
+
+
+def open_session(endpoints: Endpoints) -> zenoh.Session:
+    """Open a session; a listen endpoint already in use is a one-line error."""
+    try:
+        return zenoh.open(zenoh_config(endpoints))
+    except zenoh.ZError as exc:
+        raise ConnectionError(
+            f"cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: {exc}"
+        ) from None
+
+
+def free_loopback_endpoint() -> str:
+    """A loopback TCP endpoint on a currently free port (for tests and parallel runs)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{sock.getsockname()[1]}"

@@ -1,0 +1,240 @@
+"""The process supervisor behind launch.py: start actors in order, watch them, stop them all.
+
+It holds the hub session (a Zenoh router on loopback that the actors connect to), waits for
+each actor's liveliness token before starting the next stage, and watches processes, tokens
+and heartbeats. The run ends when the ``final`` actor (the agent) exits; any other actor that
+exits, dies or hangs first ends the run with a one-line message naming it. Stopping is
+ordered: every actor but the logger first, then the logger, so that it writes every record.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ctypes
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+
+import zenoh
+
+from bridge.keys import Keys, actor_of
+from bridge.session import Endpoints, open_session
+
+log = logging.getLogger("launch")
+
+STOP_TIMEOUT_S = 1.5
+HEARTBEAT_TIMEOUT_S = 1.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActorSpec:
+    """One actor process: its name (= liveliness token) and command line."""
+
+    name: str
+    argv: list[str]
+    stage: int = 0
+    """Actors of stage k start once every actor of the earlier stages is alive."""
+    env: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(kw_only=True)
+class Outcome:
+    """How a supervised run ended."""
+
+    status: int
+    final_status: int | None = None
+    failed_actor: str | None = None
+    message: str | None = None
+
+
+def _die_with_parent() -> None:
+    """In the child: receive SIGTERM if launch dies, so no actor outlives it (Linux)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
+
+
+def describe_status(code: int) -> str:
+    """'exit status 3' or 'killed by SIGKILL'."""
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+class Supervisor:
+    """Runs a list of actors as child processes around a hub session."""
+
+    def __init__(
+        self,
+        *,
+        specs: list[ActorSpec],
+        keys: Keys,
+        hub: Endpoints,
+        final: str,
+        last: str = "logger",
+        startup_timeout_s: float = 30.0,
+        remote: tuple[str, ...] = (),
+    ) -> None:
+        self.specs = specs
+        self.keys = keys
+        self.hub = hub
+        self.final = final
+        self.last = last
+        self.startup_timeout_s = startup_timeout_s
+        self.remote = remote
+        """Actors started elsewhere (e.g. a body on the car) that must be alive to start."""
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.alive: set[str] = set()
+        self.last_beat: dict[str, float] = {}
+        self._changed = asyncio.Event()
+        self._stop = asyncio.Event()
+
+    # --- zenoh callbacks (handed to the loop) -------------------------------------------
+
+    def _on_alive(self, actor: str, alive: bool) -> None:
+        (self.alive.add if alive else self.alive.discard)(actor)
+        if alive:
+            self.last_beat[actor] = time.monotonic()
+        self._changed.set()
+
+    def _on_beat(self, actor: str) -> None:
+        self.last_beat[actor] = time.monotonic()
+
+    # --- processes ------------------------------------------------------------------------
+
+    def _start(self, spec: ActorSpec) -> None:
+        env = {**os.environ, **spec.env}
+        self.procs[spec.name] = subprocess.Popen(spec.argv, env=env, preexec_fn=_die_with_parent)
+
+    def _exited(self) -> tuple[str, int] | None:
+        for name, proc in self.procs.items():
+            code = proc.poll()
+            if code is not None:
+                return name, code
+        return None
+
+    async def _wait_alive(self, names: set[str]) -> Outcome | None:
+        deadline = time.monotonic() + self.startup_timeout_s
+        while not names <= self.alive:
+            if self._stop.is_set():
+                return Outcome(status=130, message="interrupted")
+            exited = self._exited()
+            if exited is not None:
+                name, code = exited
+                return Outcome(status=1, failed_actor=name, message=f"{name} exited during start-up ({describe_status(code)})")
+            if time.monotonic() > deadline:
+                missing = ", ".join(sorted(names - self.alive))
+                return Outcome(status=1, failed_actor=missing, message=f"{missing} not alive after {self.startup_timeout_s:.0f} s")
+            self._changed.clear()
+            try:
+                await asyncio.wait_for(self._changed.wait(), 0.05)
+            except asyncio.TimeoutError:
+                pass
+        return None
+
+    async def _watch(self) -> Outcome:
+        while True:
+            if self._stop.is_set():
+                return Outcome(status=130, message="interrupted")
+            exited = self._exited()
+            if exited is not None:
+                name, code = exited
+                if name == self.final:
+                    return Outcome(status=code, final_status=code)
+                return Outcome(status=1, failed_actor=name, message=f"{name} died ({describe_status(code)})")
+            now = time.monotonic()
+            for name in (*self.procs, *self.remote):
+                if name in self.alive and now - self.last_beat.get(name, now) > HEARTBEAT_TIMEOUT_S:
+                    proc = self.procs.get(name)
+                    if proc is not None:
+                        proc.kill()
+                    return Outcome(status=1, failed_actor=name, message=f"{name} hung (no heartbeat for {HEARTBEAT_TIMEOUT_S:.0f} s)")
+            for name in self.remote:
+                if name not in self.alive:
+                    return Outcome(status=1, failed_actor=name, message=f"{name} lost (liveliness token gone)")
+            await asyncio.sleep(0.05)
+
+    async def _stop_procs(self, names: list[str]) -> None:
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is not None and proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + STOP_TIMEOUT_S
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is None:
+                continue
+            while proc.poll() is None and time.monotonic() < deadline:
+                await asyncio.sleep(0.02)
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+    async def _wait_final(self, timeout_s: float) -> int | None:
+        proc = self.procs.get(self.final)
+        if proc is None:
+            return None
+        deadline = time.monotonic() + timeout_s
+        while proc.poll() is None and time.monotonic() < deadline:
+            await asyncio.sleep(0.02)
+        return proc.poll()
+
+    # --- the run --------------------------------------------------------------------------
+
+    async def run(self) -> Outcome:
+        """Start, supervise and stop every actor; never leaves a child process behind."""
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, self._stop.set)
+        session = open_session(self.hub)
+        subs = []
+        try:
+            subs.append(session.liveliness().declare_subscriber(
+                self.keys.alive_all,
+                lambda s: loop.call_soon_threadsafe(self._on_alive, actor_of(str(s.key_expr)), s.kind == zenoh.SampleKind.PUT),
+                history=True,
+            ))
+            subs.append(session.declare_subscriber(
+                self.keys.heartbeats,
+                lambda s: loop.call_soon_threadsafe(self._on_beat, actor_of(str(s.key_expr))),
+            ))
+            outcome = await self._run_stages()
+            if outcome.failed_actor is not None and self.final in self.procs:
+                # Let the final actor (the agent) notice the loss and write its results.
+                code = await self._wait_final(3.0)
+                if code is not None:
+                    outcome.final_status = code
+            return outcome
+        finally:
+            order = [n for n in self.procs if n != self.last]
+            await self._stop_procs(order)
+            await self._stop_procs([self.last])
+            for sub in subs:
+                sub.undeclare()
+            session.close()
+
+    async def _run_stages(self) -> Outcome:
+        stages = sorted({s.stage for s in self.specs})
+        for k, stage in enumerate(stages):
+            batch = [s for s in self.specs if s.stage == stage]
+            for spec in batch:
+                self._start(spec)
+            wanted = {s.name for s in batch}
+            if k == len(stages) - 1:
+                wanted |= set(self.remote)
+            failure = await self._wait_alive(wanted)
+            if failure is not None:
+                return failure
+        return await self._watch()
+
+
+def run_supervisor(supervisor: Supervisor) -> Outcome:
+    """Run a supervisor in a fresh event loop."""
+    return asyncio.run(supervisor.run())
+

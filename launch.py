@@ -1,0 +1,157 @@
+"""Explore a maze: start the logger, body, controller and agent actors and supervise them.
+
+Exit status: 0 the maze was solved, 1 the run failed (the reason is in run.json) or an actor
+died, 2 bad input (config, maze file, options), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from bridge.cli import add_zenoh_args
+from bridge.keys import Keys
+from bridge.session import DEFAULT_HUB, Endpoints
+from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_CONFIG = HERE / "config.conf"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from actors.body.registry import body_kinds
+
+    parser = argparse.ArgumentParser(
+        prog="python launch.py",
+        description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
+        "actors over Zenoh. Results (run.json, data_analysis.conf, tree.png, logs/) go to --out.",
+        epilog="Exit status: 0 solved, 1 run failed or an actor died, 2 bad input, 130 interrupted.",
+    )
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="config file (default: config.conf beside launch.py)")
+    parser.add_argument("--maze", type=Path, default=None, help="maze file in the micromouse text format (default: [MAZE] file of the config)")
+    parser.add_argument(
+        "--body", default="pybullet", choices=(*body_kinds(), "remote"),
+        help="body kind (default %(default)s); 'remote' starts no body and waits for one started elsewhere, e.g. on the car",
+    )
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
+    parser.add_argument("--priority", default=None, help="priority list override: SWEN or SOUTH,WEST,EAST,NORTH")
+    parser.add_argument("--speed", type=float, default=None, help="wheel speed override, rad/s (5-10)")
+    parser.add_argument("--intelligence", default=None, choices=("low", "mid", "high"), help="intelligence override")
+    parser.add_argument("--seed", type=int, default=None, help="seed for intelligence mid and sensor noise")
+    parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
+    parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
+    parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
+    parser.add_argument("--severity", default=None, choices=("none", "low", "mid", "high"), help="log severity override")
+    parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
+    add_zenoh_args(parser)
+    parser.set_defaults(listen=None)
+    return parser
+
+
+def default_out(maze: Path, priority: list[str]) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    initials = "".join(p[0] for p in priority)
+    base = HERE / "runs" / f"{stamp}_{maze.stem}_{initials}"
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{base.name}_{k}")
+    return out
+
+
+def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[ActorSpec]:  # type: ignore[no-untyped-def]
+    """The command lines of the four actors, all connected to the hub."""
+    py = sys.executable
+    common = ["--robot", args.robot, "--namespace", args.namespace, "--connect", hub, "--severity", cfg.severity]
+    for endpoint in args.connect or ():
+        common += ["--connect", endpoint]
+    specs = [
+        ActorSpec(
+            name="logger", stage=0,
+            argv=[py, "-m", "actors.logger", "--log-folder", str(out / cfg.log_folder), "--ext", cfg.log_ext, *common],
+        ),
+        ActorSpec(name="controller", stage=1, argv=[py, "-m", "actors.controller", *common]),
+    ]
+    if args.body != "remote":
+        body = [py, "-m", "actors.body", "--kind", args.body, "--maze", str(cfg.maze_file),
+                "--corridor-m", str(cfg.corridor_m), "--wall-m", str(cfg.wall_m),
+                "--noise", str(args.noise), "--seed", str(cfg.robot.seed), *common]
+        if args.gui:
+            body.append("--gui")
+        if args.realtime:
+            body.append("--realtime")
+        specs.append(ActorSpec(name="body", stage=1, argv=body))
+    agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--maze", str(cfg.maze_file), "--out", str(out),
+             "--body", args.body, *common]
+    for opt in ("priority", "speed", "intelligence", "seed"):
+        value = getattr(args, opt)
+        if value is not None:
+            agent += [f"--{opt}", str(value)]
+    specs.append(ActorSpec(name="agent", stage=2, argv=agent))
+    return specs
+
+
+def summary(out: Path) -> list[str]:
+    """The three-line summary of a run from its run.json."""
+    record = json.loads((out / "run.json").read_text())
+    verdict = "SOLVED" if record["solved"] else f"FAILED: {record['failure']}"
+    priority = "".join(p[0] for p in record["priority_list"])
+    return [
+        f"{record['maze']} on the {record['body']} body, priority {priority}, intelligence {record['intelligence']}: "
+        f"{verdict} ({record['sim_time_s']:.1f} s robot time, {record['wall_time_s']:.1f} s wall)",
+        f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {record['distance_m']:.2f} m "
+        f"(shortest {record['shortest_path_m']:.2f} m), rotations {record['rotations']}, balance {record['balance_events']}, "
+        f"collisions {record['collisions']}",
+        f"results: {out}/ (run.json, data_analysis.conf, tree.png, logs/)",
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    from actors.agent.config import ConfigError, apply_overrides, load_config
+    from world.geometry import build_world
+    from world.maze_file import MazeError, load_maze
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        cfg = load_config(args.config)
+        cfg = apply_overrides(cfg, priority=args.priority, speed=args.speed, intelligence=args.intelligence,
+                              seed=args.seed, maze=args.maze)
+        if args.severity is not None:
+            import dataclasses
+
+            cfg = dataclasses.replace(cfg, severity=args.severity)
+        build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
+        keys = Keys(robot=args.robot, namespace=args.namespace)
+        hub = (args.listen or [DEFAULT_HUB])[0]
+        hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()))
+    except (ConfigError, MazeError, ValueError, OSError) as exc:
+        print(f"launch: {exc}", file=sys.stderr)
+        return 2
+    out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    supervisor = Supervisor(
+        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints, final="agent",
+        startup_timeout_s=args.timeout, remote=("body",) if args.body == "remote" else (),
+    )
+    try:
+        outcome = run_supervisor(supervisor)
+    except ConnectionError as exc:
+        print(f"launch: {exc}", file=sys.stderr)
+        return 2
+    if outcome.message:
+        print(f"launch: {outcome.message}", file=sys.stderr)
+    if (out / "run.json").exists():
+        print("\n".join(summary(out)))
+    if outcome.status == 130:
+        return 130
+    if outcome.failed_actor is not None:
+        return 1
+    return outcome.final_status if outcome.final_status is not None else outcome.status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,116 @@
+"""Small actors used only by the tests of the runtime and the supervisor.
+
+``python -m tests.bridge.toy_actors ROLE [options]`` where ROLE is:
+- pinger: publishes Frame seq 0..N-1 on the frame topic, waits for each WheelCommand answer;
+- ponger: answers every Frame with a WheelCommand of the same seq (left = seq);
+- chatter: logs N records at each of TRACE/DEBUG/INFO/WARNING, then waits to be stopped;
+- sleeper: does nothing until stopped; with --freeze-after S it blocks its event loop.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import sys
+import time
+
+from bridge.actor import Actor, run_actor
+from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge.logs import TRACE
+from bridge.messages import Frame, WheelCommand
+
+
+class Pinger(Actor):
+    def __init__(self, *, count: int, **kw):
+        super().__init__(**kw)
+        self.count = count
+
+    async def main(self) -> int:
+        pub = self.topic_publisher("frame")
+        answers: asyncio.Queue[WheelCommand] = asyncio.Queue()
+        self.subscribe_topic("wheels", answers.put_nowait)
+        for seq in range(self.count):
+            frame = Frame(seq=seq, t_s=seq * 0.05, front_m=None, left_m=0.2, right_m=0.2, yaw_deg=90.0)
+            while True:
+                pub.put(frame)
+                try:
+                    cmd = await asyncio.wait_for(answers.get(), 0.2)
+                except asyncio.TimeoutError:
+                    continue
+                if cmd.seq == seq and cmd.left_rad_s == float(seq):
+                    break
+        print(f"pinger: {self.count} answered, {self.rejects.rejected} rejected", flush=True)
+        return 0
+
+
+class Ponger(Actor):
+    async def main(self) -> int:
+        pub = self.topic_publisher("wheels")
+
+        def on_frame(frame: Frame) -> None:
+            pub.put(WheelCommand(seq=frame.seq, left_rad_s=float(frame.seq), right_rad_s=0.0))
+
+        self.subscribe_topic("frame", on_frame)
+        await self.stop_requested.wait()
+        print(f"ponger: accepted {self.rejects.accepted} rejected {self.rejects.rejected}", flush=True)
+        return 0
+
+
+class Chatter(Actor):
+    def __init__(self, *, count: int, **kw):
+        super().__init__(**kw)
+        self.count = count
+
+    async def main(self) -> int:
+        for i in range(self.count):
+            for level in (TRACE, logging.DEBUG, logging.INFO, logging.WARNING):
+                self.log.log(level, "record %d at %s", i, logging.getLevelName(level))
+        print("chatter: done", flush=True)
+        await self.stop_requested.wait()
+        return 0
+
+
+class Sleeper(Actor):
+    def __init__(self, *, freeze_after_s: float | None, exit_after_s: float | None, **kw):
+        super().__init__(**kw)
+        self.freeze_after_s = freeze_after_s
+        self.exit_after_s = exit_after_s
+
+    async def main(self) -> int:
+        if self.freeze_after_s is not None:
+            await asyncio.sleep(self.freeze_after_s)
+            time.sleep(3600)  # a blocked event loop: alive process, no heartbeat
+        if self.exit_after_s is not None:
+            await asyncio.sleep(self.exit_after_s)
+            return 3
+        await self.stop_requested.wait()
+        return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper"))
+    parser.add_argument("--name", default=None)
+    parser.add_argument("--count", type=int, default=10)
+    parser.add_argument("--freeze-after", type=float, default=None)
+    parser.add_argument("--exit-after", type=float, default=None)
+    parser.add_argument("--no-logger", action="store_true")
+    add_actor_args(parser)
+    args = parser.parse_args(argv)
+    kw = dict(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity,
+              name=args.name or args.role, logger_wait_s=0.0 if args.no_logger else 5.0)
+    actor: Actor
+    if args.role == "pinger":
+        actor = Pinger(count=args.count, **kw)
+    elif args.role == "ponger":
+        actor = Ponger(**kw)
+    elif args.role == "chatter":
+        actor = Chatter(count=args.count, **kw)
+    else:
+        actor = Sleeper(freeze_after_s=args.freeze_after, exit_after_s=args.exit_after, **kw)
+    return run_actor(actor)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
