@@ -1,0 +1,1 @@
+"""The agent actor: the mission — configuration (with hot reload), start, goal, failure, results."""

@@ -1,0 +1,49 @@
+"""``python -m actors.agent --config config.conf --out DIR``: run the mission alone.
+
+Exit status: 0 solved, 1 failed (run.json says why), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from bridge.actor import run_actor
+from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge.session import DEFAULT_HUB
+from actors.agent.actor import AgentActor
+from actors.agent.config import ConfigError, apply_overrides, load_config
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m actors.agent", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", type=Path, default=Path("config.conf"), help="config file (default %(default)s)")
+    parser.add_argument("--maze", type=Path, default=None, help="maze file override")
+    parser.add_argument("--out", type=Path, required=True, help="results folder")
+    parser.add_argument("--analysis-file", type=Path, default=None, help="data_analysis.conf to append to (default: in --out)")
+    parser.add_argument("--body", default="unknown", help="body kind, for the results")
+    parser.add_argument("--priority", default=None)
+    parser.add_argument("--speed", type=float, default=None)
+    parser.add_argument("--intelligence", default=None)
+    parser.add_argument("--seed", type=int, default=None)
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,))
+    args = parser.parse_args(argv)
+    try:
+        from world.geometry import build_world
+        from world.maze_file import load_maze
+
+        cfg = apply_overrides(load_config(args.config), priority=args.priority, speed=args.speed,
+                              intelligence=args.intelligence, seed=args.seed, maze=args.maze)
+        world = build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
+    except (ConfigError, ValueError, OSError) as exc:
+        print(f"agent: {exc}", file=sys.stderr)
+        return 2
+    actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
+                       keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
+    return run_actor(actor)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

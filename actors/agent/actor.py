@@ -1,0 +1,182 @@
+"""The agent actor: the mission. Configure, start, watch and end a run; write its results.
+
+It waits until the body and the controller are alive, sends Start (repeated until the
+controller answers), then follows the run: the controller's RunResult ends it, and so does a
+body or controller that dies (liveliness token gone) or hangs (no heartbeat for 1 s), or a
+stop request. Whatever ends it, run.json and data_analysis.conf say how, with the tree as far
+as it got.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+from typing import Any
+
+from bridge.actor import Actor
+from bridge.messages import Abort, Decision, Heartbeat, RunResult, Start, TreeSnapshot, Truth
+from actors.agent.config import AppConfig
+from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
+from world.geometry import World
+
+START_REPEAT_S = 0.5
+PEER_TIMEOUT_S = 30.0
+HEARTBEAT_TIMEOUT_S = 1.0
+WATCHED = ("body", "controller")
+
+
+class AgentActor(Actor):
+    """Runs one exploration and writes run.json, data_analysis.conf and the drawings."""
+
+    name = "agent"
+
+    def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
+                 analysis_file: Path | None = None, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.config = config
+        self.world = world
+        self.out = out
+        self.body = body
+        self.analysis_file = analysis_file or out / "data_analysis.conf"
+        self.alive: set[str] = set()
+        self.result: RunResult | None = None
+        self.tree: TreeSnapshot | None = None
+        self.truth: Truth | None = None
+        self.decisions = 0
+        self.last_beat: dict[str, float] = {}
+        self.failure: str | None = None
+        self._changed = asyncio.Event()
+        self.record: dict[str, Any] | None = None
+
+    # --- what the agent hears ------------------------------------------------------------
+
+    def _on_alive(self, actor: str, alive: bool) -> None:
+        if alive:
+            self.alive.add(actor)
+            self.last_beat[actor] = time.monotonic()
+        else:
+            if actor in self.alive and actor in WATCHED and self.result is None and self.failure is None:
+                self.failure = f"{actor} died (liveliness token lost)"
+            self.alive.discard(actor)
+        self._changed.set()
+
+    def _on_beat(self, beat: Heartbeat) -> None:
+        self.last_beat[beat.actor] = time.monotonic()
+
+    def _on_result(self, result: RunResult) -> None:
+        if self.result is None:
+            self.result = result
+            self._changed.set()
+
+    def _on_tree(self, tree: TreeSnapshot) -> None:
+        self.tree = tree
+
+    def _on_truth(self, truth: Truth) -> None:
+        self.truth = truth
+
+    def _on_decision(self, decision: Decision) -> None:
+        self.decisions += 1
+        self._changed.set()
+
+    # --- the run -------------------------------------------------------------------------
+
+    async def main(self) -> int:
+        self.watch_alive(self._on_alive)
+        self.subscribe(self.keys.heartbeats, Heartbeat, self._on_beat)
+        self.subscribe_topic("result", self._on_result)
+        self.subscribe_topic("tree", self._on_tree)
+        self.subscribe_topic("truth", self._on_truth)
+        self.subscribe_topic("decision", self._on_decision)
+        control = self.topic_publisher("control", block=True)
+        wall_start = time.monotonic()
+        try:
+            await self._wait_for_peers()
+            if self.failure is None:
+                run_id = f"{self.out.name}-{int(time.time())}"
+                self.log.info("starting run %s: maze %s, priority %s, intelligence %s", run_id,
+                              self.world.maze.name, ", ".join(self.config.robot.priority_list), self.config.robot.intelligence)
+                await self._follow(control, Start(config=self.config.robot, run_id=run_id))
+        finally:
+            if self.result is None and self.failure is None:
+                self.failure = "interrupted"
+            if self.failure is not None and "controller" in self.alive:
+                control.put(Abort(reason=self.failure))
+            self.record = self._write_results(wall_time_s=time.monotonic() - wall_start)
+        return 0 if self.record["solved"] else 1
+
+    async def _wait_for_peers(self) -> None:
+        deadline = time.monotonic() + PEER_TIMEOUT_S
+        while not set(WATCHED) <= self.alive:
+            if time.monotonic() > deadline:
+                missing = ", ".join(sorted(set(WATCHED) - self.alive))
+                self.failure = f"{missing} not alive after {PEER_TIMEOUT_S:.0f} s"
+                self.log.error(self.failure)
+                return
+            await self._wait_change(0.1)
+
+    async def _follow(self, control: Any, start: Start) -> None:
+        next_start = 0.0
+        while self.result is None and self.failure is None:
+            now = time.monotonic()
+            if self.decisions == 0 and now >= next_start:
+                control.put(start)
+                next_start = now + START_REPEAT_S
+            for actor in WATCHED:
+                if now - self.last_beat.get(actor, now) > HEARTBEAT_TIMEOUT_S:
+                    self.failure = f"{actor} hung (no heartbeat for {HEARTBEAT_TIMEOUT_S:.0f} s)"
+            await self._wait_change(0.1)
+        if self.failure is not None:
+            self.log.error("run failed: %s", self.failure)
+
+    async def _wait_change(self, timeout_s: float) -> None:
+        self._changed.clear()
+        try:
+            await asyncio.wait_for(self._changed.wait(), timeout_s)
+        except asyncio.TimeoutError:
+            pass
+
+    # --- results -------------------------------------------------------------------------
+
+    def _write_results(self, *, wall_time_s: float) -> dict[str, Any]:
+        result = self.result or self._partial_result()
+        truth = self.truth
+        record = build_run_record(
+            result=result, config=self.config, maze_name=self.world.maze.name, body=self.body,
+            wall_time_s=wall_time_s,
+            distance_m=truth.distance_m if truth else float("nan"),
+            shortest_path_m=self.world.shortest_path_m(),
+            collisions=truth.contacts if truth else 0,
+            failure_override=self.failure if self.result is None else None,
+        )
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_run_json(self.out / "run.json", record)
+        section = append_data_analysis(
+            self.analysis_file, maze_number=self.config.maze_number,
+            section_values=data_analysis_values(record=record, config=self.config),
+        )
+        self._draw(record)
+        self.log.info("results written to %s (section %s): %s", self.out, section,
+                      "solved" if record["solved"] else f"failed: {record['failure']}")
+        return record
+
+    def _partial_result(self) -> RunResult:
+        """The run as far as the agent saw it, for a run the controller did not finish."""
+        tree = self.tree
+        return RunResult(
+            solved=False, failure=self.failure, t_s=tree.t_s if tree else 0.0,
+            number_of_nodes=tree.number_of_nodes if tree else 0,
+            number_of_dead_end=tree.number_of_dead_end if tree else 0,
+            tree_dict=tree.tree_dict if tree else {}, trajectory=[], performed_com_actions=[],
+            rotations=0, balance_events=0, cycles=self.decisions,
+        )
+
+    def _draw(self, record: dict[str, Any]) -> None:
+        try:
+            from actors.agent.drawing import draw_tree
+        except ImportError:
+            return
+        try:
+            draw_tree(record["tree_dict"], self.out / "tree.png", title=f"{record['maze']} {''.join(p[0] for p in record['priority_list'])}")
+        except Exception as exc:  # a drawing problem must never lose the results
+            self.log.warning("tree.png not drawn: %s", exc)

@@ -1,0 +1,330 @@
+"""Load and validate ``config.conf`` (SPEC §8) and apply command-line overrides.
+
+Every key of the file is described once, in ``SPECS`` (kind and allowed range or choices); the
+file loader and the override validator both parse through it, so a range is never typed twice.
+A bad file or option raises ConfigError with a one-line message naming the file, section, key,
+the bad value and what is allowed, e.g. ``config.conf: [ROBOT] speed = 12: out of range 5–10``.
+"""
+
+from __future__ import annotations
+
+import configparser
+import dataclasses
+import hashlib
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import msgspec
+
+from bridge.keys import check_name
+from bridge.logs import SEVERITIES
+from bridge.messages import ControllerConfig
+
+COMPASS_NAMES: tuple[str, ...] = ("NORTH", "SOUTH", "EAST", "WEST")
+DEFAULT_LISTEN = "tcp/127.0.0.1:0"
+"""What an empty ``[ZENOH] listen`` means: loopback only, an ephemeral port."""
+
+_INT = re.compile(r"[+-]?\d+")
+_FLOAT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+_ENDPOINT = re.compile(r"[a-z][a-z0-9+\-]*/\S+")
+_BY_LETTER = {name[0]: name for name in COMPASS_NAMES}
+
+
+class ConfigError(ValueError):
+    """A bad configuration file or option; the message is one line naming what is at fault."""
+
+
+class _Invalid(Exception):
+    """Why a value was refused (the caller adds where it came from)."""
+
+
+Kind = Literal["int", "float", "choice", "onoff", "priority", "file", "text", "name", "endpoints"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Spec:
+    """One key: how to parse it and what is allowed."""
+
+    kind: Kind
+    lo: float | None = None
+    hi: float | None = None
+    fmt: str = "g"
+    """How float bounds are written in messages and in config.conf's comments."""
+    choices: tuple[str, ...] = ()
+
+    @property
+    def range_text(self) -> str:
+        """The allowed range as messages write it, e.g. ``0.18–0.20``."""
+        fmt = "d" if self.kind == "int" else self.fmt
+        return f"{self.lo:{fmt}}–{self.hi:{fmt}}"
+
+    def parse(self, text: str, *, base: Path) -> object:
+        """The value of text, or _Invalid; relative paths are taken from base."""
+        if self.kind in ("int", "float"):
+            return self._number(text)
+        if self.kind == "choice":
+            if text not in self.choices:
+                raise _Invalid(f"not one of {', '.join(self.choices)}")
+            return text
+        if self.kind == "onoff":
+            if text not in ("on", "off"):
+                raise _Invalid("not one of on, off")
+            return text == "on"
+        if self.kind == "priority":
+            return _priority(text)
+        if self.kind == "file":
+            if not text:
+                raise _Invalid("empty")
+            path = (base / text).resolve()
+            if not path.is_file():
+                raise _Invalid(f"no such file ({path})")
+            return path
+        if self.kind == "text":
+            if not text:
+                raise _Invalid("empty")
+            return text
+        if self.kind == "name":
+            try:
+                return check_name("name", text)
+            except ValueError:
+                raise _Invalid("must be letters, digits, '_' or '-' only") from None
+        return _endpoints(text)
+
+    def _number(self, text: str) -> int | float:
+        allowed = f"(allowed {self.range_text})"
+        if self.kind == "int":
+            if not _INT.fullmatch(text):
+                raise _Invalid(f"not an integer {allowed}")
+            value: int | float = int(text)
+        elif _FLOAT.fullmatch(text):
+            value = float(text)
+        elif text.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+            raise _Invalid(f"not a finite number {allowed}")
+        else:
+            raise _Invalid(f"not a number {allowed}")
+        if not math.isfinite(value):
+            raise _Invalid(f"not a finite number {allowed}")
+        assert self.lo is not None and self.hi is not None
+        if not self.lo <= value <= self.hi:
+            raise _Invalid(f"out of range {self.range_text}")
+        return value
+
+
+SPECS: dict[tuple[str, str], Spec] = {
+    ("ROBOT", "speed"): Spec(kind="float", lo=5, hi=10),
+    ("ROBOT", "rot_speed"): Spec(kind="float", lo=2, hi=4),
+    ("ROBOT", "safe_dist"): Spec(kind="float", lo=0.18, hi=0.20, fmt=".2f"),
+    ("ROBOT", "safe_side_dist"): Spec(kind="float", lo=0.12, hi=0.15, fmt=".2f"),
+    ("ROBOT", "max_rot_attempts"): Spec(kind="int", lo=1, hi=100),
+    ("ROBOT", "priority_list"): Spec(kind="priority"),
+    ("ROBOT", "intelligence"): Spec(kind="choice", choices=("low", "mid", "high")),
+    ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
+    ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
+    ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
+    ("MAZE", "file"): Spec(kind="file"),
+    ("MAZE", "corridor_m"): Spec(kind="float", lo=0.45, hi=0.50, fmt=".2f"),
+    ("MAZE", "wall_m"): Spec(kind="float", lo=0.10, hi=0.20, fmt=".2f"),
+    ("UTILITY", "log_folder"): Spec(kind="text"),
+    ("UTILITY", "ext"): Spec(kind="name"),
+    ("UTILITY", "severity"): Spec(kind="choice", choices=SEVERITIES),
+    ("ZENOH", "mode"): Spec(kind="choice", choices=("peer", "client", "router")),
+    ("ZENOH", "connect"): Spec(kind="endpoints"),
+    ("ZENOH", "listen"): Spec(kind="endpoints"),
+    ("ZENOH", "namespace"): Spec(kind="name"),
+}
+"""Every key of config.conf, in file order: the single table of kinds, ranges and choices.
+
+The [ROBOT] keys are the field names of bridge.messages.ControllerConfig.
+"""
+
+SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(section for section, _ in SPECS))
+
+OVERRIDES: dict[str, tuple[str, str]] = {
+    "priority": ("ROBOT", "priority_list"),
+    "speed": ("ROBOT", "speed"),
+    "intelligence": ("ROBOT", "intelligence"),
+    "seed": ("ROBOT", "seed"),
+    "maze": ("MAZE", "file"),
+}
+"""Command-line option (without ``--``) -> the key it overrides."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class AppConfig:
+    """A validated configuration: the controller's parameters plus the agent's own."""
+
+    robot: ControllerConfig
+    maze_number: int
+    maze_file: Path
+    """Absolute; in the file it is relative to the config file's folder."""
+    corridor_m: float
+    wall_m: float
+    log_folder: str
+    """Relative to the run folder."""
+    log_ext: str
+    severity: str
+    zenoh_mode: str
+    zenoh_connect: list[str]
+    zenoh_listen: list[str]
+    """Never empty: an empty ``listen`` in the file becomes [DEFAULT_LISTEN]."""
+    namespace: str
+    source: Path
+    """The config file this was loaded from (absolute), for hot reload."""
+
+
+def parse_priority(text: str) -> list[str]:
+    """Compass names of a priority list: ``SWEN``, ``S,W,E,N`` or ``SOUTH, WEST, EAST, NORTH``."""
+    try:
+        return _priority(text)
+    except _Invalid as exc:
+        raise ConfigError(f"priority list {text!r}: {exc}") from None
+
+
+def load_config(path: Path) -> AppConfig:
+    """Read and validate a config file; ConfigError (one line) on any fault."""
+    path = Path(path)
+    parser = _read(path)
+    unknown = [s for s in parser.sections() if s not in SECTIONS]
+    if parser.defaults():
+        unknown.insert(0, parser.default_section)
+    if unknown:
+        raise ConfigError(f"{path}: [{unknown[0]}]: unknown section (expected {', '.join(SECTIONS)})")
+    values: dict[tuple[str, str], Any] = {}
+    for section in SECTIONS:
+        if not parser.has_section(section):
+            raise ConfigError(f"{path}: [{section}]: missing")
+        known = [key for s, key in SPECS if s == section]
+        for key in parser.options(section):
+            if key not in known:
+                raise ConfigError(
+                    f"{path}: [{section}] {key}: unknown key (expected {', '.join(known)})"
+                )
+        for key in known:
+            if not parser.has_option(section, key):
+                raise ConfigError(f"{path}: [{section}] {key}: missing")
+            text = parser.get(section, key).strip()
+            try:
+                values[section, key] = SPECS[section, key].parse(text, base=path.parent)
+            except _Invalid as exc:
+                raise ConfigError(f"{path}: [{section}] {key} = {text}: {exc}") from None
+    return _build(values, source=path.resolve())
+
+
+def apply_overrides(
+    cfg: AppConfig,
+    *,
+    priority: str | None = None,
+    speed: str | float | None = None,
+    intelligence: str | None = None,
+    seed: str | int | None = None,
+    maze: str | Path | None = None,
+) -> AppConfig:
+    """cfg with the command-line options that were given; same ranges as the file.
+
+    A relative ``maze`` path is taken from the current directory. Pass the option text as typed
+    so that an error quotes it, e.g. ``--speed 12: out of range 5–10``.
+    """
+    given = {"priority": priority, "speed": speed, "intelligence": intelligence, "seed": seed, "maze": maze}
+    parsed: dict[str, object] = {}
+    for option, raw in given.items():
+        if raw is None:
+            continue
+        text = str(raw).strip()
+        try:
+            parsed[option] = SPECS[OVERRIDES[option]].parse(text, base=Path.cwd())
+        except _Invalid as exc:
+            raise ConfigError(f"--{option} {text}: {exc}") from None
+    changes = {"maze_file": parsed.pop("maze")} if "maze" in parsed else {}
+    robot = msgspec.structs.replace(
+        cfg.robot, **{OVERRIDES[option][1]: value for option, value in parsed.items()}
+    )
+    return dataclasses.replace(cfg, robot=robot, **changes)
+
+
+def config_digest(path: Path) -> str:
+    """SHA-256 of the file's bytes, to notice a change (hot reload)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def _read(path: Path) -> configparser.ConfigParser:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not UTF-8 text") from None
+    parser = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=("#", ";"))
+    try:
+        parser.read_string(text, source=str(path))
+    except configparser.MissingSectionHeaderError as exc:
+        line = text.splitlines()[exc.lineno - 1].strip()
+        raise ConfigError(f"{path}: line {exc.lineno}: {line!r} before any [SECTION] header") from None
+    except configparser.ParsingError as exc:
+        lineno = exc.errors[0][0]
+        line = text.splitlines()[lineno - 1].strip()
+        raise ConfigError(f"{path}: line {lineno}: {line!r} is not 'key = value'") from None
+    except configparser.DuplicateSectionError as exc:
+        raise ConfigError(f"{path}: line {exc.lineno}: [{exc.section}]: duplicate section") from None
+    except configparser.DuplicateOptionError as exc:
+        raise ConfigError(
+            f"{path}: line {exc.lineno}: [{exc.section}] {exc.option}: duplicate key"
+        ) from None
+    except configparser.Error as exc:
+        raise ConfigError(f"{path}: {str(exc).splitlines()[0]}") from None
+    return parser
+
+
+def _build(values: dict[tuple[str, str], Any], *, source: Path) -> AppConfig:
+    corridor_m = values["MAZE", "corridor_m"]
+    robot = ControllerConfig(
+        **{key: value for (section, key), value in values.items() if section == "ROBOT"},
+        junction_distance_m=corridor_m / 2,
+    )
+    return AppConfig(
+        robot=robot,
+        maze_number=values["MAZE", "maze_number"],
+        maze_file=values["MAZE", "file"],
+        corridor_m=corridor_m,
+        wall_m=values["MAZE", "wall_m"],
+        log_folder=values["UTILITY", "log_folder"],
+        log_ext=values["UTILITY", "ext"],
+        severity=values["UTILITY", "severity"],
+        zenoh_mode=values["ZENOH", "mode"],
+        zenoh_connect=values["ZENOH", "connect"],
+        zenoh_listen=values["ZENOH", "listen"] or [DEFAULT_LISTEN],
+        namespace=values["ZENOH", "namespace"],
+        source=source,
+    )
+
+
+def _priority(text: str) -> list[str]:
+    tokens = [t for t in re.split(r"[\s,]+", text.strip().upper()) if t]
+    if len(tokens) == 1 and set(tokens[0]) <= set(_BY_LETTER):
+        tokens = list(tokens[0])  # one word of letters, e.g. SWEN
+    names = []
+    for token in tokens:
+        name = _BY_LETTER.get(token, token)
+        if name not in COMPASS_NAMES:
+            raise _Invalid(
+                f"unknown direction {token!r} (use {', '.join(COMPASS_NAMES)} or N, S, E, W)"
+            )
+        names.append(name)
+    if sorted(names) != sorted(COMPASS_NAMES):
+        raise _Invalid(f"must name each of {', '.join(COMPASS_NAMES)} exactly once")
+    return names
+
+
+def _endpoints(text: str) -> list[str]:
+    if not text:
+        return []
+    items = [item.strip() for item in text.split(",")]
+    for item in items:
+        if not _ENDPOINT.fullmatch(item):
+            raise _Invalid(f"endpoint {item!r} is not <protocol>/<address>, e.g. tcp/127.0.0.1:7447")
+    return items

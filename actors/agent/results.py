@@ -1,0 +1,242 @@
+"""A run's results on disk: ``run.json`` and the original's ``data_analysis.conf`` (SPEC §6).
+
+Everything is written by names (``SOUTH``, ``ROTATE``), never as enum reprs, and atomically
+(a temporary file then ``os.replace``), so that a crash never leaves half a file behind.
+"""
+
+from __future__ import annotations
+
+import configparser
+import contextlib
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from actors.agent.config import AppConfig, parse_priority
+from bridge.messages import RunResult
+
+RUN_KEYS: tuple[str, ...] = (
+    "solved",
+    "failure",
+    "maze",
+    "body",
+    "priority_list",
+    "intelligence",
+    "seed",
+    "speed",
+    "number_of_nodes",
+    "number_of_dead_end",
+    "tree_dict",
+    "trajectory",
+    "performed_com_actions",
+    "sim_time_s",
+    "wall_time_s",
+    "distance_m",
+    "shortest_path_m",
+    "rotations",
+    "balance_events",
+    "collisions",
+)
+"""The keys of run.json, in order."""
+
+DATA_ANALYSIS_KEYS: tuple[str, ...] = (
+    "maze_solved",
+    "execution_time_sec",
+    "speed",
+    "rotation_speed",
+    "safe_distance",
+    "safe_side_distance",
+    "max_rotations_attempts",
+    "intelligence",
+    "auto_balancing",
+    "priority_list",
+    "number_of_nodes",
+    "number_of_dead_end",
+    "tree_dict",
+    "trajectory",
+    "performed_commands",
+    "performed_com_actions",
+)
+"""The original's keys of one data_analysis.conf section, in order."""
+
+
+def section_name(
+    *, maze_number: int, priority_list: list[str], intelligence: str, existing_sections: Iterable[str]
+) -> str:
+    """``Maze_<n>_<initials>_<k>`` (``_RANDOM`` for mid), k the first index not yet used."""
+    tag = "RANDOM" if intelligence == "mid" else "".join(name[0] for name in priority_list)
+    taken = set(existing_sections)
+    k = 0
+    while f"Maze_{maze_number}_{tag}_{k}" in taken:
+        k += 1
+    return f"Maze_{maze_number}_{tag}_{k}"
+
+
+def build_run_record(
+    *,
+    result: RunResult,
+    config: AppConfig,
+    maze_name: str,
+    body: str,
+    wall_time_s: float,
+    distance_m: float,
+    shortest_path_m: float,
+    collisions: int,
+    failure_override: str | None = None,
+) -> dict[str, Any]:
+    """run.json's content (RUN_KEYS, in order) from the controller's result.
+
+    failure_override marks the run failed with that reason whatever the controller said (e.g.
+    the agent aborted it). A non-finite metric (e.g. no path known) is written as null.
+    """
+    failed = failure_override is not None
+    record = {
+        "solved": result.solved and not failed,
+        "failure": failure_override if failed else result.failure,
+        "maze": maze_name,
+        "body": body,
+        "priority_list": list(config.robot.priority_list),
+        "intelligence": config.robot.intelligence,
+        "seed": config.robot.seed,
+        "speed": config.robot.speed,
+        "number_of_nodes": result.number_of_nodes,
+        "number_of_dead_end": result.number_of_dead_end,
+        "tree_dict": {node: dict(children) for node, children in result.tree_dict.items()},
+        "trajectory": list(result.trajectory),
+        "performed_com_actions": [[command, action] for command, action in result.performed_com_actions],
+        "sim_time_s": _finite(result.t_s),
+        "wall_time_s": _finite(wall_time_s),
+        "distance_m": _finite(distance_m),
+        "shortest_path_m": _finite(shortest_path_m),
+        "rotations": result.rotations,
+        "balance_events": result.balance_events,
+        "collisions": collisions,
+    }
+    return record
+
+
+def build_failure_record(
+    *,
+    reason: str,
+    config: AppConfig,
+    maze_name: str,
+    body: str,
+    sim_time_s: float,
+    wall_time_s: float,
+    distance_m: float,
+    shortest_path_m: float,
+    collisions: int,
+) -> dict[str, Any]:
+    """run.json's content for a run that ended without a controller result (e.g. a dead actor)."""
+    empty = RunResult(
+        solved=False,
+        failure=reason,
+        t_s=sim_time_s,
+        number_of_nodes=0,
+        number_of_dead_end=0,
+        tree_dict={},
+        trajectory=[],
+        performed_com_actions=[],
+        rotations=0,
+        balance_events=0,
+        cycles=0,
+    )
+    return build_run_record(
+        result=empty,
+        config=config,
+        maze_name=maze_name,
+        body=body,
+        wall_time_s=wall_time_s,
+        distance_m=distance_m,
+        shortest_path_m=shortest_path_m,
+        collisions=collisions,
+    )
+
+
+def data_analysis_values(*, record: Mapping[str, Any], config: AppConfig) -> dict[str, str]:
+    """One data_analysis.conf section (DATA_ANALYSIS_KEYS) from a run record, as INI text.
+
+    Lists of names are comma-separated (``SOUTH, WEST, EAST, NORTH``); tree_dict and
+    performed_com_actions are JSON. execution_time_sec is robot time, comparable with the
+    original's simulated seconds.
+    """
+    pairs = record["performed_com_actions"]
+    commands = [command for i, (command, _) in enumerate(pairs) if i == 0 or pairs[i - 1][0] != command]
+    robot = config.robot
+    return {
+        "maze_solved": str(record["solved"]),
+        "execution_time_sec": str(record["sim_time_s"]),
+        "speed": str(record["speed"]),
+        "rotation_speed": str(robot.rot_speed),
+        "safe_distance": str(robot.safe_dist),
+        "safe_side_distance": str(robot.safe_side_dist),
+        "max_rotations_attempts": str(robot.max_rot_attempts),
+        "intelligence": record["intelligence"],
+        "auto_balancing": "on" if robot.auto_balancing else "off",
+        "priority_list": ", ".join(record["priority_list"]),
+        "number_of_nodes": str(record["number_of_nodes"]),
+        "number_of_dead_end": str(record["number_of_dead_end"]),
+        "tree_dict": json.dumps(record["tree_dict"]),
+        "trajectory": ", ".join(record["trajectory"]),
+        "performed_commands": ", ".join(commands),
+        "performed_com_actions": json.dumps([list(pair) for pair in pairs]),
+    }
+
+
+def write_run_json(path: Path, result: Mapping[str, Any]) -> None:
+    """Write a run record as indented JSON, atomically."""
+    _write_atomic(Path(path), json.dumps(result, indent=2, allow_nan=False) + "\n")
+
+
+def append_data_analysis(path: Path, *, maze_number: int, section_values: Mapping[str, str]) -> str:
+    """Append one run's section to data_analysis.conf (created if absent); return its name.
+
+    The section is named from maze_number and the values' priority_list and intelligence.
+    The existing content is kept byte for byte; the file is replaced atomically.
+    """
+    path = Path(path)
+    existing = path.read_text(encoding="utf-8") if path.exists() else ""
+    parser = configparser.ConfigParser(interpolation=None)
+    try:
+        parser.read_string(existing, source=str(path))
+    except configparser.Error as exc:
+        raise ValueError(f"{path}: not an INI file: {str(exc).splitlines()[0]}") from None
+    name = section_name(
+        maze_number=maze_number,
+        priority_list=parse_priority(section_values["priority_list"]),
+        intelligence=section_values["intelligence"],
+        existing_sections=parser.sections(),
+    )
+    section = configparser.ConfigParser(interpolation=None)
+    section[name] = dict(section_values)
+    text = io.StringIO()
+    section.write(text)
+    head = existing.rstrip("\n") + "\n\n" if existing.strip() else ""
+    _write_atomic(path, head + text.getvalue())
+    return name
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,75 @@
+"""The actor runtime with real processes and a real Zenoh session on loopback."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import zenoh
+
+from bridge import messages as m
+from bridge.keys import Keys
+from tests.conftest import alive_tokens, wait_for
+
+TOY = "tests.bridge.toy_actors"
+
+
+def test_two_actors_exchange_typed_messages(spawn, hub) -> None:
+    ponger = spawn(TOY, "ponger", "--no-logger")
+    pinger = spawn(TOY, "pinger", "--no-logger", "--count", "300")
+    out, _ = pinger.communicate(timeout=30)
+    assert pinger.returncode == 0
+    assert "300 answered, 0 rejected" in out
+    ponger.send_signal(signal.SIGTERM)
+    out, _ = ponger.communicate(timeout=5)
+    assert ponger.returncode == 0
+    accepted = int(out.split("accepted ")[1].split()[0])
+    assert accepted >= 300  # every frame arrived typed (re-sent frames may add a few)
+
+
+def test_liveliness_token_appears_and_vanishes_within_1s_of_sigkill(spawn, hub, keys: Keys) -> None:
+    proc = spawn(TOY, "sleeper", "--no-logger", "--name", "body")
+    assert wait_for(lambda: "body" in alive_tokens(hub, keys), timeout_s=10)
+    gone: list[float] = []
+    sub = hub.liveliness().declare_subscriber(
+        keys.alive("body"), lambda s: gone.append(time.monotonic()) if s.kind == zenoh.SampleKind.DELETE else None
+    )
+    killed_at = time.monotonic()
+    proc.kill()
+    assert wait_for(lambda: gone, timeout_s=3)
+    assert gone[0] - killed_at < 1.0
+    sub.undeclare()
+
+
+def test_malformed_payloads_are_dropped_and_the_actor_keeps_running(spawn, hub, keys: Keys) -> None:
+    ponger = spawn(TOY, "ponger", "--no-logger")
+    answers: list[m.WheelCommand] = []
+    sub = hub.declare_subscriber(keys.topic("wheels"), lambda s: answers.append(m.decode(s.payload.to_bytes(), m.WheelCommand)))
+    assert wait_for(lambda: "ponger" in alive_tokens(hub, keys))
+    good = m.Frame(seq=7, t_s=0.0, front_m=None, left_m=None, right_m=None, yaw_deg=0.0)
+    bad = [b"garbage", b"{}", b'{"type":"Frame","seq":"x"}', m.encode(m.Heartbeat(actor="x", seq=1, period_s=1.0)),
+           m.encode(good).replace(b'"v":1', b'"v":9')]
+    assert wait_for(lambda: (hub.put(keys.topic("frame"), m.encode(good)), answers)[1], timeout_s=10)
+    for payload in bad:
+        hub.put(keys.topic("frame"), payload)
+    answers.clear()
+    hub.put(keys.topic("frame"), m.encode(good))
+    assert wait_for(lambda: answers, timeout_s=5), "the actor stopped answering after malformed input"
+    assert ponger.poll() is None
+    ponger.send_signal(signal.SIGTERM)
+    out, err = ponger.communicate(timeout=5)
+    assert f"rejected {len(bad)}" in out
+    assert "dropped a message on" in err and "Traceback" not in err
+    sub.undeclare()
+
+
+def test_sigterm_and_sigint_stop_an_actor_cleanly_within_2s(spawn, hub, keys: Keys) -> None:
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        proc = spawn(TOY, "sleeper", "--no-logger")
+        assert wait_for(lambda: "sleeper" in alive_tokens(hub, keys))
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        proc.wait(5)
+        assert time.monotonic() - t0 < 2.0
+        assert proc.returncode == 0
+        assert wait_for(lambda: "sleeper" not in alive_tokens(hub, keys), timeout_s=2)

@@ -1,0 +1,42 @@
+"""The logger actor writes N of N records, in the report's format, one file per component."""
+
+from __future__ import annotations
+
+import re
+import signal
+
+import pytest
+
+from bridge.keys import Keys
+from tests.conftest import alive_tokens, wait_for
+
+TOY = "tests.bridge.toy_actors"
+LINE = re.compile(r"^\[\d\d:\d\d:\d\d\] \[(\w+)\]\[(TRACE|DEBUG|INFO|WARNING)\] -> record (\d+) at \2$")
+KEPT = {"none": set(), "low": {"INFO", "WARNING"}, "mid": {"DEBUG", "INFO", "WARNING"},
+        "high": {"TRACE", "DEBUG", "INFO", "WARNING"}}
+
+
+@pytest.mark.parametrize("severity", ["none", "low", "mid", "high"])
+def test_logger_writes_every_record_the_severity_keeps(spawn, hub, keys: Keys, tmp_path, severity: str) -> None:
+    n = 250
+    logger = spawn("actors.logger", "--log-folder", str(tmp_path), "--severity", severity, "--no-echo")
+    assert wait_for(lambda: "logger" in alive_tokens(hub, keys))
+    chatters = [spawn(TOY, "chatter", "--name", name, "--count", str(n), "--severity", "high") for name in ("body", "controller")]
+    for proc in chatters:
+        assert wait_for(lambda: proc.stdout.readline().startswith("chatter: done"), timeout_s=20)  # type: ignore[union-attr]
+    for proc in chatters:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(5)
+    logger.send_signal(signal.SIGTERM)
+    logger.wait(5)
+    assert logger.returncode == 0
+    for component in ("body", "controller"):
+        path = tmp_path / f"{component}.log"
+        lines = path.read_text().splitlines() if path.exists() else []
+        lines = [line for line in lines if "record" in line]
+        assert all(LINE.match(line) for line in lines), lines[:3]
+        levels = [LINE.match(line).group(2) for line in lines]  # type: ignore[union-attr]
+        assert set(levels) == KEPT[severity]
+        assert len(lines) == n * len(KEPT[severity])
+        if lines:
+            assert LINE.match(lines[0]).group(1) == component.capitalize()  # type: ignore[union-attr]
