@@ -110,7 +110,9 @@ class Supervisor:
 
     def _start(self, spec: ActorSpec) -> None:
         env = {**os.environ, **spec.env}
-        self.procs[spec.name] = subprocess.Popen(spec.argv, env=env, preexec_fn=_die_with_parent)
+        # Own process group: a Ctrl-C in the terminal reaches launch only, which stops the
+        # actors in order (the logger last) instead of all at once.
+        self.procs[spec.name] = subprocess.Popen(spec.argv, env=env, preexec_fn=_die_with_parent, process_group=0)
 
     def _exited(self) -> tuple[str, int] | None:
         for name, proc in self.procs.items():

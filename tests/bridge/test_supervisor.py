@@ -1,0 +1,75 @@
+"""launch's supervisor: ordered start, Ctrl-C stops everything, a dead or hung actor is named."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import psutil
+
+from bridge.session import free_loopback_endpoint
+from tests.conftest import ROOT
+
+
+def _start(tmp_path, *extra: str) -> subprocess.Popen[str]:
+    hub = free_loopback_endpoint()
+    robot = f"sup{os.getpid()}{time.monotonic_ns() % 100000}"
+    return subprocess.Popen([sys.executable, "-m", "tests.bridge.toy_launch", hub, robot, str(tmp_path), *extra],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _pids(proc: subprocess.Popen[str], n: int = 4) -> dict[str, int]:
+    pids: dict[str, int] = {}
+    while len(pids) < n:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        assert line, "launch ended before starting every actor"
+        if line.startswith("pid "):
+            _, name, pid = line.split()
+            pids[name] = int(pid)
+    return pids
+
+
+def _all_gone(pids: dict[str, int]) -> bool:
+    return not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids.values())
+
+
+def test_sigint_stops_every_actor_within_2s_and_leaves_no_process(tmp_path) -> None:
+    launch = _start(tmp_path)
+    pids = _pids(launch)
+    time.sleep(1.5)  # every actor alive and running
+    t0 = time.monotonic()
+    launch.send_signal(signal.SIGINT)
+    out, _ = launch.communicate(timeout=10)
+    assert time.monotonic() - t0 < 2.0
+    assert launch.returncode == 130
+    assert _all_gone(pids)
+
+
+def test_a_killed_actor_is_reported_by_name(tmp_path) -> None:
+    launch = _start(tmp_path)
+    pids = _pids(launch)
+    time.sleep(1.5)
+    os.kill(pids["controller"], signal.SIGKILL)
+    out, _ = launch.communicate(timeout=15)
+    assert "failed=controller message=controller died (killed by SIGKILL)" in out
+    assert launch.returncode == 1
+    assert _all_gone(pids)
+
+
+def test_a_hung_actor_is_detected_by_its_heartbeat(tmp_path) -> None:
+    launch = _start(tmp_path, "--freeze", "body")
+    pids = _pids(launch)
+    out, _ = launch.communicate(timeout=20)
+    assert "failed=body message=body hung (no heartbeat for 1 s)" in out
+    assert _all_gone(pids)
+
+
+def test_the_final_actor_status_ends_the_run(tmp_path) -> None:
+    launch = _start(tmp_path, "--final-exit-after", "1.0")
+    pids = _pids(launch)
+    out, _ = launch.communicate(timeout=15)
+    assert "final=3 failed=None" in out
+    assert _all_gone(pids)

@@ -1,0 +1,55 @@
+"""A launch for the supervisor tests: logger + toy actors under bridge.supervisor.
+
+``python -m tests.bridge.toy_launch HUB ROBOT LOGDIR [--final-exit-after S] [--freeze NAME]``
+prints one line per child pid (``pid NAME PID``), then the outcome.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from bridge.keys import Keys
+from bridge.session import Endpoints
+from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("hub")
+    parser.add_argument("robot")
+    parser.add_argument("logdir")
+    parser.add_argument("--final-exit-after", default=None)
+    parser.add_argument("--freeze", default=None)
+    args = parser.parse_args()
+    py = sys.executable
+    common = ["--robot", args.robot, "--connect", args.hub]
+    final = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", "agent", *common]
+    if args.final_exit_after:
+        final += ["--exit-after", args.final_exit_after]
+    specs = [ActorSpec(name="logger", stage=0, argv=[py, "-m", "actors.logger", "--log-folder", args.logdir, "--no-echo", *common])]
+    for name in ("body", "controller"):
+        argv = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", name, *common]
+        if name == args.freeze:
+            argv += ["--freeze-after", "1.0"]
+        specs.append(ActorSpec(name=name, stage=1, argv=argv))
+    specs.append(ActorSpec(name="agent", stage=2, argv=final))
+    sup = Supervisor(specs=specs, keys=Keys(robot=args.robot), hub=Endpoints(mode="router", listen=(args.hub,)), final="agent")
+
+    import asyncio
+
+    async def run():  # type: ignore[no-untyped-def]
+        task = asyncio.ensure_future(sup.run())
+        while len(sup.procs) < len(specs) and not task.done():
+            await asyncio.sleep(0.05)
+        for name, proc in sup.procs.items():
+            print(f"pid {name} {proc.pid}", flush=True)
+        return await task
+
+    outcome = asyncio.run(run())
+    print(f"outcome status={outcome.status} final={outcome.final_status} failed={outcome.failed_actor} message={outcome.message}", flush=True)
+    return outcome.status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
