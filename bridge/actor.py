@@ -39,10 +39,15 @@ class Publisher:
 
     def __init__(self, *, pub: zenoh.Publisher) -> None:
         self._pub = pub
+        self._encodings: dict[type, zenoh.Encoding] = {}
 
     def put(self, msg: m.Message) -> None:
         """Encode and publish msg; the encoding names its type (application/json;<Name>)."""
-        self._pub.put(m.encode(msg), encoding=zenoh.Encoding(m.encoding_of(type(msg))))
+        kind = type(msg)
+        encoding = self._encodings.get(kind)
+        if encoding is None:
+            encoding = self._encodings[kind] = zenoh.Encoding(m.encoding_of(kind))
+        self._pub.put(m.encode(msg), encoding=encoding)
 
 
 class RejectCounter:

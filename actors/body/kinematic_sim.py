@@ -1,0 +1,128 @@
+"""The kinematic body's core: exact skid-steer kinematics in a maze world, no physics.
+
+Fast and deterministic, where strategies are developed and tested (issue 3). One ``apply``
+integrates one control period along the exact arc of the commanded twist (rotation in place
+stays in place). A move that would make the footprint overlap a wall is refused: the robot
+stays at its last free pose and a contact event is counted — never pushed through a wall.
+Sensors ray-cast from the mounts of the shared robot model; readings outside the sensor window
+are None ("open"). No Zenoh here: the body actor wraps this class.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.geometry import World
+from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
+
+_CACHE_MOVE_M = 0.5
+"""The neighbourhood of wall boxes is refreshed once the robot has moved this far from where
+it was gathered; it holds every box that a sensor or the footprint can reach meanwhile."""
+
+
+class KinematicSim:
+    """A robot of ``model`` in ``world``: sense, apply wheel speeds, read the ground truth."""
+
+    def __init__(
+        self,
+        *,
+        world: World,
+        model: RobotModel = FREENOVE_4WD,
+        noise_sigma_m: float = 0.0,
+        seed: int = 0,
+    ) -> None:
+        if not noise_sigma_m >= 0.0:
+            raise ValueError(f"noise_sigma_m={noise_sigma_m} must be >= 0")
+        self._world = world
+        self._model = model
+        self._sigma = noise_sigma_m
+        self._rng = np.random.default_rng(seed)
+        self._x, self._y, self._yaw = world.start_pose
+        self._steps = 0
+        self._distance_m = 0.0
+        self._contacts = 0
+        self._in_contact = False
+        mounts = model.sensors
+        names = [m.name for m in mounts]
+        self._order = [names.index(n) for n in ("front", "left", "right")]
+        self._mount_x = np.array([m.x_m for m in mounts])
+        self._mount_y = np.array([m.y_m for m in mounts])
+        self._mount_yaw = np.array([m.yaw_rad for m in mounts])
+        self._cast_range_m = model.sensor_max_m + 6.0 * noise_sigma_m
+        reach = max(math.hypot(m.x_m, m.y_m) for m in mounts) + self._cast_range_m
+        body_radius_m = math.hypot(model.length_m, model.width_m) / 2.0
+        self._near_radius_m = max(reach, body_radius_m) + _CACHE_MOVE_M
+        self._refresh_boxes()
+
+    @property
+    def dt_s(self) -> float:
+        """One control period: the time every ``apply`` integrates."""
+        return self._model.control_period_s
+
+    @property
+    def time_s(self) -> float:
+        """Robot time: applied steps times the control period."""
+        return self._steps * self._model.control_period_s
+
+    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
+        """(front_m, left_m, right_m, yaw_deg, gate) at the current pose."""
+        c, s = math.cos(self._yaw), math.sin(self._yaw)
+        origins = np.column_stack(
+            (
+                self._x + self._mount_x * c - self._mount_y * s,
+                self._y + self._mount_x * s + self._mount_y * c,
+            )
+        )
+        dist = cast_rays(self._near, origins, self._yaw + self._mount_yaw, self._cast_range_m)
+        if self._sigma > 0.0:
+            dist = dist + self._rng.normal(0.0, self._sigma, size=dist.shape)
+        lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
+        front, left, right = (float(dist[k]) if lo <= dist[k] <= hi else None for k in self._order)
+        footprint = self._corners(self._x, self._y, self._yaw)
+        gate = bool(rect_overlaps(self._world.gate_box, footprint)[0])
+        return front, left, right, _wrap_deg(self._yaw), gate
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        """Integrate one control period of these wheel speeds; refuse a move into a wall."""
+        v, w = self._model.body_twist(left_rad_s, right_rad_s)
+        dt = self._model.control_period_s
+        half = w * dt / 2.0
+        chord = v * dt * (math.sin(half) / half if half != 0.0 else 1.0)
+        x = self._x + chord * math.cos(self._yaw + half)
+        y = self._y + chord * math.sin(self._yaw + half)
+        yaw = math.remainder(self._yaw + w * dt, math.tau)
+        self._steps += 1
+        if rect_overlaps(self._near, self._corners(x, y, yaw)).any():
+            if not self._in_contact:
+                self._contacts += 1
+            self._in_contact = True
+            return
+        self._in_contact = False
+        self._x, self._y, self._yaw = x, y, yaw
+        self._distance_m += abs(v) * dt
+        if math.hypot(x - self._near_at[0], y - self._near_at[1]) > _CACHE_MOVE_M:
+            self._refresh_boxes()
+
+    def truth(self) -> tuple[float, float, float, float, int, bool]:
+        """(x_m, y_m, yaw_deg, distance_m travelled, contact events, in_contact now)."""
+        yaw_deg = _wrap_deg(self._yaw)
+        return self._x, self._y, yaw_deg, self._distance_m, self._contacts, self._in_contact
+
+    def close(self) -> None:
+        """Nothing to release (the BodyCore protocol of actors.body.registry)."""
+
+    def _corners(self, x: float, y: float, yaw: float) -> np.ndarray:
+        return footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
+
+    def _refresh_boxes(self) -> None:
+        self._near_at = (self._x, self._y)
+        self._near = boxes_near(self._world.wall_boxes, self._x, self._y, self._near_radius_m)
+
+
+def _wrap_deg(yaw_rad: float) -> float:
+    """Degrees in (-180, 180]."""
+    deg = math.remainder(math.degrees(yaw_rad), 360.0)
+    return 180.0 if deg == -180.0 else deg

@@ -1,0 +1,1 @@
+"""The worlds every body explores: maze files, generated mazes, metric geometry, ray casting."""

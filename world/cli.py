@@ -1,0 +1,87 @@
+"""``mp-maze``: generate a maze file, or show one with its start, exit and shortest path.
+
+    mp-maze generate --size 8x8 --seed 3 --out mazes/gen_8x8_s3.txt
+    mp-maze show mazes/maze_1.txt
+
+A broken file prints its one-line error (file:line:column: what) on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from world.generator import generate_maze
+from world.geometry import build_world
+from world.maze_file import HEADING_DEG, Maze, MazeError, format_maze, load_maze
+
+_COMPASS = {deg: name for name, deg in zip(("EAST", "NORTH", "WEST", "SOUTH"), HEADING_DEG.values())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    parser = argparse.ArgumentParser(prog="mp-maze", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    gen = sub.add_parser("generate", help="write a seeded perfect maze")
+    gen.add_argument("--size", type=_size, required=True, help="WxH, e.g. 8x8")
+    gen.add_argument("--seed", type=int, required=True)
+    gen.add_argument("--out", type=Path, help="file to write (default: print it)")
+    show = sub.add_parser("show", help="print a maze with its start, exit and shortest path")
+    show.add_argument("file", type=Path)
+    show.add_argument("--allow-loops", action="store_true", help="accept mazes with loops")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "generate":
+            width, height = args.size
+            text = format_maze(generate_maze(width=width, height=height, seed=args.seed))
+            if args.out is None:
+                sys.stdout.write(text)
+            else:
+                args.out.write_text(text, encoding="utf-8")
+        else:
+            print(describe(load_maze(args.file, allow_loops=args.allow_loops)))
+    except (MazeError, ValueError, OSError) as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    return 0
+
+
+def describe(maze: Maze) -> str:
+    """The maze drawn with '.' on the shortest path and 'E' in the exit cell, then its numbers."""
+    world = build_world(maze)
+    path = world.shortest_path_cells()
+    lines = [list(line) for line in format_maze(maze).splitlines()]
+    for cell in path[1:]:
+        c, r = cell
+        row = lines[2 * (maze.height - 1 - r) + 1]
+        if row[4 * c + 2] == " ":
+            row[4 * c + 2] = "E" if cell in maze.exit_cells else "."
+    dead_ends = sum(1 for _, degree in maze.graph().degree if degree == 1)
+    if maze.exit:
+        exit_text = f"{maze.exit[0]} side {maze.exit[1]}"
+    else:
+        exit_text = f"G cells {sorted(maze.goal_cells)}"
+    return "\n".join(
+        ["".join(row) for row in lines]
+        + [
+            f"size: {maze.width}x{maze.height}",
+            f"start: {maze.start} facing {_COMPASS[maze.start_heading_deg]}",
+            f"exit: {exit_text}",
+            f"dead ends: {dead_ends}",
+            f"shortest path: {len(path)} cells, {world.shortest_path_m():.2f} m",
+        ]
+    )
+
+
+def _size(text: str) -> tuple[int, int]:
+    """Parse 'WxH'."""
+    try:
+        w, h = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size {text!r} is not WxH, e.g. 8x8") from None
+    return w, h
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""Vectorised geometry against axis-aligned boxes: ray casting and footprint overlap.
+
+The hot path of the kinematic body, so everything is numpy over all boxes at once (linear in
+the number of boxes); :func:`boxes_near` lets a caller keep a small neighbourhood of boxes.
+Boxes are rows [xmin, ymin, xmax, ymax].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def cast_rays(
+    boxes: np.ndarray, origins: np.ndarray, angles_rad: np.ndarray, max_range_m: float
+) -> np.ndarray:
+    """Distance along each ray to the nearest box (slab method); np.inf beyond max_range_m.
+
+    origins (M, 2), angles_rad (M,) -> (M,). A ray starting inside (or on) a box returns 0.0.
+    """
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    origins = np.asarray(origins, dtype=np.float64).reshape(-1, 2)
+    angles = np.asarray(angles_rad, dtype=np.float64).reshape(-1)
+    if len(boxes) == 0:
+        return np.full(len(angles), np.inf)
+    x_near, x_far = _slab(boxes[:, 0], boxes[:, 2], origins[:, :1], np.cos(angles)[:, None])
+    y_near, y_far = _slab(boxes[:, 1], boxes[:, 3], origins[:, 1:], np.sin(angles)[:, None])
+    t_near = np.maximum(x_near, y_near)
+    t_far = np.minimum(x_far, y_far)
+    hit = (t_near <= t_far) & (t_far >= 0.0)
+    dist = np.where(hit, np.maximum(t_near, 0.0), np.inf).min(axis=1)
+    dist[dist > max_range_m] = np.inf
+    return dist
+
+
+def _slab(
+    lo: np.ndarray, hi: np.ndarray, o: np.ndarray, d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Entry and exit ray parameters for one axis' slabs; (M, N) each. A ray parallel to the
+    axis' slabs is inside for all t (-inf, inf) or never (inf, -inf)."""
+    parallel = d == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.where(parallel, 1.0, d)
+        t1 = (lo - o) * inv
+        t2 = (hi - o) * inv
+    near, far = np.minimum(t1, t2), np.maximum(t1, t2)
+    if parallel.any():
+        inside = (o >= lo) & (o <= hi)
+        near = np.where(parallel, np.where(inside, -np.inf, np.inf), near)
+        far = np.where(parallel, np.where(inside, np.inf, -np.inf), far)
+    return near, far
+
+
+def rect_overlaps(boxes: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """Per box, whether it overlaps the oriented rectangle with these 4 corners (in order
+    around it), by the separating axis test. Touching edges do not count as overlap."""
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    corners = np.asarray(corners, dtype=np.float64).reshape(4, 2)
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    overlap = (lo[0] < boxes[:, 2]) & (hi[0] > boxes[:, 0])
+    overlap &= (lo[1] < boxes[:, 3]) & (hi[1] > boxes[:, 1])
+    if not overlap.any():
+        return overlap
+    centre = (boxes[:, :2] + boxes[:, 2:]) * 0.5
+    half = (boxes[:, 2:] - boxes[:, :2]) * 0.5
+    for axis in (corners[1] - corners[0], corners[3] - corners[0]):
+        proj = corners @ axis
+        c = centre @ axis
+        r = half @ np.abs(axis)
+        overlap &= (c - r < proj.max()) & (c + r > proj.min())
+    return overlap
+
+
+def boxes_near(boxes: np.ndarray, x_m: float, y_m: float, radius_m: float) -> np.ndarray:
+    """The boxes whose closest point is within radius_m of (x_m, y_m)."""
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    dx = np.maximum(np.maximum(boxes[:, 0] - x_m, x_m - boxes[:, 2]), 0.0)
+    dy = np.maximum(np.maximum(boxes[:, 1] - y_m, y_m - boxes[:, 3]), 0.0)
+    return boxes[dx * dx + dy * dy <= radius_m * radius_m]
+
+
+def footprint_corners(
+    x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float
+) -> np.ndarray:
+    """The 4 corners (in order around it) of a length x width rectangle centred at the pose."""
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    a, b = length_m / 2.0, width_m / 2.0
+    local = np.array(((a, b), (-a, b), (-a, -b), (a, -b)))
+    return np.column_stack(
+        (x_m + local[:, 0] * c - local[:, 1] * s, y_m + local[:, 0] * s + local[:, 1] * c)
+    )
