@@ -1,0 +1,274 @@
+"""The controller core: the report's algorithm() cycle driven one body frame at a time.
+
+``Controller.step(frame)`` answers wheel speeds for each control tick. Inside, algorithm() is a
+generator that keeps the original's blocking structure (SENSE, THINK, update the tree, ACT with a
+motion primitive that may span many frames). Decisions and tree snapshots queue up for
+``drain_events``; every failure of SPEC §5 ends the run cleanly with a one-line reason.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Generator
+
+from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from bridge.logs import TRACE
+from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
+from actors.controller.enums import (
+    Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
+)
+from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.policy import DecisionMaker, Status, control_policy
+from actors.controller.tree import Tree
+
+log = logging.getLogger("controller")
+
+
+def check_config(config: ControllerConfig) -> list[Compass]:
+    """The priority list as compass points; ValueError (one line) for what this core refuses."""
+    if config.intelligence == "high":
+        raise ValueError("intelligence 'high' is not available yet")
+    priority = [Compass.parse(name) for name in config.priority_list]
+    if sorted(c.name for c in priority) != sorted(c.name for c in Compass):
+        raise ValueError(
+            f"priority_list {', '.join(config.priority_list)} must name each of NORTH, SOUTH, "
+            "EAST, WEST once")
+    return priority
+
+
+class Performed:
+    """What a run performed: every [command, action] and the trajectory (SPEC §6).
+
+    ``com_actions`` keeps every performed pair by names, consecutive duplicates dropped;
+    ``trajectory`` keeps the compass action of every pair that is not a ROTATE and has one,
+    consecutive duplicates dropped.
+    """
+
+    def __init__(self) -> None:
+        self.com_actions: list[tuple[str, str | None]] = []
+        self.trajectory: list[str] = []
+
+    def record(self, pair: Pair) -> bool:
+        """Add a performed pair; True if it differs from the previous one."""
+        names = pair_names(pair)
+        command, action = pair
+        if command is not Command.ROTATE and action is not None:
+            if not self.trajectory or self.trajectory[-1] != action.name:
+                self.trajectory.append(action.name)
+        if self.com_actions and self.com_actions[-1] == names:
+            return False
+        self.com_actions.append(names)
+        return True
+
+
+class Controller:
+    """The Sense-Think-Act controller of one run (SPEC §5–§6), fed one frame per tick."""
+
+    def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
+        self.config = config
+        self.priority = check_config(config)
+        self.model = model
+        self.tree = Tree()
+        self.status = Status()
+        self._decider = DecisionMaker(seed=config.seed)
+        self._motion: Motion | None = None
+        self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
+        self._pending: ControllerConfig | None = None
+        self._abort_reason: str | None = None
+        self._events: list[Decision | TreeSnapshot] = []
+        self._published_version = -1
+        self._published_content: tuple[object, ...] | None = None
+        self._gate_seen = False
+        self._t0_s: float | None = None
+        self.result: RunResult | None = None
+        self.cycles = 0
+        self.rotations = 0
+        self.balance_events = 0
+        self.performed = Performed()
+
+    # --- the interface the actor calls -------------------------------------------------
+
+    @property
+    def finished(self) -> bool:
+        return self.result is not None
+
+    def configure(self, config: ControllerConfig) -> None:
+        """Hot reload: the new configuration applies from the next cycle."""
+        check_config(config)
+        self._pending = config
+
+    def abort(self, reason: str) -> None:
+        """The next step stops the wheels and ends the run as a failure with this reason."""
+        self._abort_reason = reason
+
+    def drain_events(self) -> list[Decision | TreeSnapshot]:
+        """The decisions and tree snapshots to publish since the last call."""
+        events, self._events = self._events, []
+        return events
+
+    def step(self, frame: Frame) -> Wheels:
+        """One control tick: the wheel speeds (left, right rad/s) answering this frame."""
+        if self.result is not None:
+            return STOP
+        if self._t0_s is None:
+            self._t0_s = frame.t_s
+        self._gate_seen = self._gate_seen or frame.gate
+        if self._abort_reason is not None:
+            return self._fail(f"aborted: {self._abort_reason}", frame)
+        budget_s = (self._pending or self.config).time_budget_s
+        if frame.t_s - self._t0_s > budget_s:
+            return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
+        try:
+            if self._algorithm_gen is None:
+                self._motion = Motion(model=self.model, config=self.config, frame=frame)
+                self._algorithm_gen = self.algorithm()
+                return next(self._algorithm_gen)
+            return self._algorithm_gen.send(frame)
+        except StopIteration:
+            return STOP
+        except ControllerFailure as exc:
+            return self._fail(str(exc), frame)
+
+    # --- the algorithm -----------------------------------------------------------------
+
+    def algorithm(self) -> Generator[Wheels, Frame, None]:
+        """The report's algorithm() in a loop: goal check, SENSE, THINK, update tree, ACT."""
+        assert self._motion is not None
+        motion = self._motion
+        log.info("controller started: speed %g, rot_speed %g, priority %s, intelligence %s, "
+                 "auto_balancing %s", self.config.speed, self.config.rot_speed,
+                 ", ".join(c.name for c in self.priority), self.config.intelligence,
+                 "on" if self.config.auto_balancing else "off")
+        self._publish_tree(motion.frame)
+        while True:
+            self._apply_pending()
+            frame = motion.frame
+            if self._gate_seen:
+                self.tree.finalize()
+                self._publish_tree(frame)
+                log.info("GOAL REACHED at t=%.2f s: %d nodes, %d dead ends", frame.t_s,
+                         self.tree.number_of_nodes, self.tree.number_of_dead_end)
+                self._finish(solved=True, failure=None, frame=frame)
+                return
+            self.cycles += 1
+            # THINK
+            actions, candidates = control_policy(self.status, frame, self.tree, self.config)
+            sensing = self.status.state is State.SENSING
+            chosen = self._decider.decide(candidates, priority=self.priority,
+                                          intelligence=self.config.intelligence, sensing=sensing)
+            # update of the tree (only when sensing)
+            if sensing:
+                self.update_tree(actions, chosen[1])
+            self._publish_decision(frame, candidates, chosen)
+            self._publish_tree(frame)
+            # ACT
+            before = motion.frame
+            yield from self.do_action(chosen)
+            if motion.frame is before:  # every cycle consumes at least one frame
+                yield from motion.tick(STOP)
+
+    def update_tree(self, actions: list[Compass], chosen: Compass | None) -> None:
+        """The report's update_tree: EXPLORING adds children, ESCAPING marks dead ends."""
+        tree = self.tree
+        if self.status.mode is Mode.EXPLORING:
+            heading = Compass.nearest(self._motion.frame.yaw_deg)  # type: ignore[union-attr]
+            for node in tree.update_exploring(actions, chosen, heading):
+                log.debug("added %s toward %s", node.name, node.action.name)  # type: ignore[union-attr]
+        else:
+            node = tree.current
+            if tree.update_escaping(chosen):
+                log.info("DEAD END %s (%d so far): back to %s", node.name,
+                         tree.number_of_dead_end, tree.current.name)
+        log.log(TRACE, "current node %s", tree.current.describe())
+
+    def do_action(self, pair: Pair) -> Generator[Wheels, Frame, None]:
+        """ACT: record the pair and perform it with its motion primitive."""
+        assert self._motion is not None
+        motion, status = self._motion, self.status
+        if self.performed.record(pair):
+            log.debug("performing [%s, %s] %s", *pair_names(pair), status.describe())
+        command, action = pair
+        if command is Command.START:
+            yield from motion.tick(STOP)
+        elif command is Command.RUN:
+            status.state = State.RUNNING
+            yield from motion.run(action)  # type: ignore[arg-type]
+        elif command is Command.STOP:
+            yield from motion.stop()
+            status.state = State.STOPPED
+        elif command is Command.GO_TO_JUNCTION:
+            yield from motion.go_to_junction(action)  # type: ignore[arg-type]
+            status.state, status.position = State.SENSING, Position.JUNCTION
+        elif command is Command.ROTATE:
+            self.rotations += 1
+            if status.state is not State.STARTING:
+                status.state = State.ROTATING
+            if not (yield from motion.rotate_to(action)):  # type: ignore[arg-type]
+                raise ControllerFailure(f"max rotation attempts ({self.config.max_rot_attempts}) "
+                                        f"reached turning to {action.name}")  # type: ignore[union-attr]
+        elif command is Command.BALANCE:
+            self.balance_events += 1
+            log.info("BALANCE %d", self.balance_events)
+            if not (yield from motion.balance()):
+                raise ControllerFailure(f"max rotation attempts ({self.config.max_rot_attempts}) "
+                                        "reached while balancing")
+
+    # --- bookkeeping -------------------------------------------------------------------
+
+    def _apply_pending(self) -> None:
+        if self._pending is None:
+            return
+        config, self._pending = self._pending, None
+        self.priority = check_config(config)
+        if config.seed != self.config.seed:
+            self._decider.reseed(config.seed)
+        self.config = config
+        if self._motion is not None:
+            self._motion.config = config
+        log.info("configuration reloaded: speed %g, rot_speed %g, priority %s, intelligence %s",
+                 config.speed, config.rot_speed, ", ".join(c.name for c in self.priority),
+                 config.intelligence)
+
+    def _publish_decision(self, frame: Frame, candidates: list[Pair], chosen: Pair) -> None:
+        st = self.status
+        decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=st.mode.name, state=st.state.name,
+                            position=st.position.name,
+                            candidates=[pair_names(p) for p in candidates],
+                            chosen=pair_names(chosen), node=self.tree.current.name)
+        self._events.append(decision)
+        log.log(TRACE, "cycle %d t=%.2f %s candidates %s chosen %s node %s front %s left %s "
+                "right %s yaw %.2f", self.cycles, frame.t_s, st.describe(), decision.candidates,
+                list(decision.chosen), decision.node, frame.front_m, frame.left_m, frame.right_m,
+                frame.yaw_deg)
+
+    def _publish_tree(self, frame: Frame) -> None:
+        tree = self.tree
+        if tree.version == self._published_version:
+            return
+        self._published_version = tree.version
+        tree_dict = tree.build_tree_dict()
+        content = (tree_dict, tree.current.name, tree.number_of_dead_end)
+        if content == self._published_content:  # e.g. only the root became EXPLORED
+            return
+        self._published_content = content
+        self._events.append(TreeSnapshot(
+            seq=frame.seq, t_s=frame.t_s, tree_dict=tree_dict,
+            number_of_nodes=tree.number_of_nodes, number_of_dead_end=tree.number_of_dead_end,
+            current=tree.current.name))
+        log.log(TRACE, "tree %s", tree_dict)
+
+    def _fail(self, reason: str, frame: Frame) -> Wheels:
+        log.info("FAILURE: %s", reason)
+        if self._algorithm_gen is not None:
+            self._algorithm_gen.close()
+        self._finish(solved=False, failure=reason, frame=frame)
+        return STOP
+
+    def _finish(self, *, solved: bool, failure: str | None, frame: Frame) -> None:
+        tree = self.tree
+        self.result = RunResult(
+            solved=solved, failure=failure, t_s=frame.t_s, number_of_nodes=tree.number_of_nodes,
+            number_of_dead_end=tree.number_of_dead_end, tree_dict=tree.build_tree_dict(),
+            trajectory=list(self.performed.trajectory),
+            performed_com_actions=list(self.performed.com_actions),
+            rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles)

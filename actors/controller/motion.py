@@ -1,0 +1,153 @@
+"""The motion primitives (SPEC §5, report §4.6–4.8) as generators driven by body frames.
+
+Each primitive yields wheel speeds (left, right in rad/s) and receives the next frame; robot time
+comes only from ``Frame.t_s``, so a pause costs no wall-clock time in simulation. ``Motion.frame``
+is always the newest frame, which the controller senses at the start of its next cycle.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Generator
+
+from actors.body.robot_model import RobotModel
+from bridge.logs import TRACE
+from bridge.messages import ControllerConfig, Frame
+from actors.controller.enums import Compass, angle_diff_deg
+
+log = logging.getLogger("controller")
+
+Wheels = tuple[float, float]
+STOP = (0.0, 0.0)
+
+STOP_PAUSE_S = 0.2
+"""Settle pause after a STOP."""
+SETTLE_PAUSE_S = 0.5
+"""Settle pause after each rotation attempt and at a junction centre."""
+ROT_STOP_DEG = 0.8
+"""A rotation attempt stops within this error."""
+ROT_ACCEPT_DEG = 2.0
+"""After settling, a rotation is accepted within this error."""
+ROT_SLOW_DEG = 6.0
+"""Under this error the spin slows down so as not to overshoot."""
+ROT_SLOW_FRACTION = 0.5
+"""Top spin rate near the target, as a fraction of the rot_speed rate."""
+HEADING_GAIN_PER_S = 2.0
+"""Yaw rate (rad/s) commanded per radian of heading error while running."""
+CENTRING_DEG_PER_M = 200.0
+"""Heading offset (degrees) per metre off the corridor centre, when both side walls are seen."""
+CENTRING_MAX_DEG = 10.0
+MAX_YAW_RATE_RAD_S = 1.0
+
+
+class Motion:
+    """RUN, STOP, ROTATE, GO_TO_JUNCTION and BALANCE for one robot model and configuration."""
+
+    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame) -> None:
+        self.model = model
+        self.config = config
+        self.frame = frame
+
+    # --- building blocks -------------------------------------------------------------
+
+    def tick(self, wheels: Wheels) -> Generator[Wheels, Frame, Frame]:
+        """Command wheels for one control period; the next frame becomes ``self.frame``."""
+        self.frame = yield wheels
+        return self.frame
+
+    def pause(self, duration_s: float) -> Generator[Wheels, Frame, None]:
+        """Wheels off for duration_s of robot time (at least one period)."""
+        t0 = self.frame.t_s
+        yield from self.tick(STOP)
+        while self.frame.t_s - t0 < duration_s - 1e-6:
+            yield from self.tick(STOP)
+
+    def drive_wheels(self, heading: Compass, speed_rad_s: float, *, centring: bool = True) -> Wheels:
+        """Wheel speeds that hold the compass heading, and steer to the corridor centre when
+        both side walls are seen (so that no BALANCE is ever needed on a kinematic body)."""
+        frame = self.frame
+        target_deg = heading.value
+        if centring and frame.left_m is not None and frame.right_m is not None:
+            offset_m = (frame.left_m - frame.right_m) / 2.0  # > 0: right of the centre
+            target_deg += max(-CENTRING_MAX_DEG, min(CENTRING_MAX_DEG, CENTRING_DEG_PER_M * offset_m))
+        err_rad = math.radians(angle_diff_deg(target_deg, frame.yaw_deg))
+        yaw_rate = max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, HEADING_GAIN_PER_S * err_rad))
+        return self.model.wheels_for_twist(self.model.linear_speed_m_s(speed_rad_s), yaw_rate)
+
+    @property
+    def junction_time_s(self) -> float:
+        """Time to cover junction_distance_m at the configured speed (report §4.6)."""
+        return self.config.junction_distance_m / self.model.linear_speed_m_s(self.config.speed)
+
+    # --- primitives --------------------------------------------------------------------
+
+    def run(self, heading: Compass) -> Generator[Wheels, Frame, None]:
+        """RUN: one control period forward at speed, holding the heading."""
+        yield from self.tick(self.drive_wheels(heading, self.config.speed))
+
+    def stop(self) -> Generator[Wheels, Frame, None]:
+        """STOP: wheels off and the short settle pause."""
+        yield from self.pause(STOP_PAUSE_S)
+
+    def go_to_junction(self, heading: Compass) -> Generator[Wheels, Frame, None]:
+        """GO_TO_JUNCTION: drive on for the junction time or until the front is under safe_dist,
+        then stop and settle at the junction centre."""
+        t0, duration_s = self.frame.t_s, self.junction_time_s
+        while self.frame.t_s - t0 < duration_s:
+            front = self.frame.front_m
+            if front is not None and front < self.config.safe_dist:
+                log.log(TRACE, "junction: front %.3f m under safe_dist", front)
+                break
+            yield from self.tick(self.drive_wheels(heading, self.config.speed))
+        yield from self.pause(SETTLE_PAUSE_S)
+
+    def rotate_to(self, target: Compass) -> Generator[Wheels, Frame, bool]:
+        """ROTATE: spin in place the shortest way to the target heading; stop within ±0.8°,
+        settle, accept within ±2°, else try again; False once max_rot_attempts all failed."""
+        cfg = self.config
+        full_rate = abs(self.model.body_twist(-cfg.rot_speed, cfg.rot_speed)[1])
+        period_s = self.model.control_period_s
+        for attempt in range(1, cfg.max_rot_attempts + 1):
+            err = angle_diff_deg(target.value, self.frame.yaw_deg)
+            if abs(err) <= ROT_ACCEPT_DEG:
+                return True
+            direction = 1.0 if err > 0 else -1.0
+            log.log(TRACE, "rotation to %s, attempt %d: from %.2f deg, %.2f deg %s", target.name,
+                    attempt, self.frame.yaw_deg, abs(err), "counter-clockwise" if err > 0 else "clockwise")
+            deadline_s = self.frame.t_s + 2.0 * math.radians(abs(err)) / full_rate + 2.0
+            while abs(err) > ROT_STOP_DEG and self.frame.t_s < deadline_s:
+                if abs(err) > ROT_SLOW_DEG:
+                    rate = direction * full_rate
+                else:
+                    rate = math.copysign(min(ROT_SLOW_FRACTION * full_rate,
+                                             math.radians(abs(err)) / period_s), err)
+                yield from self.tick(self.model.wheels_for_twist(0.0, rate))
+                err = angle_diff_deg(target.value, self.frame.yaw_deg)
+            yield from self.pause(SETTLE_PAUSE_S)
+            err = angle_diff_deg(target.value, self.frame.yaw_deg)
+            if abs(err) <= ROT_ACCEPT_DEG:
+                log.log(TRACE, "rotation to %s done: yaw %.2f deg", target.name, self.frame.yaw_deg)
+                return True
+            log.debug("rotation to %s off by %.2f deg after attempt %d", target.name, err, attempt)
+        return False
+
+    def balance(self) -> Generator[Wheels, Frame, bool]:
+        """BALANCE (the report's trivial balancing): face the wall that is too close, back away
+        until the front reads the centre distance, turn back. False if a rotation failed."""
+        frame = self.frame
+        heading = Compass.nearest(frame.yaw_deg)
+        left, right = frame.left_m, frame.right_m
+        wall = heading.left if left is not None and (right is None or left <= right) else heading.right
+        log.debug("balancing: facing the %s wall", wall.name)
+        if not (yield from self.rotate_to(wall)):
+            return False
+        centre_m = self.config.junction_distance_m - self.model.sensor("front").x_m
+        speed = self.config.speed
+        deadline_s = self.frame.t_s + self.config.junction_distance_m / self.model.linear_speed_m_s(speed)
+        # None here means under the sensor's window (the wall is right there), so keep backing
+        while ((front := self.frame.front_m) is None or front < centre_m) and self.frame.t_s < deadline_s:
+            yield from self.tick(self.drive_wheels(wall, -speed, centring=False))
+        yield from self.pause(STOP_PAUSE_S)
+        log.debug("balancing: front %s m, turning back to %s", self.frame.front_m, heading.name)
+        return (yield from self.rotate_to(heading))

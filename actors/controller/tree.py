@@ -1,0 +1,134 @@
+"""The exploration tree of the report (SPEC §6): nodes, update rules, naming and export.
+
+A node is a place where the robot stopped to sense. Children are named by slot letter and a
+counter shared by the whole tree (``R_n4``, ``L_n5``...); the root is ``root``; the node where the
+goal is reached becomes ``FINAL``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
+
+SLOT_ORDER = (Slot.LEFT, Slot.MID, Slot.RIGHT)
+"""Depth-first export order of the children."""
+
+
+@dataclass(eq=False, kw_only=True)
+class Node:
+    """A stop of the robot: its compass action from the parent, its type and three children."""
+
+    name: str
+    action: Compass | None
+    parent: Node | None = None
+    type: NodeType = NodeType.OBSERVED
+    children: dict[Slot, Node] = field(default_factory=dict)
+
+    @property
+    def is_leaf(self) -> bool:
+        return not self.children
+
+    def describe(self) -> str:
+        """One-line summary for the logs (names, never enum reprs)."""
+        kids = ", ".join(f"{s.name}: {n.name}" for s, n in self.children.items()) or "-"
+        return (f"[{self.name} {self.type.name} action={self.action.name if self.action else None} "
+                f"parent={self.parent.name if self.parent else None} children={kids}]")
+
+
+def slot_of(action: Compass, heading: Compass) -> Slot | None:
+    """The slot an action takes relative to the heading (None for behind)."""
+    if action is heading:
+        return Slot.MID
+    if action is heading.left:
+        return Slot.LEFT
+    if action is heading.right:
+        return Slot.RIGHT
+    return None
+
+
+class Tree:
+    """The tree, its current node and the counters the results report."""
+
+    def __init__(self) -> None:
+        self.root = Node(name="root", action=None)
+        self.current = self.root
+        self.number_of_nodes = 1
+        self.number_of_dead_end = 0
+        self.version = 0
+        """Bumped on every change, so that the caller knows when to publish a snapshot."""
+        self._next_id = 2
+
+    def update_exploring(self, actions: list[Compass], chosen: Compass | None,
+                         heading: Compass) -> list[Node]:
+        """EXPLORING at SENSING: add the observed children, mark current EXPLORED, follow chosen.
+
+        actions are in the control policy's order (right, left, front), which fixes the names.
+        Returns the nodes added.
+        """
+        cur = self.current
+        added: list[Node] = []
+        for action in actions:
+            slot = slot_of(action, heading)
+            if slot is None or slot in cur.children:
+                continue
+            node = Node(name=f"{slot.value}_n{self._next_id}", action=action, parent=cur)
+            self._next_id += 1
+            cur.children[slot] = node
+            self.number_of_nodes += 1
+            added.append(node)
+        if added or cur.type is not NodeType.EXPLORED:
+            self.version += 1
+        cur.type = NodeType.EXPLORED
+        slot = None if chosen is None else slot_of(chosen, heading)
+        if slot is not None and slot in cur.children:
+            self.current = cur.children[slot]
+            self.version += 1
+        return added
+
+    def update_escaping(self, chosen: Compass | None) -> bool:
+        """ESCAPING at SENSING: a leaf or all-dead-end node becomes DEAD_END and current moves to
+        its parent (returns True); otherwise current moves to the child whose action was chosen.
+
+        Raises ControllerFailure when no child matches (the original's "escaping error").
+        """
+        cur = self.current
+        if all(child.type is NodeType.DEAD_END for child in cur.children.values()):
+            cur.type = NodeType.DEAD_END
+            self.number_of_dead_end += 1
+            self.version += 1
+            if cur.parent is not None:
+                self.current = cur.parent
+            return True
+        for slot in SLOT_ORDER:
+            child = cur.children.get(slot)
+            if child is not None and child.action is chosen:
+                self.current = child
+                self.version += 1
+                return False
+        raise ControllerFailure(
+            f"escaping error: node {cur.name} has no child toward "
+            f"{chosen.name if chosen else None}")
+
+    def finalize(self) -> None:
+        """The goal is reached at the current node: it becomes FINAL."""
+        self.current.name = "FINAL"
+        self.current.type = NodeType.FINAL
+        self.version += 1
+
+    def build_tree_dict(self) -> dict[str, dict[str, str]]:
+        """The report's export: depth-first in L, M, R order, every node a key, leaves {}."""
+        out: dict[str, dict[str, str]] = {}
+
+        def visit(node: Node) -> None:
+            kids = [(s, node.children[s]) for s in SLOT_ORDER if s in node.children]
+            out[node.name] = {
+                child.name: f"({slot.value} , {child.action.letter} , {child.type.value})"
+                for slot, child in kids
+                if child.action is not None
+            }
+            for _, child in kids:
+                visit(child)
+
+        visit(self.root)
+        return out

@@ -1,0 +1,45 @@
+"""Compass arithmetic of the controller's enumerations."""
+
+from __future__ import annotations
+
+import pytest
+
+from actors.controller.enums import Compass, angle_diff_deg
+
+
+def test_compass_values_are_the_report_s() -> None:
+    assert [c.value for c in (Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST)] == [
+        90.0, -90.0, 0.0, 180.0]
+
+
+@pytest.mark.parametrize(("heading", "left", "right", "opposite"), [
+    (Compass.NORTH, Compass.WEST, Compass.EAST, Compass.SOUTH),
+    (Compass.EAST, Compass.NORTH, Compass.SOUTH, Compass.WEST),
+    (Compass.SOUTH, Compass.EAST, Compass.WEST, Compass.NORTH),
+    (Compass.WEST, Compass.SOUTH, Compass.NORTH, Compass.EAST),
+])
+def test_relative_headings(heading: Compass, left: Compass, right: Compass, opposite: Compass) -> None:
+    assert (heading.left, heading.right, heading.opposite) == (left, right, opposite)
+
+
+@pytest.mark.parametrize(("yaw", "nearest"), [
+    (0.0, Compass.EAST), (44.0, Compass.EAST), (46.0, Compass.NORTH), (-179.0, Compass.WEST),
+    (179.5, Compass.WEST), (-100.0, Compass.SOUTH), (271.0, Compass.SOUTH),
+])
+def test_nearest_snaps_within_45_degrees(yaw: float, nearest: Compass) -> None:
+    assert Compass.nearest(yaw) is nearest
+
+
+def test_angle_diff_is_the_shortest_signed_rotation() -> None:
+    assert angle_diff_deg(90.0, 90.0) == 0.0  # start == target: a plain zero (the original's bug)
+    assert angle_diff_deg(180.0, -170.0) == pytest.approx(-10.0)
+    assert angle_diff_deg(-90.0, 170.0) == pytest.approx(100.0)
+    assert angle_diff_deg(180.0, 0.0) == 180.0
+    assert angle_diff_deg(0.0, 180.0) == 180.0
+
+
+def test_parse_names_and_letters() -> None:
+    assert Compass.parse("south") is Compass.SOUTH
+    assert Compass.parse("W") is Compass.WEST
+    with pytest.raises(ValueError, match="'UP'"):
+        Compass.parse("UP")

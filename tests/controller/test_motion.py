@@ -1,0 +1,153 @@
+"""The motion primitives against a fake body: rotation, pauses, junction time, balancing."""
+
+from __future__ import annotations
+
+import pytest
+
+from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.enums import Compass, angle_diff_deg
+from actors.controller.motion import Motion
+from bridge.messages import ControllerConfig
+from controller_helpers import FakeBody
+
+N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST
+CFG = ControllerConfig(speed=10.0, rot_speed=2.0)
+CORRIDOR = (None, 0.195, 0.195)
+
+
+def perform(body: FakeBody, make, config: ControllerConfig = CFG):
+    """Drive a primitive to its end: (its return value, the wheel commands it sent)."""
+    motion = Motion(model=FREENOVE_4WD, config=config, frame=body.frame())
+    gen = make(motion)
+    sent = []
+    try:
+        wheels = next(gen)
+        while True:
+            sent.append(wheels)
+            body.apply(*wheels)
+            wheels = gen.send(body.frame())
+    except StopIteration as stop:
+        return stop.value, sent
+
+
+@pytest.mark.parametrize(("yaw", "target", "ccw"), [
+    (90.0, W, True), (90.0, E, False), (-170.0, W, False), (170.0, S, True), (0.0, S, False),
+])
+def test_rotate_takes_the_shortest_way_and_lands_within_tolerance(yaw, target, ccw) -> None:
+    body = FakeBody(readings=lambda b: CORRIDOR, yaw_deg=yaw)
+    ok, sent = perform(body, lambda m: m.rotate_to(target))
+    assert ok
+    left, right = sent[0]
+    assert (right > left) == ccw and left == pytest.approx(-right)  # spin in place
+    assert abs(angle_diff_deg(target.value, body.yaw_deg)) <= 0.8
+    assert abs(left) == pytest.approx(2.0)  # rot_speed, far from the target
+
+
+def test_rotate_settles_half_a_second_in_robot_time() -> None:
+    body = FakeBody(readings=lambda b: CORRIDOR, yaw_deg=90.0)
+    _, sent = perform(body, lambda m: m.rotate_to(E))
+    assert sent[-10:] == [(0.0, 0.0)] * 10 and sent[-11] != (0.0, 0.0)
+
+
+@pytest.mark.parametrize("yaw", [179.0, -179.0, 180.0])
+def test_rotate_already_there_needs_nothing(yaw) -> None:
+    body = FakeBody(readings=lambda b: CORRIDOR, yaw_deg=yaw)
+    assert perform(body, lambda m: m.rotate_to(W)) == (True, [])
+
+
+class KickedBody(FakeBody):
+    """Knocked 3 degrees off each of the first ``kicks`` times the wheels stop after a spin."""
+
+    def __init__(self, kicks: int) -> None:
+        super().__init__(readings=lambda b: CORRIDOR, yaw_deg=90.0)
+        self.kicks, self._spinning = kicks, False
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        super().apply(left_rad_s, right_rad_s)
+        if left_rad_s or right_rad_s:
+            self._spinning = True
+        elif self._spinning and self.kicks:
+            self._spinning, self.kicks = False, self.kicks - 1
+            self.yaw_deg += 3.0
+
+
+def test_rotate_corrects_an_attempt_that_ends_off_target() -> None:
+    body = KickedBody(kicks=1)
+    ok, sent = perform(body, lambda m: m.rotate_to(E))
+    spins = [i for i in range(1, len(sent)) if sent[i] != (0.0, 0.0) and sent[i - 1] == (0.0, 0.0)]
+    assert ok and len(spins) == 1  # a second, corrective spin after the first settle
+    assert abs(body.yaw_deg) <= 2.0
+
+
+def test_rotate_succeeds_on_the_last_attempt() -> None:
+    body = KickedBody(kicks=2)
+    ok, _ = perform(body, lambda m: m.rotate_to(E), ControllerConfig(max_rot_attempts=3))
+    assert ok
+
+
+def test_rotate_fails_once_every_attempt_failed() -> None:
+    body = KickedBody(kicks=3)
+    assert perform(body, lambda m: m.rotate_to(E), ControllerConfig(max_rot_attempts=3))[0] is False
+    stuck = FakeBody(readings=lambda b: CORRIDOR, spin_gain=0.0)
+    ok, sent = perform(stuck, lambda m: m.rotate_to(E), ControllerConfig(max_rot_attempts=2))
+    assert ok is False and stuck.t_s < 20.0  # each attempt gives up in bounded robot time
+
+
+def test_stop_pauses_two_tenths_of_robot_time() -> None:
+    body = FakeBody(readings=lambda b: CORRIDOR)
+    _, sent = perform(body, lambda m: m.stop())
+    assert sent == [(0.0, 0.0)] * 4 and body.t_s == pytest.approx(0.2)
+
+
+def test_run_holds_heading_and_centres() -> None:
+    body = FakeBody(readings=lambda b: CORRIDOR, yaw_deg=90.0)
+    _, sent = perform(body, lambda m: m.run(N))
+    assert sent == [pytest.approx((10.0, 10.0))]
+    left, right = perform(FakeBody(readings=lambda b: CORRIDOR, yaw_deg=92.0), lambda m: m.run(N))[1][0]
+    assert left > right  # turned left of north: steer right
+    left, right = perform(FakeBody(readings=lambda b: (None, 0.25, 0.14)), lambda m: m.run(N))[1][0]
+    assert right > left  # right of the centre line: steer left
+    left, right = perform(FakeBody(readings=lambda b: (None, None, 0.10)), lambda m: m.run(N))[1][0]
+    assert left == pytest.approx(right)  # one side open: heading only
+
+
+@pytest.mark.parametrize(("speed", "distance"), [(10.0, 0.235), (5.0, 0.235), (8.0, 0.30)])
+def test_go_to_junction_drives_the_junction_distance(speed, distance) -> None:
+    config = ControllerConfig(speed=speed, junction_distance_m=distance)
+    body = FakeBody(readings=lambda b: (None, None, 0.195))
+    motion = Motion(model=FREENOVE_4WD, config=config, frame=body.frame())
+    assert motion.junction_time_s == pytest.approx(distance / (speed * FREENOVE_4WD.wheel_radius_m))
+    _, sent = perform(body, lambda m: m.go_to_junction(N), config)
+    step_m = FREENOVE_4WD.linear_speed_m_s(speed) * FREENOVE_4WD.control_period_s
+    assert distance <= body.travelled_m < distance + step_m
+    assert sent[-10:] == [(0.0, 0.0)] * 10  # the 0.5 s settle at the centre
+
+
+def test_go_to_junction_stops_when_the_front_closes_in() -> None:
+    body = FakeBody(readings=lambda b: (0.30 - b.travelled_m, None, 0.195))
+    perform(body, lambda m: m.go_to_junction(N))
+    assert 0.10 <= body.travelled_m < 0.10 + 0.017
+
+
+def test_balance_faces_the_close_wall_backs_to_the_centre_and_turns_back() -> None:
+    # robot facing north, a west wall 0.11 m from its centre: facing it the front reads 0.01 m,
+    # under the sensor window (None)
+    def readings(b: FakeBody):
+        wall_m = 0.11 - (b.travelled_m if Compass.nearest(b.yaw_deg) is W else 0.0)
+        front = wall_m - 0.10
+        if Compass.nearest(b.yaw_deg) is W:
+            return (front if front >= 0.03 else None), 0.3, 0.3
+        return None, wall_m - 0.04, 0.6 - wall_m
+    body = FakeBody(readings=readings, yaw_deg=90.0)
+    ok, _ = perform(body, lambda m: m.balance())
+    assert ok
+    assert abs(angle_diff_deg(90.0, body.yaw_deg)) <= 2.0
+    backed_m = -body.travelled_m
+    assert 0.125 <= backed_m < 0.125 + 0.017  # until the front reads 0.235 - 0.10 m
+
+
+def test_balance_backs_a_bounded_distance_when_the_front_never_reads() -> None:
+    body = FakeBody(readings=lambda b: (None, 0.07, 0.3) if Compass.nearest(b.yaw_deg) is N
+                    else (None, 0.3, 0.3))
+    ok, _ = perform(body, lambda m: m.balance())
+    assert ok and -body.travelled_m == pytest.approx(0.235, abs=0.02)

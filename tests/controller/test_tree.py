@@ -1,0 +1,117 @@
+"""The exploration tree: naming, the EXPLORING and ESCAPING rules, FINAL and the export."""
+
+from __future__ import annotations
+
+import pytest
+
+from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
+from actors.controller.tree import Tree, slot_of
+
+N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST
+
+
+def test_slots_are_relative_to_the_heading() -> None:
+    assert [slot_of(a, W) for a in (W, S, N, E)] == [Slot.MID, Slot.LEFT, Slot.RIGHT, None]
+
+
+def test_children_are_named_in_the_order_right_left_front_with_a_shared_counter() -> None:
+    tree = Tree()
+    tree.update_exploring([N], N, heading=N)
+    assert tree.current.name == "M_n2"
+    tree.update_exploring([W], W, heading=N)  # a corner: only the left is open
+    assert tree.current.name == "L_n3"
+    added = tree.update_exploring([N, S, W], S, heading=W)  # right, left, front
+    assert [n.name for n in added] == ["R_n4", "L_n5", "M_n6"]
+    assert tree.current.name == "L_n5" and tree.current.action is S
+    assert tree.number_of_nodes == 6  # the root counts
+
+
+def test_exploring_marks_current_explored_and_children_observed() -> None:
+    tree = Tree()
+    tree.update_exploring([E, N], N, heading=N)
+    root = tree.root
+    assert root.type is NodeType.EXPLORED
+    assert {s: (n.type, n.action) for s, n in root.children.items()} == {
+        Slot.RIGHT: (NodeType.OBSERVED, E), Slot.MID: (NodeType.OBSERVED, N)}
+    assert tree.current is root.children[Slot.MID]
+
+
+def test_exploring_never_overwrites_a_filled_slot() -> None:
+    tree = Tree()
+    tree.update_exploring([E, N], None, heading=N)
+    first = tree.root.children[Slot.RIGHT]
+    added = tree.update_exploring([E, W], None, heading=N)
+    assert [n.name for n in added] == ["L_n4"]
+    assert tree.root.children[Slot.RIGHT] is first
+    assert tree.current is tree.root  # no chosen action: current stays
+
+
+def test_escaping_a_leaf_marks_it_dead_end_and_goes_to_the_parent() -> None:
+    tree = Tree()
+    tree.update_exploring([N], N, heading=N)
+    leaf = tree.current
+    assert tree.update_escaping(S) is True
+    assert leaf.type is NodeType.DEAD_END and tree.current is tree.root
+    assert tree.number_of_dead_end == 1
+
+
+def test_escaping_a_node_whose_children_are_all_dead_ends_marks_it_too() -> None:
+    tree = Tree()
+    tree.update_exploring([N], N, heading=N)
+    node = tree.current
+    tree.update_exploring([E, W], E, heading=N)
+    tree.update_escaping(W)  # R_n3 dead end, back to M_n2
+    tree.current = node.children[Slot.LEFT]
+    tree.update_escaping(E)  # L_n4 dead end, back to M_n2
+    assert tree.current is node
+    assert tree.update_escaping(S) is True
+    assert node.type is NodeType.DEAD_END and tree.current is tree.root
+    assert tree.number_of_dead_end == 3
+
+
+def test_escaping_follows_the_chosen_observed_child() -> None:
+    tree = Tree()
+    tree.update_exploring([E, W], E, heading=N)
+    tree.update_escaping(W)  # R_n2 is a dead end
+    assert tree.update_escaping(W) is False
+    assert tree.current.name == "L_n3" and tree.current.type is NodeType.OBSERVED
+
+
+def test_escaping_error_when_no_child_matches() -> None:
+    tree = Tree()
+    tree.update_exploring([E, W], E, heading=N)
+    tree.current.type = NodeType.EXPLORED  # R_n2 explored, not a dead end
+    tree.current = tree.root
+    with pytest.raises(ControllerFailure, match="escaping error: node root has no child toward SOUTH"):
+        tree.update_escaping(S)
+
+
+def test_finalize_renames_the_current_node() -> None:
+    tree = Tree()
+    tree.update_exploring([N], N, heading=N)
+    tree.update_exploring([E], E, heading=N)
+    tree.finalize()
+    assert tree.build_tree_dict() == {
+        "root": {"M_n2": "(M , N , E)"}, "M_n2": {"FINAL": "(R , E , F)"}, "FINAL": {}}
+    assert tree.number_of_nodes == 3
+
+
+def test_build_tree_dict_is_depth_first_left_mid_right_with_leaves() -> None:
+    tree = Tree()
+    tree.update_exploring([N], N, heading=N)
+    tree.update_exploring([E, W, N], E, heading=N)  # R_n3, L_n4, M_n5
+    tree.update_escaping(W)  # R_n3 dead end
+    out = tree.build_tree_dict()
+    assert list(out) == ["root", "M_n2", "L_n4", "M_n5", "R_n3"]
+    assert out["M_n2"] == {"L_n4": "(L , W , O)", "M_n5": "(M , N , O)", "R_n3": "(R , E , D)"}
+    assert list(out["M_n2"]) == ["L_n4", "M_n5", "R_n3"]
+    assert out["L_n4"] == out["M_n5"] == out["R_n3"] == {}
+
+
+def test_version_changes_with_every_update() -> None:
+    tree = Tree()
+    v0 = tree.version
+    tree.update_exploring([N], N, heading=N)
+    v1 = tree.version
+    tree.update_escaping(S)
+    assert v0 < v1 < tree.version
