@@ -8,7 +8,11 @@ over ``body_kinds()``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -73,9 +77,24 @@ def _kinematic(**kw: Any) -> BodyCore:
 
 
 def _pybullet(**kw: Any) -> BodyCore:
-    from actors.body.pybullet_sim import PyBulletSim
+    with _quiet_stderr():  # pybullet prints its build time from C on import
+        from actors.body.pybullet_sim import PyBulletSim
 
     return PyBulletSim(**kw)
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        ctypes.CDLL(None).fflush(None)  # C stdio buffers too, before stderr comes back
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 register(BodyKind(name="pybullet", make=_pybullet, description="PyBullet physics of the Freenove 4WD (default)"))
