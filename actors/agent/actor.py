@@ -102,7 +102,8 @@ class AgentActor(Actor):
                 self.failure = "interrupted"
             if self.failure is not None and "controller" in self.alive:
                 control.put(Abort(reason=self.failure))
-            self.record = self._write_results(wall_time_s=time.monotonic() - wall_start)
+            # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
+            self.record = await asyncio.to_thread(self._write_results, wall_time_s=time.monotonic() - wall_start)
         return 0 if self.record["solved"] else 1
 
     async def _wait_for_peers(self) -> None:

@@ -63,7 +63,8 @@ class BodyActor(Actor):
                      contacts=contacts, in_contact=in_contact)
 
     async def main(self) -> int:
-        self.core = self.make_core()
+        # In a thread: building a large physics world must not stall the heartbeat.
+        self.core = await asyncio.to_thread(self.make_core)
         self.log.info("body %s ready (%s)", self.kind, "lockstep" if self.lockstep else "real time")
         frames = self.topic_publisher("frame")
         truths = self.topic_publisher("truth")
