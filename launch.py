@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
     parser.add_argument("--priority", default=None, help="priority list override: SWEN or SOUTH,WEST,EAST,NORTH")
-    parser.add_argument("--speed", type=float, default=None, help="wheel speed override, rad/s (5-10)")
+    parser.add_argument("--speed", default=None, help="wheel speed override, rad/s (5-10)")
     parser.add_argument("--intelligence", default=None, choices=("low", "mid", "high"), help="intelligence override")
     parser.add_argument("--seed", type=int, default=None, help="seed for intelligence mid and sensor noise")
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
