@@ -19,6 +19,7 @@ from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
+RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "logs/")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -105,7 +106,7 @@ def summary(out: Path) -> list[str]:
         f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {record['distance_m']:.2f} m "
         f"(shortest {record['shortest_path_m']:.2f} m), rotations {record['rotations']}, balance {record['balance_events']}, "
         f"collisions {record['collisions']}",
-        f"results: {out}/ (run.json, data_analysis.conf, tree.png, logs/)",
+        f"results: {out}/ ({', '.join(f for f in RESULT_FILES if (out / f).exists())})",
     ]
 
 

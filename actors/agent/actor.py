@@ -48,6 +48,12 @@ class AgentActor(Actor):
         self.failure: str | None = None
         self._changed = asyncio.Event()
         self.record: dict[str, Any] | None = None
+        self.poses: list[tuple[float, float, float]] = []
+        """Ground-truth (t_s, x_m, y_m) of simulated bodies, for trajectory.png."""
+        self.node_xy: dict[str, tuple[float, float]] = {}
+        """Where each node was sensed (ground truth), for trajectory.png."""
+        self._recent: dict[int, Truth] = {}
+        self._node_before = "root"
 
     # --- what the agent hears ------------------------------------------------------------
 
@@ -74,9 +80,18 @@ class AgentActor(Actor):
 
     def _on_truth(self, truth: Truth) -> None:
         self.truth = truth
+        self.poses.append((truth.t_s, truth.x_m, truth.y_m))
+        self._recent[truth.seq] = truth
+        self._recent.pop(truth.seq - 16, None)
 
     def _on_decision(self, decision: Decision) -> None:
         self.decisions += 1
+        if decision.state == "SENSING":
+            # The node sensed here is the one current before this cycle's tree update.
+            truth = self._recent.get(decision.seq, self.truth)
+            if truth is not None:
+                self.node_xy.setdefault(self._node_before, (truth.x_m, truth.y_m))
+        self._node_before = decision.node
         self._changed.set()
 
     # --- the run -------------------------------------------------------------------------
@@ -173,11 +188,19 @@ class AgentActor(Actor):
         )
 
     def _draw(self, record: dict[str, Any]) -> None:
+        from actors.agent.drawing import draw_trajectory, draw_tree
+
+        title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
         try:
-            from actors.agent.drawing import draw_tree
-        except ImportError:
-            return
-        try:
-            draw_tree(record["tree_dict"], self.out / "tree.png", title=f"{record['maze']} {''.join(p[0] for p in record['priority_list'])}")
+            draw_tree(record["tree_dict"], self.out / "tree.png", title=title)
+            if self.poses:
+                if record["solved"] and self.truth is not None:
+                    self.node_xy["FINAL"] = (self.truth.x_m, self.truth.y_m)
+                types = {child: label.strip("()").split(",")[2].strip()
+                         for children in record["tree_dict"].values() for child, label in children.items()}
+                nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in self.node_xy.items()
+                         if name == "root" or name in types]
+                draw_trajectory(world=self.world, poses=self.poses, nodes=nodes,
+                                path=self.out / "trajectory.png", title=title)
         except Exception as exc:  # a drawing problem must never lose the results
-            self.log.warning("tree.png not drawn: %s", exc)
+            self.log.warning("drawing failed: %s", exc)
