@@ -293,13 +293,19 @@ class Actor:
         assert self.session is not None
         self._log_handler = ZenohLogHandler(session=self.session, keys=self.keys, component=self.name)
         root = logging.getLogger()
-        root.setLevel(threshold(self.severity) if self.severity != "none" else logging.CRITICAL + 10)
+        root.setLevel(threshold(self.severity))
         root.addHandler(self._log_handler)
         # Warnings and errors also reach stderr, so an actor started alone is never silent.
         console = logging.StreamHandler(sys.stderr)
         console.setLevel(logging.WARNING)
         console.setFormatter(logging.Formatter(f"{self.name}: %(message)s"))
         root.addHandler(console)
+
+        def on_severity(msg: m.LogSeverity) -> None:
+            self.severity = msg.severity
+            root.setLevel(threshold(msg.severity))
+
+        self.subscribe_topic("severity", on_severity)
 
         def on_alive(actor: str, alive: bool) -> None:
             if actor == "logger" and alive and self._log_handler is not None:

@@ -24,6 +24,7 @@ TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
     "tree": ("controller/tree", m.TreeSnapshot),
     "result": ("controller/result", m.RunResult),
     "control": ("agent/control", m.AgentCommand),
+    "severity": ("agent/severity", m.LogSeverity),
 }
 """Topic name -> (key suffix under the robot, message type or union)."""
 

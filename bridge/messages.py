@@ -174,6 +174,12 @@ class LogRecord(Message, frozen=True):
     """Per-component sequence number, so that the logger can count what it received."""
 
 
+class LogSeverity(Message, frozen=True):
+    """Hot reload of the log severity (SPEC §9): every actor applies it at once."""
+
+    severity: Literal["none", "low", "mid", "high"]
+
+
 class Heartbeat(Message, frozen=True):
     """Published by every actor's event loop; a stalled loop stops its heartbeat."""
 
@@ -193,6 +199,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Configure,
     Abort,
     LogRecord,
+    LogSeverity,
     Heartbeat,
 )
 BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in ALL_MESSAGES}

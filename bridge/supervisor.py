@@ -4,7 +4,8 @@ It holds the hub session (a Zenoh router on loopback that the actors connect to)
 each actor's liveliness token before starting the next stage, and watches processes, tokens
 and heartbeats. The run ends when the ``final`` actor (the agent) exits; any other actor that
 exits, dies or hangs first ends the run with a one-line message naming it. Stopping is
-ordered: every actor but the logger first, then the logger, so that it writes every record.
+ordered: the final actor first (so that it records why the run ended), then the others, the
+logger last, so that it writes every record.
 """
 
 from __future__ import annotations
@@ -214,8 +215,9 @@ class Supervisor:
                     outcome.final_status = code
             return outcome
         finally:
-            order = [n for n in self.procs if n != self.last]
-            await self._stop_procs(order)
+            # The final actor first (it records why the run ended), the logger last.
+            await self._stop_procs([self.final])
+            await self._stop_procs([n for n in self.procs if n not in (self.final, self.last)])
             await self._stop_procs([self.last])
             for sub in subs:
                 sub.undeclare()

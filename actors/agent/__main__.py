@@ -40,7 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError, OSError) as exc:
         print(f"agent: {exc}", file=sys.stderr)
         return 2
+    overrides = {"priority": args.priority, "speed": args.speed, "intelligence": args.intelligence,
+                 "seed": args.seed, "maze": args.maze}
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
+                       overrides={k: str(v) for k, v in overrides.items() if v is not None},
                        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
     return run_actor(actor)
 

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from bridge.actor import Actor
-from bridge.messages import Abort, Decision, Heartbeat, RunResult, Start, TreeSnapshot, Truth
-from actors.agent.config import AppConfig
+from bridge.messages import Abort, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth
+from actors.agent.config import AppConfig, ConfigError, apply_overrides, load_config
 from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
 from world.geometry import World
 
@@ -32,9 +32,13 @@ class AgentActor(Actor):
     name = "agent"
 
     def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
-                 analysis_file: Path | None = None, **kwargs: Any) -> None:
+                 analysis_file: Path | None = None, overrides: dict[str, str] | None = None,
+                 hot_reload: bool = True, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.config = config
+        self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
+        """Command-line overrides (option -> text as typed); they win until the file's key changes."""
+        self.hot_reload = hot_reload
         self.world = world
         self.out = out
         self.body = body
@@ -104,6 +108,8 @@ class AgentActor(Actor):
         self.subscribe_topic("truth", self._on_truth)
         self.subscribe_topic("decision", self._on_decision)
         control = self.topic_publisher("control", block=True)
+        if self.hot_reload:
+            self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))
         wall_start = time.monotonic()
         try:
             await self._wait_for_peers()
@@ -151,6 +157,40 @@ class AgentActor(Actor):
             await asyncio.wait_for(self._changed.wait(), timeout_s)
         except asyncio.TimeoutError:
             pass
+
+    # --- hot reload (SPEC §8) -------------------------------------------------------------
+
+    async def _watch_config(self, control: Any, severity: Any) -> None:
+        """Apply each edit of the config file from the controller's next cycle on.
+
+        A key edited in the file wins over its command-line override; a bad edit is refused
+        with one line and the run goes on with the values it had.
+        """
+        from watchfiles import awatch
+
+        path = self.config.source
+        file_cfg = load_config(path)
+        async for _ in awatch(path.parent, watch_filter=lambda _c, p: Path(p) == path, debounce=50, step=10,
+                              stop_event=self.stop_requested):
+            try:
+                new_file = load_config(path)
+                kept = {opt: text for opt, text in self.overrides.items() if _same(file_cfg, new_file, opt)}
+                cfg = apply_overrides(new_file, **kept)
+            except ConfigError as exc:
+                self.log.warning("config edit refused, the run goes on with the old values: %s", exc)
+                continue
+            file_cfg = new_file
+            if cfg.robot != self.config.robot:
+                control.put(Configure(config=cfg.robot))
+                self.log.info("config reloaded: speed %g, rot_speed %g, priority %s, intelligence %s",
+                              cfg.robot.speed, cfg.robot.rot_speed, ", ".join(cfg.robot.priority_list),
+                              cfg.robot.intelligence)
+            if cfg.severity != self.config.severity:
+                severity.put(LogSeverity(severity=cfg.severity))  # type: ignore[arg-type]
+                self.log.info("log severity now %s", cfg.severity)
+            if (cfg.maze_file, cfg.corridor_m, cfg.wall_m) != (self.config.maze_file, self.config.corridor_m, self.config.wall_m):
+                self.log.warning("[MAZE] edits apply to the next run, not this one")
+            self.config = cfg
 
     # --- results -------------------------------------------------------------------------
 
@@ -204,3 +244,14 @@ class AgentActor(Actor):
                                 path=self.out / "trajectory.png", title=title)
         except Exception as exc:  # a drawing problem must never lose the results
             self.log.warning("drawing failed: %s", exc)
+
+
+_OVERRIDE_FIELD = {"priority": "priority_list", "speed": "speed", "intelligence": "intelligence", "seed": "seed"}
+
+
+def _same(old: AppConfig, new: AppConfig, option: str) -> bool:
+    """Whether the file left the key behind a command-line option unchanged."""
+    if option == "maze":
+        return old.maze_file == new.maze_file
+    field = _OVERRIDE_FIELD[option]
+    return getattr(old.robot, field) == getattr(new.robot, field)
