@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from actors.agent.console import LiveStatus
 from bridge.cli import add_zenoh_args
 from bridge.keys import Keys
 from bridge.session import DEFAULT_HUB, Endpoints
@@ -72,7 +73,8 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
     specs = [
         ActorSpec(
             name="logger", stage=0,
-            argv=[py, "-m", "actors.logger", "--log-folder", str(out / cfg.log_folder), "--ext", cfg.log_ext, *common],
+            argv=[py, "-m", "actors.logger", "--log-folder", str(out / cfg.log_folder), "--ext", cfg.log_ext,
+                  "--no-echo", *common],  # launch's live status prints the key events
         ),
         ActorSpec(name="controller", stage=1, argv=[py, "-m", "actors.controller", *common]),
     ]
@@ -134,9 +136,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).resolve()
     out.mkdir(parents=True, exist_ok=True)
+    status = LiveStatus(keys=keys)
     supervisor = Supervisor(
-        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints, final="agent",
-        startup_timeout_s=args.timeout, remote=("body",) if args.body == "remote" else (),
+        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints,
+        final="agent", startup_timeout_s=args.timeout, remote=("body",) if args.body == "remote" else (),
+        watchers=(status,),
     )
     try:
         outcome = run_supervisor(supervisor)

@@ -19,6 +19,7 @@ import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import zenoh
 
@@ -81,6 +82,7 @@ class Supervisor:
         last: str = "logger",
         startup_timeout_s: float = 30.0,
         remote: tuple[str, ...] = (),
+        watchers: tuple[Any, ...] = (),
     ) -> None:
         self.specs = specs
         self.keys = keys
@@ -90,6 +92,8 @@ class Supervisor:
         self.startup_timeout_s = startup_timeout_s
         self.remote = remote
         """Actors started elsewhere (e.g. a body on the car) that must be alive to start."""
+        self.watchers = watchers
+        """Objects with attach(session)/detach() that watch the run on the hub session."""
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.alive: set[str] = set()
         self.last_beat: dict[str, float] = {}
@@ -207,6 +211,8 @@ class Supervisor:
                 self.keys.heartbeats,
                 lambda s: loop.call_soon_threadsafe(self._on_beat, actor_of(str(s.key_expr))),
             ))
+            for watcher in self.watchers:
+                watcher.attach(session)
             outcome = await self._run_stages()
             if outcome.failed_actor is not None and self.final in self.procs:
                 # Let the final actor (the agent) notice the loss and write its results.
@@ -219,6 +225,8 @@ class Supervisor:
             await self._stop_procs([self.final])
             await self._stop_procs([n for n in self.procs if n not in (self.final, self.last)])
             await self._stop_procs([self.last])
+            for watcher in self.watchers:
+                watcher.detach()
             for sub in subs:
                 sub.undeclare()
             session.close()

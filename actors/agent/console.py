@@ -1,0 +1,111 @@
+"""The live console status of a run, shown by launch.py.
+
+On a terminal: one line that updates in place (rich) with robot time, real-time factor, nodes,
+dead ends, mode and current node, with the key log events (INFO and above) printed above it.
+Elsewhere (a pipe, CI): a plain status line on stderr every ``PLAIN_PERIOD_S``.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import Any
+
+import zenoh
+
+from bridge import messages as m
+from bridge.keys import Keys
+from actors.logger.format import format_line
+
+PLAIN_PERIOD_S = 5.0
+
+
+class LiveStatus:
+    """Subscribes to a robot's decisions, tree and logs and renders the status line."""
+
+    def __init__(self, *, keys: Keys, tty: bool | None = None) -> None:
+        self.keys = keys
+        self.tty = sys.stderr.isatty() if tty is None else tty
+        self._lock = threading.Lock()
+        self._decision: m.Decision | None = None
+        self._tree: m.TreeSnapshot | None = None
+        self._first_wall: float | None = None
+        self._subs: list[Any] = []
+        self._live: Any = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def attach(self, session: zenoh.Session) -> None:
+        """Start listening on session and rendering."""
+        self._subs = [
+            session.declare_subscriber(self.keys.topic("decision"), self._on_decision),
+            session.declare_subscriber(self.keys.topic("tree"), self._on_tree),
+        ]
+        if self.tty:
+            from rich.console import Console
+            from rich.live import Live
+
+            self._subs.append(session.declare_subscriber(self.keys.logs, self._on_log))
+            self._live = Live(self.line(), console=Console(stderr=True), refresh_per_second=4, transient=True)
+            self._live.start()
+        self._thread = threading.Thread(target=self._render, name="live-status", daemon=True)
+        self._thread.start()
+
+    def detach(self) -> None:
+        """Stop rendering and listening (the final line is left to launch's summary)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(1.0)
+        for sub in self._subs:
+            sub.undeclare()
+        if self._live is not None:
+            self._live.stop()
+
+    def _on_decision(self, sample: zenoh.Sample) -> None:
+        try:
+            decision = m.decode(sample.payload.to_bytes(), m.Decision)
+        except m.SchemaError:
+            return
+        with self._lock:
+            if self._first_wall is None:
+                self._first_wall = time.monotonic()
+            self._decision = decision  # type: ignore[assignment]
+
+    def _on_tree(self, sample: zenoh.Sample) -> None:
+        try:
+            tree = m.decode(sample.payload.to_bytes(), m.TreeSnapshot)
+        except m.SchemaError:
+            return
+        with self._lock:
+            self._tree = tree  # type: ignore[assignment]
+
+    def _on_log(self, sample: zenoh.Sample) -> None:
+        try:
+            rec = m.decode(sample.payload.to_bytes(), m.LogRecord)
+        except m.SchemaError:
+            return
+        if rec.level >= 20 and self._live is not None:  # type: ignore[attr-defined]
+            self._live.console.print(format_line(rec), markup=False, highlight=False)  # type: ignore[attr-defined]
+
+    def line(self) -> str:
+        """The status line as it stands."""
+        with self._lock:
+            d, tree, first = self._decision, self._tree, self._first_wall
+        if d is None:
+            return "waiting for the first decision..."
+        wall = time.monotonic() - first if first is not None else 0.0
+        rtf = d.t_s / wall if wall > 0 else 0.0
+        nodes = tree.number_of_nodes if tree else 1
+        dead = tree.number_of_dead_end if tree else 0
+        return (f"robot time {d.t_s:7.1f} s  x{rtf:5.1f} real time  nodes {nodes:3d}  dead ends {dead:2d}  "
+                f"{d.mode:<9} {d.state:<9} {d.position:<8} node {d.node}")
+
+    def _render(self) -> None:
+        next_plain = time.monotonic() + PLAIN_PERIOD_S
+        while not self._stop.wait(0.25):
+            if self._live is not None:
+                self._live.update(self.line())
+            elif time.monotonic() >= next_plain and self._decision is not None:
+                print(self.line(), file=sys.stderr, flush=True)
+                next_plain += PLAIN_PERIOD_S

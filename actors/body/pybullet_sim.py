@@ -1,0 +1,398 @@
+"""The PyBullet body's core: the Freenove 4WD URDF driving in a physics maze.
+
+Same interface as :class:`actors.body.kinematic_sim.KinematicSim`, so the body actor drives
+either. Headless (``p.DIRECT``) unless ``gui``; every call names its ``physicsClientId``, so
+several simulations can live in one process. Deterministic: the same inputs give the same
+outputs bit for bit.
+
+Wheels: the four joints run in velocity control at the commanded rad/s with a torque limit.
+Wheel-floor friction is a tyre model applied here, not Bullet's: Bullet's Featherstone
+contacts use a friction pyramid along *world* axes (btPlaneSpace1 of the contact normal), which
+makes a skid-steer car spin 20x slower at the compass headings than at 45 degrees and slide
+off its line. The floor is frictionless for Bullet; each physics step every wheel in contact
+gets a Coulomb force from its contact-point slip, with a lower lateral than longitudinal
+coefficient (the ``TYRE_*`` constants), the same at every heading.
+Walls are one Bullet body per wall box, created in batches (one shape per distinct box size);
+rays see walls only (their own collision group), never the robot or the floor.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.geometry import World
+from world.raycast import footprint_corners, rect_overlaps
+
+URDF_PATH = Path(__file__).with_name("freenove_4wd.urdf")
+LEFT_WHEELS = ("front_left_wheel_joint", "rear_left_wheel_joint")
+RIGHT_WHEELS = ("front_right_wheel_joint", "rear_right_wheel_joint")
+SENSOR_LINKS = {"front": "front_sensor", "left": "left_sensor", "right": "right_sensor"}
+CONE_HALF_ANGLE_RAD = math.radians(7.5)
+"""Half-angle of the ray fan of one sensor when ``rays_per_sensor`` > 1 (an ultrasonic beam)."""
+
+MOTOR_TORQUE_NM = 0.15
+"""Torque limit of each wheel motor; above the largest tyre force times the wheel radius, so
+the motors always hold the commanded speed against the floor."""
+TYRE_MU_LONG = 1.0
+TYRE_MU_LAT = 0.1
+"""Rubber on a smooth floor rolls forward with full grip and scrubs sideways easily: with 0.1
+a spin in place turns at about 0.88 of the kinematic yaw rate (skid-steer slip)."""
+TYRE_SLIP_EPS_M_S = 0.05
+"""Below this slip speed friction is viscous (regularised Coulomb): stable at 240 Hz."""
+SETTLE_STEPS = 48
+"""Physics steps (0.2 s) to let the car settle on its wheels before robot time 0."""
+
+_WALL_GROUP = 0x8
+"""Collision group of the walls; rays are cast with this mask. Walls collide with dynamic
+bodies (Bullet's default group 1) only, not with each other or the floor."""
+_DYNAMIC_GROUP = 0x1
+_DROP_M = 0.0005
+"""The car is placed this far above the floor and settles onto its wheels."""
+_WALL_RGBA = (0.55, 0.55, 0.6, 1.0)
+_FLOOR_RGBA = (0.85, 0.85, 0.8, 1.0)
+_GATE_RGBA = (0.1, 0.8, 0.2, 0.4)
+_CAMERA_DISTANCE_M = 1.0
+_CAMERA_PITCH_DEG = -55.0
+
+
+class PyBulletSim:
+    """A Freenove 4WD in ``world`` under PyBullet physics: sense, apply wheel speeds, truth."""
+
+    def __init__(
+        self,
+        *,
+        world: World,
+        model: RobotModel = FREENOVE_4WD,
+        gui: bool = False,
+        noise_sigma_m: float = 0.0,
+        seed: int = 0,
+        rays_per_sensor: int = 1,
+        wall_height_m: float = 0.2,
+    ) -> None:
+        if not noise_sigma_m >= 0.0:
+            raise ValueError(f"noise_sigma_m={noise_sigma_m} must be >= 0")
+        if not (rays_per_sensor >= 1 and int(rays_per_sensor) == rays_per_sensor):
+            raise ValueError(f"rays_per_sensor={rays_per_sensor} must be an integer >= 1")
+        if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+            # p.connect(p.GUI) would end the whole process ("cannot connect to X server")
+            raise RuntimeError("gui=True needs a display, but DISPLAY is not set (run headless or under Xvfb)")
+        self._model = model
+        self._world = world
+        self._gui = gui
+        self._sigma = noise_sigma_m
+        self._rng = np.random.default_rng(seed)
+        self._cid = p.connect(p.GUI if gui else p.DIRECT)
+        if self._cid < 0:
+            raise RuntimeError("pybullet could not connect (only one GUI connection per process)")
+        try:
+            if gui:
+                p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
+            p.setGravity(0.0, 0.0, -9.81, physicsClientId=self._cid)
+            # the default residual threshold (1e-7) stops the solver early enough that wheels
+            # held at 0 rad/s creep (0.2 mm in 50 s); 1e-10 leaves 7 um
+            p.setPhysicsEngineParameter(
+                fixedTimeStep=1.0 / model.physics_hz, numSubSteps=0, deterministicOverlappingPairs=1,
+                solverResidualThreshold=1e-10, physicsClientId=self._cid,
+            )
+            self._floor = self._make_floor()
+            self._load_robot(wall_height_m)
+            self._walls = self._make_walls(np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4), wall_height_m)
+            self._wall_set = frozenset(self._walls)
+            self._make_gate()
+        except BaseException:
+            p.disconnect(physicsClientId=self._cid)
+            raise
+        self._cast_m = model.sensor_max_m + 6.0 * noise_sigma_m
+        rays = int(rays_per_sensor)
+        offsets = np.linspace(-CONE_HALF_ANGLE_RAD, CONE_HALF_ANGLE_RAD, rays) if rays > 1 else np.zeros(1)
+        self._ray_dirs_local = np.column_stack((np.cos(offsets), np.sin(offsets), np.zeros_like(offsets)))
+        self._periods = 0
+        self._settle()
+        self._x, self._y, self._yaw = self._pose()
+        self._distance_m = 0.0
+        self._contacts = 0
+        self._in_contact = False
+
+    # --- the BodyCore interface -----------------------------------------------------------
+
+    @property
+    def dt_s(self) -> float:
+        """One control period: the time every ``apply`` simulates."""
+        return self._model.control_period_s
+
+    @property
+    def time_s(self) -> float:
+        """Robot time: applied control periods times the period."""
+        return self._periods * self._model.control_period_s
+
+    @property
+    def client_id(self) -> int:
+        """The PyBullet physics client of this simulation (for inspection tools and tests)."""
+        return self._cid
+
+    @property
+    def wall_body_ids(self) -> tuple[int, ...]:
+        """The Bullet body of each row of ``world.wall_boxes``, in row order."""
+        return self._walls
+
+    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
+        """(front_m, left_m, right_m, yaw_deg, gate) at the current pose."""
+        # computeForwardKinematics: the cached link frames lag the base by one physics step
+        states = p.getLinkStates(self._robot, self._sensor_links, computeForwardKinematics=1, physicsClientId=self._cid)
+        froms, tos = [], []
+        for state in states:
+            origin = np.array(state[4])
+            rot = np.array(p.getMatrixFromQuaternion(state[5], physicsClientId=self._cid)).reshape(3, 3)
+            for d in self._ray_dirs_local @ rot.T:
+                froms.append(origin)
+                tos.append(origin + d * self._cast_m)
+        hits = p.rayTestBatch(froms, tos, collisionFilterMask=_WALL_GROUP, physicsClientId=self._cid)
+        n = len(self._ray_dirs_local)
+        fractions = np.array([h[2] if h[0] >= 0 else np.inf for h in hits]).reshape(len(states), n)
+        dist = fractions.min(axis=1) * self._cast_m
+        if self._sigma > 0.0:
+            dist = dist + self._rng.normal(0.0, self._sigma, size=dist.shape)
+        lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
+        front, left, right = (float(d) if lo <= d <= hi else None for d in dist)
+        x, y, yaw = self._pose()
+        corners = footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
+        gate = bool(rect_overlaps(self._world.gate_box, corners)[0])
+        return front, left, right, _wrap_deg(yaw), gate
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        """Run one control period (an integer number of physics steps) at these wheel speeds."""
+        if not (math.isfinite(left_rad_s) and math.isfinite(right_rad_s)):
+            raise ValueError(f"wheel speeds must be finite, got left={left_rad_s} right={right_rad_s}")
+        self._drive(left_rad_s, right_rad_s, self._model.physics_steps_per_control)
+        self._periods += 1
+        x, y, yaw = self._pose()
+        self._distance_m += math.hypot(x - self._x, y - self._y)
+        self._x, self._y, self._yaw = x, y, yaw
+        touching = any(c[2] in self._wall_set for c in p.getContactPoints(bodyA=self._robot, physicsClientId=self._cid))
+        if touching and not self._in_contact:
+            self._contacts += 1
+        self._in_contact = touching
+        if self._gui:
+            p.resetDebugVisualizerCamera(
+                _CAMERA_DISTANCE_M, math.degrees(yaw) - 90.0, _CAMERA_PITCH_DEG, (x, y, 0.0),
+                physicsClientId=self._cid,
+            )
+
+    def truth(self) -> tuple[float, float, float, float, int, bool]:
+        """(x_m, y_m, yaw_deg, distance_m travelled, contact events, in_contact now)."""
+        return self._x, self._y, _wrap_deg(self._yaw), self._distance_m, self._contacts, self._in_contact
+
+    def close(self) -> None:
+        """Disconnect from the physics server (idempotent)."""
+        if self._cid >= 0:
+            p.disconnect(physicsClientId=self._cid)
+            self._cid = -1
+
+    def render(self, *, width_px: int = 320, height_px: int = 240) -> np.ndarray:
+        """An RGB image (height, width, 3) uint8 from a camera behind the robot; no display needed."""
+        x, y, yaw = self._pose()
+        view = p.computeViewMatrixFromYawPitchRoll(
+            (x, y, 0.0), _CAMERA_DISTANCE_M, math.degrees(yaw) - 90.0, _CAMERA_PITCH_DEG, 0.0, 2,
+            physicsClientId=self._cid,
+        )
+        proj = p.computeProjectionMatrixFOV(60.0, width_px / height_px, 0.02, 20.0, physicsClientId=self._cid)
+        _, _, rgba, _, _ = p.getCameraImage(
+            width_px, height_px, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=self._cid
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(height_px, width_px, 4)[:, :, :3].copy()
+
+    # --- building the world ---------------------------------------------------------------
+
+    def _make_floor(self) -> int:
+        """An infinite plane at z = 0 (frictionless for Bullet: the tyre model is the friction)."""
+        boxes = np.asarray(self._world.wall_boxes, dtype=np.float64).reshape(-1, 4)
+        lo = boxes[:, :2].min(axis=0) if len(boxes) else np.zeros(2)
+        hi = boxes[:, 2:].max(axis=0) if len(boxes) else np.ones(2)
+        half = (hi - lo) / 2.0 + 0.5
+        centre = (hi + lo) / 2.0
+        col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=self._cid)
+        vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=(half[0], half[1], 0.001), rgbaColor=_FLOOR_RGBA,
+            visualFramePosition=(centre[0], centre[1], -0.001), physicsClientId=self._cid,
+        )
+        floor = p.createMultiBody(0.0, col, vis, physicsClientId=self._cid)
+        p.changeDynamics(floor, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
+                         physicsClientId=self._cid)
+        return floor
+
+    def _make_walls(self, boxes: np.ndarray, height_m: float) -> tuple[int, ...]:
+        """One static body per box, batch-created per distinct box size; verified one by one.
+
+        PyBullet drops compound children beyond 16 and multibody links beyond 127 without a
+        word, so this checks that every box got its own body at the right place and size.
+        """
+        sizes = np.round(boxes[:, 2:] - boxes[:, :2], 9)
+        centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
+        ids = [-1] * len(boxes)
+        for size in sorted({tuple(s) for s in sizes}):
+            rows = [k for k in range(len(boxes)) if tuple(sizes[k]) == size]
+            half = (size[0] / 2.0, size[1] / 2.0, height_m / 2.0)
+            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self._cid)
+            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=_WALL_RGBA, physicsClientId=self._cid)
+            made = p.createMultiBody(
+                0.0, col, vis, batchPositions=[(centres[k, 0], centres[k, 1], height_m / 2.0) for k in rows],
+                physicsClientId=self._cid,
+            )
+            made = (made,) if isinstance(made, int) else tuple(made)
+            if len(made) != len(rows):
+                raise RuntimeError(f"pybullet created {len(made)} wall bodies for {len(rows)} boxes")
+            for k, body in zip(rows, made):
+                ids[k] = body
+        p.syncBodyInfo(physicsClientId=self._cid)
+        for k, body in enumerate(ids):
+            pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=self._cid)
+            shape = p.getCollisionShapeData(body, -1, physicsClientId=self._cid)
+            if len(shape) != 1 or not np.allclose(pos[:2], centres[k], atol=1e-9) or not np.allclose(
+                shape[0][3][:2], sizes[k], atol=1e-9
+            ):
+                raise RuntimeError(f"wall box {k} {boxes[k].tolist()} was not created as asked")
+            p.setCollisionFilterGroupMask(body, -1, _WALL_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
+        return tuple(ids)
+
+    def _make_gate(self) -> None:
+        """A translucent marker of the exit gate (visual only: the gate is tested on the pose)."""
+        g = np.asarray(self._world.gate_box, dtype=np.float64)
+        vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=((g[2] - g[0]) / 2.0, (g[3] - g[1]) / 2.0, 0.002), rgbaColor=_GATE_RGBA,
+            physicsClientId=self._cid,
+        )
+        p.createMultiBody(0.0, -1, vis, basePosition=((g[0] + g[2]) / 2.0, (g[1] + g[3]) / 2.0, 0.002),
+                          physicsClientId=self._cid)
+
+    def _load_robot(self, wall_height_m: float) -> None:
+        """Load the URDF, check it against the model, place it exactly at the start pose."""
+        cid = self._cid
+        z = self._model.wheel_radius_m + _DROP_M
+        self._robot = p.loadURDF(str(URDF_PATH), basePosition=(0.0, 0.0, z), physicsClientId=cid)
+        links = {}
+        for j in range(p.getNumJoints(self._robot, physicsClientId=cid)):
+            info = p.getJointInfo(self._robot, j, physicsClientId=cid)
+            links[info[1].decode()] = j
+            links[info[12].decode()] = j  # the child link has the joint's index
+        self._left = [links[n] for n in LEFT_WHEELS]
+        self._right = [links[n] for n in RIGHT_WHEELS]
+        self._wheels = self._left + self._right
+        self._sensor_links = [links[SENSOR_LINKS[n]] for n in ("front", "left", "right")]
+        sensor_z = self._check_model()
+        if not wall_height_m > sensor_z:
+            raise ValueError(f"wall_height_m={wall_height_m} must be above the sensors ({sensor_z:.3f} m)")
+        inertial_pos, inertial_orn = p.getDynamicsInfo(self._robot, -1, physicsClientId=cid)[3:5]
+        if any(abs(a - b) > 1e-9 for a, b in zip(inertial_orn, (0.0, 0.0, 0.0, 1.0))):
+            raise ValueError(f"{URDF_PATH.name}: base_link's inertial frame must not be rotated")
+        self._inertial = tuple(float(v) for v in inertial_pos)
+        # the base's pose is its centre of mass; set it in double precision (loadURDF is single)
+        x, y, yaw = self._world.start_pose
+        quat = (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+        ox, oy, oz = _rotate(quat, self._inertial)
+        p.resetBasePositionAndOrientation(self._robot, (x + ox, y + oy, z + oz), quat, physicsClientId=cid)
+        p.changeDynamics(self._robot, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=cid)
+
+    def _check_model(self) -> float:
+        """Refuse a URDF that disagrees with the robot model; the sensors' height above the floor.
+
+        The robot stands at the origin facing +x, so link frames read as chassis coordinates.
+        """
+        cid, m = self._cid, self._model
+        z = m.wheel_radius_m + _DROP_M
+        chassis = p.getCollisionShapeData(self._robot, -1, physicsClientId=cid)[0][3]
+        facts = [("chassis length", chassis[0], m.length_m), ("chassis width", chassis[1], m.width_m)]
+        for link in self._wheels:
+            pos = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=cid)[4]
+            radius = p.getCollisionShapeData(self._robot, link, physicsClientId=cid)[0][3][0]
+            facts += [("wheel radius", radius, m.wheel_radius_m), ("half track", abs(pos[1]), m.track_m / 2.0)]
+        heights = []
+        for name, link in zip(("front", "left", "right"), self._sensor_links):
+            pos, orn = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=cid)[4:6]
+            mount = m.sensor(name)
+            yaw = p.getEulerFromQuaternion(orn, physicsClientId=cid)[2]
+            facts += [(f"{name} sensor x", pos[0], mount.x_m), (f"{name} sensor y", pos[1], mount.y_m),
+                      (f"{name} sensor yaw", math.remainder(yaw - mount.yaw_rad, math.tau) + mount.yaw_rad,
+                       mount.yaw_rad)]
+            heights.append(pos[2] - (z - m.wheel_radius_m))
+        for what, urdf, model in facts:
+            if abs(urdf - model) > 1e-6:
+                raise ValueError(f"{URDF_PATH.name} does not match the robot model: {what} {urdf:.6g} != {model:.6g}")
+        return min(heights)
+
+    def _settle(self) -> None:
+        self._drive(0.0, 0.0, SETTLE_STEPS)
+
+    # --- physics ----------------------------------------------------------------------------
+
+    def _drive(self, left_rad_s: float, right_rad_s: float, steps: int) -> None:
+        """Set the wheel targets and step ``steps`` times, the tyre forces before each step."""
+        p.setJointMotorControlArray(
+            self._robot, self._wheels, p.VELOCITY_CONTROL,
+            targetVelocities=[left_rad_s] * len(self._left) + [right_rad_s] * len(self._right),
+            forces=[MOTOR_TORQUE_NM] * len(self._wheels), physicsClientId=self._cid,
+        )
+        for _ in range(steps):
+            self._tyre_forces()
+            p.stepSimulation(physicsClientId=self._cid)
+
+    def _tyre_forces(self) -> None:
+        """Coulomb friction (regularised) at each wheel's contact, from its slip velocity.
+
+        The force acts on the wheel at its lowest point, so the motor feels the load; it opposes
+        the slip, with the longitudinal and lateral coefficients along the wheel's own axes. The
+        normal force is the one Bullet solved in the previous step.
+        """
+        cid = self._cid
+        normal: dict[int, float] = {}
+        for c in p.getContactPoints(bodyA=self._robot, bodyB=self._floor, physicsClientId=cid):
+            normal[c[3]] = normal.get(c[3], 0.0) + c[9]
+        if not normal:
+            return
+        r = self._model.wheel_radius_m
+        states = p.getLinkStates(self._robot, self._wheels, computeLinkVelocity=1, physicsClientId=cid)
+        for link, state in zip(self._wheels, states):
+            n = normal.get(link, 0.0)
+            if n <= 0.0:
+                continue
+            (px, py, pz), (qx, qy, qz, qw), (vx, vy, _), (wx, wy, wz) = state[0], state[1], state[6], state[7]
+            # the wheel's axle (its y axis) on the floor, and forward = axle turned by -90 degrees
+            ax, ay = 2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz)
+            norm = math.hypot(ax, ay)
+            fx, fy = ay / norm, -ax / norm
+            # velocity of the tyre's material at the contact point (r below the hub): v + w x (0, 0, -r)
+            sx, sy = vx - wy * r, vy + wx * r
+            s_long = sx * fx + sy * fy
+            s_lat = -sx * fy + sy * fx
+            k = n / max(math.hypot(s_long, s_lat), TYRE_SLIP_EPS_M_S)
+            f_long, f_lat = -TYRE_MU_LONG * s_long * k, -TYRE_MU_LAT * s_lat * k
+            force = (f_long * fx - f_lat * fy, f_long * fy + f_lat * fx, 0.0)
+            p.applyExternalForce(self._robot, link, force, (px, py, pz - r), p.WORLD_FRAME, physicsClientId=cid)
+
+    def _pose(self) -> tuple[float, float, float]:
+        """(x_m, y_m, yaw_rad) of base_link (the chassis centre), not of its centre of mass."""
+        (cx, cy, _), q = p.getBasePositionAndOrientation(self._robot, physicsClientId=self._cid)
+        ox, oy, _ = _rotate(q, self._inertial)  # in double precision (p.multiplyTransforms is single)
+        qx, qy, qz, qw = q
+        yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        return cx - ox, cy - oy, yaw
+
+
+def _rotate(q: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, float]:
+    """The vector v rotated by the unit quaternion q = (x, y, z, w)."""
+    qx, qy, qz, qw = q
+    vx, vy, vz = v
+    tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
+    return (vx + qw * tx + qy * tz - qz * ty, vy + qw * ty + qz * tx - qx * tz, vz + qw * tz + qx * ty - qy * tx)
+
+
+def _wrap_deg(yaw_rad: float) -> float:
+    """Degrees in (-180, 180] (compass convention: EAST 0, NORTH 90)."""
+    deg = math.remainder(math.degrees(yaw_rad), 360.0)
+    return 180.0 if deg == -180.0 else deg

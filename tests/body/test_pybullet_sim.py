@@ -1,0 +1,289 @@
+"""The PyBullet body core on Maze_1: walls, URDF geometry, sensors, drive, contacts, gate, determinism."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from actors.body.pybullet_sim import URDF_PATH, PyBulletSim
+from actors.body.robot_model import FREENOVE_4WD
+from world.geometry import World, build_world
+from world.maze_file import load_maze
+from world.raycast import cast_rays
+
+MAZE_1 = Path(__file__).resolve().parents[2] / "mazes" / "maze_1.txt"
+M = FREENOVE_4WD
+
+
+@pytest.fixture(scope="module")
+def world() -> World:
+    return build_world(load_maze(MAZE_1))
+
+
+@pytest.fixture
+def make_sim(world: World) -> Iterator[Callable[..., PyBulletSim]]:
+    """PyBulletSim(world=Maze_1 unless given, **kw); every sim made is closed afterwards."""
+    sims: list[PyBulletSim] = []
+
+    def make(**kw: object) -> PyBulletSim:
+        kw.setdefault("world", world)
+        sims.append(PyBulletSim(**kw))  # type: ignore[arg-type]
+        return sims[-1]
+
+    yield make
+    for sim in sims:
+        sim.close()
+
+
+def _wrap(deg: float) -> float:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+def _geometric_front_m(world: World, sim: PyBulletSim) -> float:
+    """Front distance the maze geometry gives for the sim's true pose (mount of the model)."""
+    x, y, yaw_deg = sim.truth()[:3]
+    yaw = math.radians(yaw_deg)
+    mount = M.sensor("front")
+    origin = np.array([[x + mount.x_m * math.cos(yaw), y + mount.x_m * math.sin(yaw)]])
+    return float(cast_rays(world.wall_boxes, origin, np.array([yaw]), 10.0)[0])
+
+
+def _rotate_to(sim: PyBulletSim, target_deg: float, rot_rad_s: float = 2.0) -> int:
+    """Closed-loop spin on sense() yaw: fast, slow under 6 degrees, stop within 0.8; periods used."""
+    for periods in range(400):
+        err = _wrap(target_deg - sim.sense()[3])
+        if abs(err) <= 0.8:
+            return periods
+        w = rot_rad_s if abs(err) > 6.0 else rot_rad_s / 2.0
+        w = math.copysign(w, err)
+        sim.apply(-w, w)
+    raise AssertionError("rotation did not converge")
+
+
+def test_one_wall_body_per_box_at_its_place(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    ids = sim.wall_body_ids
+    assert len(ids) == len(world.wall_boxes) == len(set(ids))
+    cid = sim.client_id
+    for box, body in zip(world.wall_boxes, ids):
+        pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+        np.testing.assert_allclose(pos[:2], (box[:2] + box[2:]) / 2.0, atol=1e-9)
+        (shape,) = p.getCollisionShapeData(body, -1, physicsClientId=cid)
+        np.testing.assert_allclose(shape[3][:2], box[2:] - box[:2], atol=1e-9)
+    assert p.getNumBodies(physicsClientId=cid) == len(ids) + 3  # + floor, gate marker, robot
+
+
+def test_more_walls_than_pybullet_compound_and_link_limits(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    """300 boxes of one size in one batch: all 300 exist (compounds stop at 16, links at 127)."""
+    boxes = np.array([[0.6 * i, -3.0, 0.6 * i + 0.1, -2.5] for i in range(300)])
+    many = dataclasses.replace(world, wall_boxes=boxes)
+    sim = make_sim(world=many)
+    assert len(sim.wall_body_ids) == 300
+    assert p.getNumBodies(physicsClientId=sim.client_id) == 303
+
+
+def test_urdf_matches_the_robot_model() -> None:
+    cid = p.connect(p.DIRECT)
+    try:
+        robot = p.loadURDF(str(URDF_PATH), physicsClientId=cid)
+        links = {p.getJointInfo(robot, j, physicsClientId=cid)[12].decode(): j
+                 for j in range(p.getNumJoints(robot, physicsClientId=cid))}
+        assert {"ultrasonic_head", "front_sensor", "left_sensor", "right_sensor"} <= set(links)
+        wheels = [n for n in links if n.endswith("_wheel")]
+        assert len(wheels) == 4
+        for name in wheels:
+            state = p.getLinkState(robot, links[name], computeForwardKinematics=1, physicsClientId=cid)
+            assert abs(state[4][1]) == pytest.approx(M.track_m / 2.0)
+            (shape,) = p.getCollisionShapeData(robot, links[name], physicsClientId=cid)
+            assert shape[2] == p.GEOM_SPHERE and shape[3][0] == pytest.approx(M.wheel_radius_m)
+            assert p.getJointInfo(robot, links[name], physicsClientId=cid)[2] == p.JOINT_REVOLUTE
+        chassis = p.getCollisionShapeData(robot, -1, physicsClientId=cid)[0][3]
+        assert chassis[:2] == pytest.approx((M.length_m, M.width_m))
+        for mount in M.sensors:
+            state = p.getLinkState(robot, links[f"{mount.name}_sensor"], computeForwardKinematics=1,
+                                   physicsClientId=cid)
+            assert state[4][:2] == pytest.approx((mount.x_m, mount.y_m), abs=1e-6)
+            assert p.getEulerFromQuaternion(state[5])[2] == pytest.approx(mount.yaw_rad, abs=1e-6)
+    finally:
+        p.disconnect(physicsClientId=cid)
+
+
+def test_a_model_the_urdf_does_not_match_is_refused(make_sim: Callable[..., PyBulletSim]) -> None:
+    with pytest.raises(ValueError, match="does not match the robot model: half track") as err:
+        make_sim(model=dataclasses.replace(M, track_m=0.16))
+    assert "\n" not in str(err.value)
+
+
+def test_start_pose_and_side_readings(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    x, y, yaw, dist, contacts, in_contact = sim.truth()
+    assert (x, y) == pytest.approx(world.start_pose[:2], abs=1e-4)
+    assert yaw == pytest.approx(90.0, abs=0.01)
+    assert (dist, contacts, in_contact, sim.time_s) == (0.0, 0, False, 0.0)
+    front, left, right, yaw_deg, gate = sim.sense()
+    half_free = world.corridor_m / 2.0
+    assert left == pytest.approx(half_free - 0.04, abs=1e-4) and right == pytest.approx(half_free - 0.04, abs=1e-4)
+    assert front is None and not gate and yaw_deg == pytest.approx(90.0, abs=0.01)
+
+
+def test_front_reading_appears_where_the_geometry_says(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    seen = False
+    for _ in range(70):
+        front = sim.sense()[0]
+        geometric = _geometric_front_m(world, sim)
+        if geometric < M.sensor_max_m - 0.01:
+            assert front is not None and front == pytest.approx(geometric, abs=0.01)
+            seen = True
+        elif geometric > M.sensor_max_m + 0.01:
+            assert front is None
+        sim.apply(5.0, 5.0)
+    assert seen and sim.truth()[4] == 0
+
+
+def test_straight_speed_matches_the_report(make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    for _ in range(10):
+        sim.apply(5.0, 5.0)
+    x0, y0, yaw0 = sim.truth()[:3]
+    for _ in range(20):
+        sim.apply(5.0, 5.0)
+    x1, y1, yaw1 = sim.truth()[:3]
+    assert (y1 - y0) / 1.0 == pytest.approx(M.linear_speed_m_s(5.0), rel=0.01)  # 0.17 m/s
+    assert abs(x1 - x0) < 1e-4 and abs(yaw1 - yaw0) < 0.01
+
+
+def test_spin_rate_is_close_to_the_kinematic_model(make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    prev = sim.sense()[3]
+    turned = 0.0
+    for _ in range(40):
+        sim.apply(-2.0, 2.0)
+        now = sim.sense()[3]
+        turned += _wrap(now - prev)
+        prev = now
+    expected = math.degrees(M.body_twist(-2.0, 2.0)[1]) * 40 * sim.dt_s
+    assert 0.8 < turned / expected < 1.0  # skid-steer slips a little (about 0.88)
+
+
+def test_closed_loop_spin_reaches_plus_90(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    periods = _rotate_to(sim, 180.0)
+    for _ in range(10):
+        sim.apply(0.0, 0.0)
+    x, y, yaw = sim.truth()[:3]
+    assert abs(_wrap(sim.sense()[3] - 180.0)) <= 2.0 and abs(_wrap(yaw - 180.0)) <= 2.0
+    assert periods < 60  # about 1.8 s for 90 degrees at rot_speed 2
+    assert math.hypot(x - world.start_pose[0], y - world.start_pose[1]) < 0.005  # in place
+    assert sim.truth()[4] == 0
+
+
+def test_driving_into_a_wall_counts_one_contact_and_does_not_pass(
+    world: World, make_sim: Callable[..., PyBulletSim]
+) -> None:
+    sim = make_sim()
+    for _ in range(100):
+        sim.apply(5.0, 5.0)
+    x, y, yaw, dist, contacts, in_contact = sim.truth()
+    wall_face_y = 2 * world.pitch_m  # the wall north of the start's neighbour cell
+    assert contacts == 1 and in_contact
+    assert wall_face_y - 0.01 < y + M.length_m / 2.0 < wall_face_y + 0.005
+    for _ in range(20):
+        sim.apply(-5.0, -5.0)
+    assert sim.truth()[4:] == (1, False)
+
+
+def test_identical_runs_are_identical_bit_for_bit(make_sim: Callable[..., PyBulletSim]) -> None:
+    def run() -> list[object]:
+        sim = make_sim(noise_sigma_m=0.005, seed=7, rays_per_sensor=3)
+        out: list[object] = []
+        for k in range(120):
+            out.append(sim.sense())
+            sim.apply(*((5.0, 5.0) if k < 40 else (-2.0, 2.0) if k < 80 else (8.0, 8.0)))
+            out.append(sim.truth())
+        return out
+
+    assert run() == run()
+
+
+def test_gate_fires_when_the_robot_drives_through_the_exit(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    gate = world.gate_box
+    exit_cell = (int((gate[0] + gate[2]) / 2.0 // world.pitch_m), world.maze.height - 1)
+    x, y = world.cell_center(exit_cell)
+    sim = make_sim(world=dataclasses.replace(world, start_pose=(x, y, math.pi / 2.0)))
+    assert sim.sense()[4] is False
+    fired_at = None
+    for k in range(40):
+        sim.apply(5.0, 5.0)
+        if sim.sense()[4]:
+            fired_at = k
+            break
+    assert fired_at is not None
+    assert sim.truth()[1] + M.length_m / 2.0 > gate[1]  # the body reached the gap's region
+    assert sim.truth()[4] == 0
+
+
+def test_idle_for_1000_periods_does_not_drift(make_sim: Callable[..., PyBulletSim]) -> None:
+    sim = make_sim()
+    x0, y0, yaw0 = sim.truth()[:3]
+    for _ in range(1000):
+        sim.apply(0.0, 0.0)
+    x1, y1, yaw1 = sim.truth()[:3]
+    assert math.hypot(x1 - x0, y1 - y0) < 0.0001 and abs(yaw1 - yaw0) < 0.001  # brief: < 1 mm
+    assert sim.time_s == pytest.approx(1000 * M.control_period_s)
+
+
+def test_noise_is_seeded_gaussian(make_sim: Callable[..., PyBulletSim]) -> None:
+    quiet = make_sim().sense()[1]
+    noisy = make_sim(noise_sigma_m=0.005, seed=3)
+    left = np.array([noisy.sense()[1] for _ in range(400)])
+    assert left.mean() == pytest.approx(quiet, abs=0.001) and left.std() == pytest.approx(0.005, rel=0.15)
+    again = make_sim(noise_sigma_m=0.005, seed=3)
+    assert [again.sense()[1] for _ in range(5)] == left[:5].tolist()
+
+
+def test_ray_cone_reads_the_nearest_ray(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    x, y, _ = world.start_pose
+    skewed = dataclasses.replace(world, start_pose=(x, y, math.radians(110.0)))
+    one, cone = make_sim(world=skewed), make_sim(world=skewed, rays_per_sensor=5)
+    left_one, left_cone = one.sense()[1], cone.sense()[1]
+    assert left_one is not None and left_cone is not None
+    # the side wall is 20 degrees off the beam, the cone's edge ray 12.5 degrees: nearer
+    assert left_cone < left_one - 0.005
+
+
+def test_render_shows_the_scene(make_sim: Callable[..., PyBulletSim]) -> None:
+    image = make_sim().render(width_px=80, height_px=60)
+    assert image.shape == (60, 80, 3) and image.dtype == np.uint8
+    assert image.std() > 10.0  # walls, floor and robot, not a blank frame
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "word"),
+    [({"noise_sigma_m": -0.1}, "noise_sigma_m"), ({"rays_per_sensor": 0}, "rays_per_sensor"),
+     ({"wall_height_m": 0.05}, "wall_height_m")],
+)
+def test_bad_arguments_are_refused_in_one_line(make_sim: Callable[..., PyBulletSim], kwargs: dict, word: str) -> None:
+    with pytest.raises(ValueError, match=word) as err:
+        make_sim(**kwargs)
+    assert "\n" not in str(err.value)
+
+
+def test_gui_without_a_display_is_refused_not_fatal(
+    make_sim: Callable[..., PyBulletSim], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="DISPLAY") as err:
+        make_sim(gui=True)
+    assert "\n" not in str(err.value)
+
+
+def test_non_finite_wheel_speed_is_refused(make_sim: Callable[..., PyBulletSim]) -> None:
+    with pytest.raises(ValueError, match="finite"):
+        make_sim().apply(float("nan"), 1.0)
