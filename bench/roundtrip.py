@@ -1,7 +1,7 @@
 """Frame -> wheel-command round trip between two actor processes over Zenoh (loopback).
 
-Prints median and p99 in microseconds for the actor runtime (asyncio, typed messages, as the
-body and controller use it) and, as the baseline measured in the same run, for bare Zenoh
+Prints median and p99 in microseconds for the actor runtime (typed messages, the lockstep hot
+path exactly as the body and controller use it: handlers on Zenoh's thread) and, as the baseline measured in the same run, for bare Zenoh
 callbacks with raw bytes in two plain processes; and the ratio of the two.
 
     python -m bench.roundtrip [--count 3000]
@@ -36,13 +36,14 @@ class Echo(Actor):
 
     async def main(self) -> int:
         pub = self.topic_publisher("wheels")
-        self.subscribe_topic("frame", lambda f: pub.put(WheelCommand(seq=f.seq, left_rad_s=1.0, right_rad_s=1.0)))
+        self.subscribe_topic("frame", lambda f: pub.put(WheelCommand(seq=f.seq, left_rad_s=1.0, right_rad_s=1.0)),
+                             in_thread=True)
         await self.stop_requested.wait()
         return 0
 
 
 class Probe(Actor):
-    """Publishes frames one at a time and times each answer, like the lockstep body."""
+    """Publishes frames one at a time and times each answer, like the lockstep body's thread."""
 
     name = "body"
     needs_logger = False
@@ -54,29 +55,28 @@ class Probe(Actor):
 
     async def main(self) -> int:
         pub = self.topic_publisher("frame")
-        got = asyncio.Event()
+        got = threading.Event()
         want = {"seq": -1}
 
         def on_cmd(cmd: WheelCommand) -> None:
             if cmd.seq == want["seq"]:
                 got.set()
 
-        self.subscribe_topic("wheels", on_cmd)
-        seq = 0
-        warmup = 200
-        while len(self.samples_us) < self.count:
-            want["seq"] = seq
-            got.clear()
-            t0 = time.perf_counter()
-            pub.put(Frame(seq=seq, t_s=seq * 0.05, front_m=0.3, left_m=0.16, right_m=None, yaw_deg=90.0))
-            try:
-                await asyncio.wait_for(got.wait(), 0.5)
-            except asyncio.TimeoutError:
+        self.subscribe_topic("wheels", on_cmd, in_thread=True)
+
+        def loop() -> None:
+            seq = 0
+            warmup = 200
+            while len(self.samples_us) < self.count:
+                want["seq"] = seq
+                got.clear()
+                t0 = time.perf_counter()
+                pub.put(Frame(seq=seq, t_s=seq * 0.05, front_m=0.3, left_m=0.16, right_m=None, yaw_deg=90.0))
+                if got.wait(0.5) and seq >= warmup:
+                    self.samples_us.append((time.perf_counter() - t0) * 1e6)
                 seq += 1
-                continue
-            if seq >= warmup:
-                self.samples_us.append((time.perf_counter() - t0) * 1e6)
-            seq += 1
+
+        await asyncio.to_thread(loop)
         return 0
 
 
@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     raw_med, raw_p99 = stats(raw)
     act_med, act_p99 = stats(probe.samples_us)
     print(f"baseline  bare zenoh callbacks, raw bytes : median {raw_med:7.1f} us   p99 {raw_p99:7.1f} us   (n={len(raw)})")
-    print(f"actors    frame -> wheel command, asyncio : median {act_med:7.1f} us   p99 {act_p99:7.1f} us   (n={len(probe.samples_us)})")
+    print(f"actors    frame -> wheel command, typed   : median {act_med:7.1f} us   p99 {act_p99:7.1f} us   (n={len(probe.samples_us)})")
     print(f"ratio     actors / baseline               : median {act_med / raw_med:5.2f}x   p99 {act_p99 / raw_p99:5.2f}x")
     print(f"target    median under 300 us             : {'met' if act_med < 300 else 'NOT met'}")
     return 0

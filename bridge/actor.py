@@ -59,14 +59,18 @@ class RejectCounter:
         self._log = log
         self._interval_s = interval_s
         self._last: dict[tuple[str, str], float] = {}
+        self._lock = threading.Lock()
 
     def reject(self, key: str, reason: str) -> None:
-        self.rejected += 1
         kind = reason.split(":", 1)[0]
         now = time.monotonic()
-        last = self._last.get((key, kind))
-        if last is None or now - last >= self._interval_s:
-            self._last[(key, kind)] = now
+        with self._lock:
+            self.rejected += 1
+            last = self._last.get((key, kind))
+            warn = last is None or now - last >= self._interval_s
+            if warn:
+                self._last[(key, kind)] = now
+        if warn:
             self._log.warning("dropped a message on %s: %s", key, reason)
 
 
@@ -201,8 +205,14 @@ class Actor:
         """A publisher on one of the robot's named topics (bridge.keys.TOPICS)."""
         return self.publisher(self.keys.topic(topic), block=block)
 
-    def subscribe(self, key: str, msg_type: object, handler: Handler) -> None:
-        """Call handler(msg) on the loop for every valid msg_type sample on key."""
+    def subscribe(self, key: str, msg_type: object, handler: Handler, *, in_thread: bool = False) -> None:
+        """Call handler(msg) for every valid msg_type sample on key.
+
+        By default the handler runs on the event loop (the sample is handed over with
+        call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's callback thread instead:
+        the lockstep hot path uses it to save the two loop wake-ups of every round trip; such
+        a handler must be short and thread-safe.
+        """
         assert self.session is not None and self.loop is not None
         loop = self.loop
 
@@ -210,12 +220,15 @@ class Actor:
             payload = sample.payload.to_bytes()
             loop.call_soon_threadsafe(self._dispatch, str(sample.key_expr), payload, msg_type, handler)
 
-        sub = self.session.declare_subscriber(key, on_sample)
+        def on_sample_here(sample: zenoh.Sample) -> None:
+            self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
+
+        sub = self.session.declare_subscriber(key, on_sample_here if in_thread else on_sample)
         self._undeclare.append(sub.undeclare)
 
-    def subscribe_topic(self, topic: str, handler: Handler) -> None:
+    def subscribe_topic(self, topic: str, handler: Handler, *, in_thread: bool = False) -> None:
         """Subscribe to one of the robot's named topics with its message type."""
-        self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler)
+        self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
 
     def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
         try:

@@ -10,6 +10,7 @@ and stop the wheels when no command arrived for ``COMMAND_TIMEOUT_S``.
 from __future__ import annotations
 
 import asyncio
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -35,13 +36,15 @@ class BodyActor(Actor):
         self.core: BodyCore | None = None
         self._command: WheelCommand | None = None
         self._command_at = 0.0
-        self._answered = asyncio.Event()
+        self._answered = threading.Event()
         self._waiting_seq = -1
+        self._halt = threading.Event()
 
     def info(self) -> dict[str, Any]:
         return {**super().info(), "kind": self.kind, "lockstep": self.lockstep}
 
     def _on_command(self, cmd: WheelCommand) -> None:
+        """On Zenoh's thread: keep the command; in lockstep, only the answer to our frame."""
         if self.lockstep and cmd.seq != self._waiting_seq:
             return  # an answer to an older frame (a re-published one)
         self._command = cmd
@@ -68,31 +71,38 @@ class BodyActor(Actor):
         self.log.info("body %s ready (%s)", self.kind, "lockstep" if self.lockstep else "real time")
         frames = self.topic_publisher("frame")
         truths = self.topic_publisher("truth")
-        self.subscribe_topic("wheels", self._on_command)
+        self.subscribe_topic("wheels", self._on_command, in_thread=True)
         if self.lockstep:
-            await self._lockstep(frames, truths)
+            # The lockstep loop runs on its own thread, woken straight from Zenoh's callback:
+            # no event-loop hop on the hot path. The loop keeps the heartbeat and the rest.
+            worker = threading.Thread(target=self._lockstep, args=(frames, truths), name="lockstep")
+            worker.start()
+            try:
+                while worker.is_alive() and not self.stop_requested.is_set():
+                    await asyncio.sleep(0.05)
+            finally:
+                self._halt.set()
+                await asyncio.to_thread(worker.join)
         else:
             await self._realtime(frames, truths)
         return 0
 
-    async def _lockstep(self, frames: Any, truths: Any) -> None:
+    def _lockstep(self, frames: Any, truths: Any) -> None:
         assert self.core is not None
         seq = 0
-        while not self.stop_requested.is_set():
+        while not self._halt.is_set():
             frame = self._frame(seq)
             truth = self._truth(seq)
             self._waiting_seq = seq
             self._answered.clear()
-            while True:
+            while not self._halt.is_set():
                 frames.put(frame)
                 if truth is not None:
                     truths.put(truth)
-                try:
-                    await asyncio.wait_for(self._answered.wait(), REPUBLISH_S)
+                if self._answered.wait(REPUBLISH_S):
                     break
-                except asyncio.TimeoutError:
-                    if self.stop_requested.is_set():
-                        return
+            else:
+                return
             cmd = self._command
             assert cmd is not None
             self.core.apply(cmd.left_rad_s, cmd.right_rad_s)

@@ -3,11 +3,13 @@
 It waits for the agent's Start (which carries the configuration), then answers each frame
 with a wheel command, publishing the cycle's Decision and the tree when it changes. A frame
 seen twice (the body re-publishes while waiting) is answered with the same command. When the
-run ends it publishes the RunResult and stops answering.
+run ends it publishes the RunResult and stops answering. Frames are handled on Zenoh's thread
+(the lockstep hot path); agent commands on the event loop; a lock keeps them apart.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from bridge.actor import Actor
@@ -25,6 +27,7 @@ class ControllerActor(Actor):
         self.controller: Controller | None = None
         self.run_id: str | None = None
         self._last: WheelCommand | None = None
+        self._lock = threading.Lock()
 
     def info(self) -> dict[str, Any]:
         return {**super().info(), "run_id": self.run_id}
@@ -35,11 +38,15 @@ class ControllerActor(Actor):
         self._trees = self.topic_publisher("tree", block=True)
         self._results = self.topic_publisher("result", block=True)
         self.subscribe_topic("control", self._on_control)
-        self.subscribe_topic("frame", self._on_frame)
+        self.subscribe_topic("frame", self._on_frame, in_thread=True)
         await self.stop_requested.wait()
         return 0
 
     def _on_control(self, cmd: Start | Configure | Abort) -> None:
+        with self._lock:
+            self._control(cmd)
+
+    def _control(self, cmd: Start | Configure | Abort) -> None:
         if isinstance(cmd, Start):
             if cmd.run_id == self.run_id:
                 return  # the agent repeats Start until it sees us answer
@@ -64,6 +71,10 @@ class ControllerActor(Actor):
             self.controller.abort(cmd.reason)
 
     def _on_frame(self, frame: Frame) -> None:
+        with self._lock:
+            self._frame(frame)
+
+    def _frame(self, frame: Frame) -> None:
         ctl = self.controller
         if ctl is None:
             return
