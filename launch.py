@@ -97,6 +97,18 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
     return specs
 
 
+def write_failure(out: Path, *, cfg, world, body: str, reason: str) -> None:  # type: ignore[no-untyped-def]
+    """run.json (and a data_analysis.conf section) for a run that ended without the agent's results."""
+    from actors.agent.results import append_data_analysis, build_failure_record, data_analysis_values, write_run_json
+
+    record = build_failure_record(reason=reason, config=cfg, maze_name=world.maze.name, body=body, sim_time_s=0.0,
+                                  wall_time_s=0.0, distance_m=float("nan"), shortest_path_m=world.shortest_path_m(),
+                                  collisions=0)
+    write_run_json(out / "run.json", record)
+    append_data_analysis(out / "data_analysis.conf", maze_number=cfg.maze_number,
+                         section_values=data_analysis_values(record=record, config=cfg))
+
+
 def summary(out: Path) -> list[str]:
     """The three-line summary of a run from its run.json."""
     record = json.loads((out / "run.json").read_text())
@@ -127,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
             import dataclasses
 
             cfg = dataclasses.replace(cfg, severity=args.severity)
-        build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
+        world = build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
         keys = Keys(robot=args.robot, namespace=args.namespace)
         hub = (args.listen or [DEFAULT_HUB])[0]
         hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()))
@@ -149,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if outcome.message:
         print(f"launch: {outcome.message}", file=sys.stderr)
+    if not (out / "run.json").exists() or outcome.failed_actor == "agent":
+        # The agent could not say why the run ended (it died): launch says it.
+        write_failure(out, cfg=cfg, world=world, body=args.body,
+                      reason=outcome.message or "the agent ended without results")
     if (out / "run.json").exists():
         print("\n".join(summary(out)))
     if outcome.status == 130:

@@ -25,6 +25,7 @@ TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
     "result": ("controller/result", m.RunResult),
     "control": ("agent/control", m.AgentCommand),
     "severity": ("agent/severity", m.LogSeverity),
+    "stop": ("launch/stop", m.Abort),
 }
 """Topic name -> (key suffix under the robot, message type or union)."""
 

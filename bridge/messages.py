@@ -134,6 +134,8 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """Half the corridor width: how far past a side opening the junction centre lies."""
     time_budget_s: float = 3600.0
     """Robot-time budget; exceeding it ends the run cleanly as a failure."""
+    route: list[str] = msgspec.field(default_factory=list)
+    """Intelligence high: the compass actions of a known root -> FINAL branch (empty: explore)."""
 
 
 class Start(Message, frozen=True):

@@ -23,6 +23,7 @@ from typing import Any
 
 import zenoh
 
+from bridge import messages as m
 from bridge.keys import Keys, actor_of
 from bridge.session import Endpoints, open_session
 
@@ -215,7 +216,9 @@ class Supervisor:
                 watcher.attach(session)
             outcome = await self._run_stages()
             if outcome.failed_actor is not None and self.final in self.procs:
-                # Let the final actor (the agent) notice the loss and write its results.
+                # Tell the final actor (the agent) why the run ends, and let it write its results.
+                session.put(self.keys.topic("stop"), m.encode(m.Abort(reason=outcome.message or "stopped")),
+                            encoding=zenoh.Encoding(m.encoding_of(m.Abort)))
                 code = await self._wait_final(3.0)
                 if code is not None:
                     outcome.final_status = code

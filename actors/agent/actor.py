@@ -74,6 +74,12 @@ class AgentActor(Actor):
     def _on_beat(self, beat: Heartbeat) -> None:
         self.last_beat[beat.actor] = time.monotonic()
 
+    def _on_stop_request(self, abort: Abort) -> None:
+        """launch ends the run (an actor died or hung): record why."""
+        if self.result is None and self.failure is None:
+            self.failure = abort.reason
+            self._changed.set()
+
     def _on_result(self, result: RunResult) -> None:
         if self.result is None:
             self.result = result
@@ -107,6 +113,7 @@ class AgentActor(Actor):
         self.subscribe_topic("tree", self._on_tree)
         self.subscribe_topic("truth", self._on_truth)
         self.subscribe_topic("decision", self._on_decision)
+        self.subscribe_topic("stop", self._on_stop_request)
         control = self.topic_publisher("control", block=True)
         if self.hot_reload:
             self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))

@@ -65,7 +65,11 @@ class ControllerActor(Actor):
         elif self.controller is None:
             self.log.warning("%s ignored: no run started", type(cmd).__name__)
         elif isinstance(cmd, Configure):
-            self.controller.configure(cmd.config)
+            try:
+                self.controller.configure(cmd.config)
+            except ValueError as exc:
+                self.log.error("configuration refused, keeping the running one: %s", exc)
+                return
             self.log.info("configuration updated")
         else:
             self.controller.abort(cmd.reason)

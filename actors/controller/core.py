@@ -179,7 +179,8 @@ class Controller:
             if tree.update_escaping(chosen):
                 log.info("DEAD END %s (%d so far): back to %s", node.name,
                          tree.number_of_dead_end, tree.current.name)
-        log.log(TRACE, "current node %s", tree.current.describe())
+        if log.isEnabledFor(TRACE):
+            log.log(TRACE, "current node %s", tree.current.describe())
 
     def do_action(self, pair: Pair) -> Generator[Wheels, Frame, None]:
         """ACT: record the pair and perform it with its motion primitive."""
@@ -236,10 +237,11 @@ class Controller:
                             candidates=[pair_names(p) for p in candidates],
                             chosen=pair_names(chosen), node=self.tree.current.name)
         self._events.append(decision)
-        log.log(TRACE, "cycle %d t=%.2f %s candidates %s chosen %s node %s front %s left %s "
-                "right %s yaw %.2f", self.cycles, frame.t_s, st.describe(), decision.candidates,
-                list(decision.chosen), decision.node, frame.front_m, frame.left_m, frame.right_m,
-                frame.yaw_deg)
+        if log.isEnabledFor(TRACE):
+            log.log(TRACE, "cycle %d t=%.2f %s candidates %s chosen %s node %s front %s left %s "
+                    "right %s yaw %.2f", self.cycles, frame.t_s, st.describe(),
+                    decision.candidates, list(decision.chosen), decision.node, frame.front_m,
+                    frame.left_m, frame.right_m, frame.yaw_deg)
 
     def _publish_tree(self, frame: Frame) -> None:
         tree = self.tree
@@ -258,7 +260,7 @@ class Controller:
         log.log(TRACE, "tree %s", tree_dict)
 
     def _fail(self, reason: str, frame: Frame) -> Wheels:
-        log.info("FAILURE: %s", reason)
+        log.error("FAILURE: %s", reason)
         if self._algorithm_gen is not None:
             self._algorithm_gen.close()
         self._finish(solved=False, failure=reason, frame=frame)

@@ -38,7 +38,9 @@ HEADING_GAIN_PER_S = 2.0
 CENTRING_DEG_PER_M = 200.0
 """Heading offset (degrees) per metre off the corridor centre, when both side walls are seen."""
 CENTRING_MAX_DEG = 10.0
+"""The largest heading offset the centring asks for."""
 MAX_YAW_RATE_RAD_S = 1.0
+"""The largest yaw rate the heading controller commands while driving."""
 
 
 class Motion:
@@ -48,11 +50,14 @@ class Motion:
         self.model = model
         self.config = config
         self.frame = frame
+        self.previous = frame
+        """The frame before ``frame`` (where a side that just opened was still a wall)."""
 
     # --- building blocks -------------------------------------------------------------
 
     def tick(self, wheels: Wheels) -> Generator[Wheels, Frame, Frame]:
         """Command wheels for one control period; the next frame becomes ``self.frame``."""
+        self.previous = self.frame
         self.frame = yield wheels
         return self.frame
 
@@ -64,21 +69,45 @@ class Motion:
             yield from self.tick(STOP)
 
     def drive_wheels(self, heading: Compass, speed_rad_s: float, *, centring: bool = True) -> Wheels:
-        """Wheel speeds that hold the compass heading, and steer to the corridor centre when
+        """Wheel speeds that hold the compass heading and steer to the corridor centre line when
         both side walls are seen (so that no BALANCE is ever needed on a kinematic body)."""
         frame = self.frame
         target_deg = heading.value
-        if centring and frame.left_m is not None and frame.right_m is not None:
-            offset_m = (frame.left_m - frame.right_m) / 2.0  # > 0: right of the centre
+        offset_m = self._offset_right_m() if centring else None
+        if offset_m is not None:
             target_deg += max(-CENTRING_MAX_DEG, min(CENTRING_MAX_DEG, CENTRING_DEG_PER_M * offset_m))
         err_rad = math.radians(angle_diff_deg(target_deg, frame.yaw_deg))
         yaw_rate = max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, HEADING_GAIN_PER_S * err_rad))
         return self.model.wheels_for_twist(self.model.linear_speed_m_s(speed_rad_s), yaw_rate)
 
+    def _offset_right_m(self) -> float | None:
+        """How far right of the corridor centre line the robot is, when both side walls are
+        seen. Never from one wall alone: steering while passing an opening slants the side rays,
+        and a slanted ray can catch a far post and fake a junction."""
+        left, right = self.frame.left_m, self.frame.right_m
+        if left is None or right is None:
+            return None
+        return (left - right) / 2.0
+
     @property
     def junction_time_s(self) -> float:
         """Time to cover junction_distance_m at the configured speed (report §4.6)."""
         return self.config.junction_distance_m / self.model.linear_speed_m_s(self.config.speed)
+
+    def detection_lead_m(self) -> float:
+        """How far past the wall's end the robot already is when a side opening is first seen:
+        half a period of travel on average, plus (or minus) where a ray slanted by the heading
+        error met the wall line, from the last reading of the side that opened."""
+        prev, frame = self.previous, self.frame
+        rel = math.radians(angle_diff_deg(frame.yaw_deg, Compass.nearest(frame.yaw_deg).value))
+        leads = []
+        if frame.left_m is None and prev.left_m is not None:
+            leads.append(prev.left_m * math.sin(rel))
+        if frame.right_m is None and prev.right_m is not None:
+            leads.append(-prev.right_m * math.sin(rel))
+        slant_m = sum(leads) / len(leads) if leads else 0.0
+        half_period_m = self.model.linear_speed_m_s(self.config.speed) * self.model.control_period_s / 2
+        return slant_m + half_period_m
 
     # --- primitives --------------------------------------------------------------------
 
@@ -92,8 +121,11 @@ class Motion:
 
     def go_to_junction(self, heading: Compass) -> Generator[Wheels, Frame, None]:
         """GO_TO_JUNCTION: drive on for the junction time or until the front is under safe_dist,
-        then stop and settle at the junction centre."""
-        t0, duration_s = self.frame.t_s, self.junction_time_s
+        then stop and settle at the junction centre. The time is cut by how late the opening was
+        seen (``detection_lead_m``), so that the robot's centre ends at the junction centre."""
+        speed_m_s = self.model.linear_speed_m_s(self.config.speed)
+        t0 = self.frame.t_s
+        duration_s = self.junction_time_s - self.detection_lead_m() / speed_m_s
         while self.frame.t_s - t0 < duration_s:
             front = self.frame.front_m
             if front is not None and front < self.config.safe_dist:
@@ -114,7 +146,8 @@ class Motion:
                 return True
             direction = 1.0 if err > 0 else -1.0
             log.log(TRACE, "rotation to %s, attempt %d: from %.2f deg, %.2f deg %s", target.name,
-                    attempt, self.frame.yaw_deg, abs(err), "counter-clockwise" if err > 0 else "clockwise")
+                    attempt, self.frame.yaw_deg, abs(err),
+                    "counter-clockwise" if err > 0 else "clockwise")
             deadline_s = self.frame.t_s + 2.0 * math.radians(abs(err)) / full_rate + 2.0
             while abs(err) > ROT_STOP_DEG and self.frame.t_s < deadline_s:
                 if abs(err) > ROT_SLOW_DEG:
@@ -144,9 +177,11 @@ class Motion:
             return False
         centre_m = self.config.junction_distance_m - self.model.sensor("front").x_m
         speed = self.config.speed
-        deadline_s = self.frame.t_s + self.config.junction_distance_m / self.model.linear_speed_m_s(speed)
+        speed_m_s = self.model.linear_speed_m_s(speed)
+        deadline_s = self.frame.t_s + self.config.junction_distance_m / speed_m_s
         # None here means under the sensor's window (the wall is right there), so keep backing
-        while ((front := self.frame.front_m) is None or front < centre_m) and self.frame.t_s < deadline_s:
+        while (((front := self.frame.front_m) is None or front < centre_m)
+               and self.frame.t_s < deadline_s):
             yield from self.tick(self.drive_wheels(wall, -speed, centring=False))
         yield from self.pause(STOP_PAUSE_S)
         log.debug("balancing: front %s m, turning back to %s", self.frame.front_m, heading.name)

@@ -37,9 +37,16 @@ class Status:
         return f"({self.state.name}, {self.position.name}, {self.mode.name})"
 
 
-def front_clear(frame: Frame, config: ControllerConfig) -> bool:
-    """The front is open, or its wall is farther than safe_dist."""
-    return frame.front_m is None or frame.front_m > config.safe_dist
+FRONT_HYSTERESIS_M = 0.05
+"""Standing still, the front counts as open only this much beyond safe_dist: the robot stops
+just under safe_dist, and a noisy reading just over it must not open a wall it stopped for."""
+
+
+def front_clear(frame: Frame, config: ControllerConfig, *, standing: bool = False) -> bool:
+    """The front is open, or its wall is farther than safe_dist (plus the hysteresis when the
+    robot is standing still to decide)."""
+    margin_m = FRONT_HYSTERESIS_M if standing else 0.0
+    return frame.front_m is None or frame.front_m > config.safe_dist + margin_m
 
 
 def control_policy(status: Status, frame: Frame, tree: Tree,
@@ -69,7 +76,7 @@ def control_policy(status: Status, frame: Frame, tree: Tree,
 
     # 2. initial alignment: the back against a wall
     if status.state is State.STARTING and status.position is Position.UNKNOWN:
-        if front_clear(frame, config):
+        if front_clear(frame, config, standing=True):
             if left_open == right_open:
                 status.position = Position.INITIAL
                 return [], [(Command.START, None)]
@@ -125,7 +132,7 @@ def _exploring(status: Status, frame: Frame, tree: Tree, config: ControllerConfi
     if frame.left_m is None:
         actions.append(heading.left)
         candidates.append((Command.ROTATE, heading.left))
-    if front_clear(frame, config):
+    if front_clear(frame, config, standing=True):
         actions.append(heading)
         candidates.append((Command.RUN, heading))
     if candidates:

@@ -7,27 +7,30 @@ up another directory's conftest when pytest runs several test folders.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
-from bridge.messages import ControllerConfig, Frame, RunResult
+from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
 from world.geometry import World, build_world
-from world.maze_file import load_maze
+from world.maze_file import STEP, Maze, load_maze
 
 MAZE_1 = Path(__file__).resolve().parents[2] / "mazes" / "maze_1.txt"
 
 
-def run_kinematic(maze_path: Path | str, config: ControllerConfig, *,
-                  world: World | None = None, events: list | None = None) -> tuple[RunResult, int]:
+def run_kinematic(maze_path: Path | str | Maze, config: ControllerConfig, *,
+                  world: World | None = None,
+                  events: list[Decision | TreeSnapshot] | None = None) -> tuple[RunResult, int]:
     """Run a controller against the kinematic body in process, to the end of the run.
 
-    Returns the run's result and the number of wall contacts the body counted. ``world``
-    replaces the world built from the maze file (e.g. one whose gate cannot be reached);
-    ``events``, if given, collects every drained Decision and TreeSnapshot.
+    Returns the run's result and the number of wall contacts the body counted. The maze is a
+    file or a Maze; ``world`` replaces the world built from it (e.g. one whose gate cannot be
+    reached); ``events``, if given, collects every drained Decision and TreeSnapshot.
     """
-    sim = KinematicSim(world=world or build_world(load_maze(maze_path)), model=FREENOVE_4WD)
+    maze = maze_path if isinstance(maze_path, Maze) else load_maze(maze_path)
+    sim = KinematicSim(world=world or build_world(maze), model=FREENOVE_4WD)
     ctl = Controller(config=config, model=FREENOVE_4WD)
     seq = 0
     while not ctl.finished:
@@ -43,6 +46,9 @@ def run_kinematic(maze_path: Path | str, config: ControllerConfig, *,
     return ctl.result, sim.truth()[4]
 
 
+Readings = Callable[["FakeBody"], tuple[float | None, float | None, float | None]]
+
+
 class FakeBody:
     """A body without walls: it turns and travels as commanded, its readings are scripted.
 
@@ -51,8 +57,8 @@ class FakeBody:
     says whether the exit gate sees the robot.
     """
 
-    def __init__(self, *, readings, yaw_deg: float = 90.0, spin_gain: float = 1.0,
-                 gate=lambda body: False) -> None:
+    def __init__(self, *, readings: Readings, yaw_deg: float = 90.0, spin_gain: float = 1.0,
+                 gate: Callable[[FakeBody], bool] = lambda body: False) -> None:
         self.readings = readings
         self.gate = gate
         self.yaw_deg = yaw_deg
@@ -77,7 +83,7 @@ class FakeBody:
 
 def drive(ctl: Controller, body: FakeBody, *, max_steps: int = 5000) -> list[tuple[float, float]]:
     """Step a controller against a fake body until it finishes (or max_steps); the wheels sent."""
-    sent = []
+    sent: list[tuple[float, float]] = []
     for _ in range(max_steps):
         wheels = ctl.step(body.frame())
         sent.append(wheels)
@@ -85,3 +91,73 @@ def drive(ctl: Controller, body: FakeBody, *, max_steps: int = 5000) -> list[tup
             break
         body.apply(*wheels)
     return sent
+
+
+# --- an independent cell-level oracle of the report's exploration --------------------------
+
+_LEFT = {"N": "W", "W": "S", "S": "E", "E": "N"}
+_RIGHT = {v: k for k, v in _LEFT.items()}
+_BACK = {"N": "S", "S": "N", "E": "W", "W": "E"}
+_NAME = {"N": "NORTH", "S": "SOUTH", "E": "EAST", "W": "WEST"}
+_HEADING = {0.0: "E", 90.0: "N", 180.0: "W", -90.0: "S"}
+
+
+def oracle_run(maze: Maze, priority: list[str]) -> tuple[dict, int, int, list[str]]:
+    """What intelligence ``low`` must produce on a maze, worked out cell by cell with no
+    geometry: (tree_dict, number_of_nodes, number_of_dead_end, trajectory).
+
+    The robot stops to sense in the first cell with a side opening or a front wall; the tree
+    rules of SPEC §6 are re-stated here on plain dicts, independently of actors.controller.
+    """
+    order = [p[0] for p in priority]
+    inside = lambda c: 0 <= c[0] < maze.width and 0 <= c[1] < maze.height  # noqa: E731
+    node = root = {"name": "root", "action": None, "type": "E", "parent": None, "kids": {}}
+    count, dead, mode, traj = 1, 0, "EXPLORING", []
+    cell, h = maze.start, _HEADING[maze.start_heading_deg]
+    while inside(cell) and cell not in maze.goal_cells:
+        sides = {"R": _RIGHT[h], "L": _LEFT[h], "M": h}
+        open_slots = [s for s in "RLM" if maze.is_open(cell, sides[s])]
+        if mode == "EXPLORING" and not open_slots:
+            mode = "ESCAPING"
+        if mode == "EXPLORING":
+            choices = [sides[s] for s in open_slots]
+            choice = choices[0] if len(choices) == 1 else next(p for p in order if p in choices)
+            for s in open_slots:
+                if s not in node["kids"]:
+                    count += 1
+                    node["kids"][s] = {"name": f"{s}_n{count}", "action": sides[s], "type": "O",
+                                       "parent": node, "kids": {}}
+            node["type"] = "E"
+            node = next(k for k in node["kids"].values() if k["action"] == choice)
+        else:
+            observed = [k["action"] for k in node["kids"].values() if k["type"] == "O"]
+            if not observed and node is root:
+                raise AssertionError("oracle: maze fully explored, no exit")
+            choice = (observed[0] if len(observed) == 1 else next(p for p in order if p in observed)
+                      ) if observed else _BACK[node["action"]]
+            if all(k["type"] == "D" for k in node["kids"].values()):
+                node["type"], dead, node = "D", dead + 1, node["parent"]
+            else:
+                node = next(k for k in node["kids"].values() if k["action"] == choice)
+            if node["type"] == "O":
+                mode = "EXPLORING"
+        h = choice
+        if not traj or traj[-1] != _NAME[h]:
+            traj.append(_NAME[h])
+        while True:  # run to the next place where the robot senses
+            cell = (cell[0] + STEP[h][0], cell[1] + STEP[h][1])
+            if not inside(cell) or cell in maze.goal_cells:
+                break
+            if maze.is_open(cell, _LEFT[h]) or maze.is_open(cell, _RIGHT[h]) or not maze.is_open(cell, h):
+                break
+    node["name"], node["type"] = "FINAL", "F"
+    tree: dict[str, dict[str, str]] = {}
+
+    def visit(n: dict) -> None:
+        kids = [(s, n["kids"][s]) for s in "LMR" if s in n["kids"]]
+        tree[n["name"]] = {k["name"]: f"({s} , {k['action']} , {k['type']})" for s, k in kids}
+        for _, k in kids:
+            visit(k)
+
+    visit(root)
+    return tree, count, dead, traj

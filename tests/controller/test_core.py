@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import msgspec
 import numpy as np
@@ -18,15 +17,13 @@ from controller_helpers import MAZE_1, FakeBody, drive, run_kinematic
 from world.geometry import build_world
 from world.maze_file import load_maze
 
-REFERENCE = json.loads(
-    (Path(__file__).resolve().parents[1] / "data" / "maze_1_published_runs.json").read_text())
 CORRIDOR = (None, 0.195, 0.195)
 WALLED = (0.135, 0.195, 0.195)
 SWEN = ControllerConfig(speed=10.0, priority_list=["SOUTH", "WEST", "EAST", "NORTH"])
 
 
-def test_performed_rules_rebuild_the_published_trajectory() -> None:
-    for ref in REFERENCE.values():
+def test_performed_rules_rebuild_the_published_trajectory(reference_runs) -> None:
+    for ref in reference_runs.values():
         performed = Performed()
         for command, action in ref["performed_com_actions"]:
             performed.record((Command[command], None if action is None else Compass[action]))

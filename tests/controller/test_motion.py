@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.enums import Compass, angle_diff_deg
 from actors.controller.motion import Motion
-from bridge.messages import ControllerConfig
+from bridge.messages import ControllerConfig, Frame
 from controller_helpers import FakeBody
 
 N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST
@@ -119,8 +121,24 @@ def test_go_to_junction_drives_the_junction_distance(speed, distance) -> None:
     assert motion.junction_time_s == pytest.approx(distance / (speed * FREENOVE_4WD.wheel_radius_m))
     _, sent = perform(body, lambda m: m.go_to_junction(N), config)
     step_m = FREENOVE_4WD.linear_speed_m_s(speed) * FREENOVE_4WD.control_period_s
-    assert distance <= body.travelled_m < distance + step_m
+    # seen on average half a period after the wall's end: that much less to drive
+    assert distance - step_m / 2 <= body.travelled_m < distance + step_m / 2
     assert sent[-10:] == [(0.0, 0.0)] * 10  # the 0.5 s settle at the centre
+
+
+@pytest.mark.parametrize(("yaw", "opened", "sign"), [
+    (85.0, "right", +1), (95.0, "right", -1), (95.0, "left", +1), (85.0, "left", -1), (90.0, "left", 0),
+])
+def test_junction_time_allows_for_a_slanted_side_ray(yaw, opened, sign) -> None:
+    """Yawed toward the opening, the side ray points backward: the opening is seen late."""
+    wall = dict(left_m=0.195, right_m=0.195)
+    before = Frame(seq=0, t_s=0.0, front_m=None, yaw_deg=yaw, **wall)
+    now = Frame(seq=1, t_s=0.05, front_m=None, yaw_deg=yaw, **{**wall, f"{opened}_m": None})
+    motion = Motion(model=FREENOVE_4WD, config=CFG, frame=now)
+    motion.previous = before
+    half_period_m = FREENOVE_4WD.linear_speed_m_s(CFG.speed) * FREENOVE_4WD.control_period_s / 2
+    slant_m = 0.195 * math.sin(math.radians(5.0))
+    assert motion.detection_lead_m() == pytest.approx(half_period_m + sign * slant_m)
 
 
 def test_go_to_junction_stops_when_the_front_closes_in() -> None:

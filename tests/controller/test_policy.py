@@ -102,9 +102,11 @@ def test_exploring_lists_open_sides_right_left_front() -> None:
     assert st.state is State.SENSING
 
 
-def test_exploring_front_wall_farther_than_safe_dist_is_open() -> None:
+def test_sensing_front_opens_only_past_safe_dist_plus_the_hysteresis() -> None:
     st = status(State.SENSING, Position.CORRIDOR)
-    assert policy(st, frame(0.25, WALL, WALL))[1] == [(Command.RUN, N)]
+    assert policy(st, frame(0.26, WALL, None))[1] == [(Command.ROTATE, E), (Command.RUN, N)]
+    st = status(State.SENSING, Position.CORRIDOR)
+    assert policy(st, frame(0.24, WALL, None))[1] == [(Command.ROTATE, E)]  # stopped for it
 
 
 def test_exploring_dead_end_escapes_back_the_way_the_node_was_entered() -> None:
