@@ -17,6 +17,7 @@ from typing import Any
 
 from bridge.actor import Actor
 from bridge.messages import Frame, Truth, WheelCommand
+from actors.body.lockstep import frame_of
 from actors.body.registry import BodyCore
 
 REPUBLISH_S = 0.1
@@ -53,8 +54,7 @@ class BodyActor(Actor):
 
     def _frame(self, seq: int) -> Frame:
         assert self.core is not None
-        front, left, right, yaw, gate = self.core.sense()
-        return Frame(seq=seq, t_s=self.core.time_s, front_m=front, left_m=left, right_m=right, yaw_deg=yaw, gate=gate)
+        return frame_of(self.core, seq)
 
     def _truth(self, seq: int) -> Truth | None:
         assert self.core is not None
