@@ -136,6 +136,14 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """Robot-time budget; exceeding it ends the run cleanly as a failure."""
     route: list[str] = msgspec.field(default_factory=list)
     """Intelligence high: the compass actions of a known root -> FINAL branch (empty: explore)."""
+    strategy: Literal["tree", "tremaux", "floodfill"] = "tree"
+    """tree: the report's algorithm; tremaux / floodfill: cell-map strategies for mazes with loops."""
+    cell_pitch_m: float = 0.57
+    """Corridor plus wall: the distance between cell centres, for dead reckoning on the cell grid."""
+    start_cell: tuple[int, int] = (0, 0)
+    """The start cell in maze coordinates (column, row from the south-west)."""
+    goal_cells: list[tuple[int, int]] = msgspec.field(default_factory=list)
+    """Micromouse goal cells (floodfill knows them, as contest rules allow); empty: unknown."""
 
 
 class Start(Message, frozen=True):
