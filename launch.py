@@ -46,7 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
+    parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
     parser.add_argument("--severity", default=None, choices=("none", "low", "mid", "high"), help="log severity override")
+    parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
+                        help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
     add_zenoh_args(parser)
     parser.set_defaults(listen=None)
@@ -87,8 +90,12 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
         if args.realtime:
             body.append("--realtime")
         specs.append(ActorSpec(name="body", stage=1, argv=body))
+    if args.foxglove:
+        specs.append(ActorSpec(name="foxglove", stage=1, argv=[
+            py, "-m", "actors.foxglove", "--maze", str(cfg.maze_file), "--corridor-m", str(cfg.corridor_m),
+            "--wall-m", str(cfg.wall_m), *common]))
     agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--maze", str(cfg.maze_file), "--out", str(out),
-             "--body", args.body, *common]
+             "--body", args.body, "--store", str(args.store.resolve()), *common]
     for opt in ("priority", "speed", "intelligence", "seed"):
         value = getattr(args, opt)
         if value is not None:

@@ -6,6 +6,7 @@ import json
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -16,9 +17,13 @@ from bridge.session import free_loopback_endpoint
 from tests.conftest import MAZE_1, REFERENCE, ROOT, wait_for
 
 
+STORE = Path(tempfile.mkdtemp(prefix="mp-store-")) / "store.jsonl"
+"""The tests' run store, so that they never add to the project's runs/store.jsonl."""
+
+
 def launch(*args: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), *args],
-                          cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+    return subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--store", str(STORE),
+                           *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
 
 
 @pytest.mark.parametrize(("run", "options"), [
@@ -96,3 +101,20 @@ def test_a_killed_body_ends_the_run_cleanly_and_is_named(tmp_path: Path) -> None
     assert record["solved"] is False and "body" in record["failure"]
     assert not psutil.Process().children(recursive=True) or all(
         "launch.py" not in " ".join(c.cmdline()) for c in psutil.Process().children(recursive=True))
+
+
+def test_intelligence_high_follows_the_route_of_a_previous_solved_run(tmp_path: Path) -> None:
+    store = tmp_path / "store.jsonl"
+    first = subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--store", str(store),
+                            "--body", "kinematic", "--priority", "SWEN", "--out", str(tmp_path / "low")],
+                           cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0, first.stderr
+    second = subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--store", str(store),
+                             "--body", "kinematic", "--intelligence", "high", "--out", str(tmp_path / "high")],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert second.returncode == 0, second.stderr
+    low = json.loads((tmp_path / "low" / "run.json").read_text())
+    high = json.loads((tmp_path / "high" / "run.json").read_text())
+    assert low["number_of_dead_end"] == 8 and high["number_of_dead_end"] == 0
+    assert high["distance_m"] <= 1.05 * high["shortest_path_m"]
+    assert all(label.endswith(("E)", "F)")) for children in high["tree_dict"].values() for label in children.values())

@@ -14,6 +14,7 @@ from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.agent.actor import AgentActor
 from actors.agent.config import ConfigError, apply_overrides, load_config
+from actors.agent.store import DEFAULT_STORE, RunStore
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,6 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=None)
     parser.add_argument("--intelligence", default=None)
     parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument("--store", type=Path, default=DEFAULT_STORE,
+                        help="store of solved runs, intelligence high learns from it (default %(default)s)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
     try:
@@ -43,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     overrides = {"priority": args.priority, "speed": args.speed, "intelligence": args.intelligence,
                  "seed": args.seed, "maze": args.maze}
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
+                       store=RunStore(path=args.store),
                        overrides={k: str(v) for k, v in overrides.items() if v is not None},
                        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
     return run_actor(actor)

@@ -10,14 +10,18 @@ as it got.
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any
+
+import msgspec
 
 from bridge.actor import Actor
 from bridge.messages import Abort, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, load_config
 from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
+from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
 START_REPEAT_S = 0.5
@@ -33,7 +37,7 @@ class AgentActor(Actor):
 
     def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
                  analysis_file: Path | None = None, overrides: dict[str, str] | None = None,
-                 hot_reload: bool = True, **kwargs: Any) -> None:
+                 hot_reload: bool = True, store: RunStore | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.config = config
         self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
@@ -43,6 +47,11 @@ class AgentActor(Actor):
         self.out = out
         self.body = body
         self.analysis_file = analysis_file or out / "data_analysis.conf"
+        self.store = store
+        """Past solved runs (intelligence high learns from them; every solved run is added)."""
+        self.maze_hash = maze_hash(config.maze_file)
+        self.learned: dict[str, Any] = {}
+        """What intelligence high took from the store: route or priority_list (kept on reload)."""
         self.alive: set[str] = set()
         self.result: RunResult | None = None
         self.tree: TreeSnapshot | None = None
@@ -121,6 +130,7 @@ class AgentActor(Actor):
         try:
             await self._wait_for_peers()
             if self.failure is None:
+                self._learn()
                 run_id = f"{self.out.name}-{int(time.time())}"
                 self.log.info("starting run %s: maze %s, priority %s, intelligence %s", run_id,
                               self.world.maze.name, ", ".join(self.config.robot.priority_list), self.config.robot.intelligence)
@@ -133,6 +143,32 @@ class AgentActor(Actor):
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
             self.record = await asyncio.to_thread(self._write_results, wall_time_s=time.monotonic() - wall_start)
         return 0 if self.record["solved"] else 1
+
+    def _learn(self) -> None:
+        """Intelligence high: this maze's best route if it was solved before, else the priority
+        list the fastest past runs used (docs/intelligence.md); the store is never fatal."""
+        if self.config.robot.intelligence != "high" or self.store is None:
+            return
+        try:
+            route = self.store.best_route(self.maze_hash)
+            priority = None if route else self.store.best_priority()
+        except (StoreError, OSError) as exc:
+            self.log.warning("store not usable, exploring as low: %s", exc)
+            return
+        if route:
+            self.learned = {"route": route}
+            self.log.info("maze solved before: following its best route (%d actions)", len(route))
+        elif priority:
+            self.learned = {"priority_list": priority}
+            self.log.info("new maze: exploring with the best past priority %s", ", ".join(priority))
+        else:
+            self.log.info("no past runs: exploring as low with the configured priority")
+        self.config = self._with_learned(self.config)
+
+    def _with_learned(self, cfg: AppConfig) -> AppConfig:
+        if not self.learned or cfg.robot.intelligence != "high":
+            return cfg
+        return dataclasses.replace(cfg, robot=msgspec.structs.replace(cfg.robot, **self.learned))
 
     async def _wait_for_peers(self) -> None:
         deadline = time.monotonic() + PEER_TIMEOUT_S
@@ -182,7 +218,7 @@ class AgentActor(Actor):
             try:
                 new_file = load_config(path)
                 kept = {opt: text for opt, text in self.overrides.items() if _same(file_cfg, new_file, opt)}
-                cfg = apply_overrides(new_file, **kept)
+                cfg = self._with_learned(apply_overrides(new_file, **kept))
             except ConfigError as exc:
                 self.log.warning("config edit refused, the run goes on with the old values: %s", exc)
                 continue
@@ -214,6 +250,13 @@ class AgentActor(Actor):
         )
         self.out.mkdir(parents=True, exist_ok=True)
         write_run_json(self.out / "run.json", record)
+        if record["solved"] and self.store is not None:
+            try:
+                self.store.append(StoredRun.from_record(
+                    record, maze_hash=self.maze_hash, cells=self.world.maze.width * self.world.maze.height,
+                    guided=bool(self.config.robot.route)))
+            except (OSError, ValueError) as exc:
+                self.log.warning("run not added to the store %s: %s", self.store.path, exc)
         section = append_data_analysis(
             self.analysis_file, maze_number=self.config.maze_number,
             section_values=data_analysis_values(record=record, config=self.config),

@@ -18,22 +18,24 @@ from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.motion import STOP, Motion, Wheels
-from actors.controller.policy import DecisionMaker, Status, control_policy
+from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.tree import Tree
 
 log = logging.getLogger("controller")
 
 
-def check_config(config: ControllerConfig) -> list[Compass]:
-    """The priority list as compass points; ValueError (one line) for what this core refuses."""
-    if config.intelligence == "high":
-        raise ValueError("intelligence 'high' is not available yet")
+def check_config(config: ControllerConfig) -> tuple[list[Compass], list[Compass]]:
+    """The priority list and the route as compass points; ValueError (one line) if refused."""
     priority = [Compass.parse(name) for name in config.priority_list]
     if sorted(c.name for c in priority) != sorted(c.name for c in Compass):
         raise ValueError(
             f"priority_list {', '.join(config.priority_list)} must name each of NORTH, SOUTH, "
             "EAST, WEST once")
-    return priority
+    try:
+        route = [Compass.parse(name) for name in config.route]
+    except ValueError as exc:
+        raise ValueError(f"route: {exc}") from None
+    return priority, route
 
 
 class Performed:
@@ -66,7 +68,9 @@ class Controller:
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.config = config
-        self.priority = check_config(config)
+        self.priority, route = check_config(config)
+        self.route = Route(actions=route if config.intelligence == "high" else [])
+        """Intelligence high's known way to the exit, taken at Start (a reload keeps it)."""
         self.model = model
         self.tree = Tree()
         self.status = Status()
@@ -137,7 +141,7 @@ class Controller:
         motion = self._motion
         log.info("controller started: speed %g, rot_speed %g, priority %s, intelligence %s, "
                  "auto_balancing %s", self.config.speed, self.config.rot_speed,
-                 ", ".join(c.name for c in self.priority), self.config.intelligence,
+                 ", ".join(c.name for c in self.priority), self._intelligence_text(),
                  "on" if self.config.auto_balancing else "off")
         self._publish_tree(motion.frame)
         while True:
@@ -154,8 +158,10 @@ class Controller:
             # THINK
             actions, candidates = control_policy(self.status, frame, self.tree, self.config)
             sensing = self.status.state is State.SENSING
-            chosen = self._decider.decide(candidates, priority=self.priority,
-                                          intelligence=self.config.intelligence, sensing=sensing)
+            chosen = self._follow_route(actions, candidates) if sensing else None
+            if chosen is None:
+                chosen = self._decider.decide(candidates, priority=self.priority,
+                                              intelligence=self.config.intelligence, sensing=sensing)
             # update of the tree (only when sensing)
             if sensing:
                 self.update_tree(actions, chosen[1])
@@ -172,7 +178,8 @@ class Controller:
         tree = self.tree
         if self.status.mode is Mode.EXPLORING:
             heading = Compass.nearest(self._motion.frame.yaw_deg)  # type: ignore[union-attr]
-            for node in tree.update_exploring(actions, chosen, heading):
+            for node in tree.update_exploring(actions, chosen, heading,
+                                              only_chosen=self.route.active):
                 log.debug("added %s toward %s", node.name, node.action.name)  # type: ignore[union-attr]
         else:
             node = tree.current
@@ -181,6 +188,32 @@ class Controller:
                          tree.number_of_dead_end, tree.current.name)
         if log.isEnabledFor(TRACE):
             log.log(TRACE, "current node %s", tree.current.describe())
+
+    def _follow_route(self, actions: list[Compass], candidates: list[Pair]) -> Pair | None:
+        """Intelligence high at SENSING: the route's next action, or None to decide as low.
+
+        The route is dropped (once, logged) when it led into a dead end, is exhausted before
+        the exit, or wants a side that is not open; the sides it left out of the tree are then
+        added as OBSERVED so that the low exploration from here on misses none.
+        """
+        route = self.route
+        if not route.active:
+            return None
+        if self.status.mode is Mode.ESCAPING:
+            self._drop_route(f"it led into a dead end at {self.tree.current.name}")
+            return None
+        if not actions:  # the START of the run: no side to choose yet
+            return None
+        chosen = route.take(candidates)
+        if chosen is None:
+            self._drop_route(f"at {self.tree.current.name}: {route.why_not(candidates)}")
+        return chosen
+
+    def _drop_route(self, reason: str) -> None:
+        self.route.active = False
+        added = self.tree.reveal()
+        log.warning("ROUTE DROPPED (%s): exploring as low from here, %d side(s) added to the tree",
+                    reason, len(added))
 
     def do_action(self, pair: Pair) -> Generator[Wheels, Frame, None]:
         """ACT: record the pair and perform it with its motion primitive."""
@@ -220,7 +253,9 @@ class Controller:
         if self._pending is None:
             return
         config, self._pending = self._pending, None
-        self.priority = check_config(config)
+        self.priority, _ = check_config(config)
+        if self.route.active and config.intelligence != "high":
+            self._drop_route(f"intelligence is now {config.intelligence}")
         if config.seed != self.config.seed:
             self._decider.reseed(config.seed)
         self.config = config
@@ -228,7 +263,17 @@ class Controller:
             self._motion.config = config
         log.info("configuration reloaded: speed %g, rot_speed %g, priority %s, intelligence %s",
                  config.speed, config.rot_speed, ", ".join(c.name for c in self.priority),
-                 config.intelligence)
+                 self._intelligence_text())
+
+    def _intelligence_text(self) -> str:
+        """The intelligence for the logs: mid with its seed, high with its route."""
+        cfg = self.config
+        if cfg.intelligence == "mid":
+            return f"mid (seed {cfg.seed})"
+        if cfg.intelligence == "high":
+            return (f"high (route of {len(self.route.actions)} actions)" if self.route.active
+                    else "high (no route: exploring as low)")
+        return cfg.intelligence
 
     def _publish_decision(self, frame: Frame, candidates: list[Pair], chosen: Pair) -> None:
         st = self.status

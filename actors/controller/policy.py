@@ -2,7 +2,8 @@
 
 ``control_policy`` reads one frame, the robot's (state, position, mode) and the tree, updates the
 status the way the original did, and returns the compass actions (for the tree) and the candidate
-[command, action] pairs; ``DecisionMaker`` picks one pair by the priority list and intelligence.
+[command, action] pairs; ``DecisionMaker`` picks one pair by the priority list and intelligence;
+``Route`` is intelligence high's known way to the exit.
 """
 
 from __future__ import annotations
@@ -191,3 +192,35 @@ class DecisionMaker:
                     return pair
         names = ", ".join(f"[{c.name}, {a.name if a else None}]" for c, a in candidates)
         raise ControllerFailure(f"no action available among [{names}]")
+
+
+class Route:
+    """Intelligence high: the k-th SENSING decision that explores takes the route's k-th action.
+
+    ``take`` answers the candidate toward that action, or None when the route cannot go on
+    (exhausted, or the action is not an open side: the maze is not the one the route was
+    learned on); the caller then drops the route and decides as ``low``.
+    """
+
+    def __init__(self, *, actions: list[Compass]) -> None:
+        self.actions = list(actions)
+        self.step = 0
+        self.active = bool(self.actions)
+
+    def take(self, candidates: list[Pair]) -> Pair | None:
+        """The candidate toward the next action of the route (and step on), or None."""
+        if self.step >= len(self.actions):
+            return None
+        wanted = self.actions[self.step]
+        pair = next((p for p in candidates if p[1] is wanted), None)
+        if pair is not None:
+            self.step += 1
+        return pair
+
+    def why_not(self, candidates: list[Pair]) -> str:
+        """Why ``take`` answered None, in one line."""
+        if self.step >= len(self.actions):
+            return f"all {len(self.actions)} actions followed and the exit not reached"
+        open_sides = ", ".join(a.name for _, a in candidates if a is not None) or "none"
+        return (f"action {self.step + 1} of {len(self.actions)} is {self.actions[self.step].name} "
+                f"but the open sides are {open_sides}")

@@ -2,7 +2,8 @@
 
 A node is a place where the robot stopped to sense. Children are named by slot letter and a
 counter shared by the whole tree (``R_n4``, ``L_n5``...); the root is ``root``; the node where the
-goal is reached becomes ``FINAL``.
+goal is reached becomes ``FINAL``. Following a known route (intelligence high), only the chosen
+child is added; the other open sides wait in ``Node.unrecorded`` until ``reveal`` adds them.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ class Node:
     parent: Node | None = None
     type: NodeType = NodeType.OBSERVED
     children: dict[Slot, Node] = field(default_factory=dict)
+    unrecorded: list[tuple[Slot, Compass]] = field(default_factory=list)
+    """Open sides seen here but left out of the tree while a route was followed."""
 
     @property
     def is_leaf(self) -> bool:
@@ -60,11 +63,12 @@ class Tree:
         self._next_id = 2
 
     def update_exploring(self, actions: list[Compass], chosen: Compass | None,
-                         heading: Compass) -> list[Node]:
+                         heading: Compass, *, only_chosen: bool = False) -> list[Node]:
         """EXPLORING at SENSING: add the observed children, mark current EXPLORED, follow chosen.
 
         actions are in the control policy's order (right, left, front), which fixes the names.
-        Returns the nodes added.
+        With only_chosen (a route is followed) the other actions are kept in ``unrecorded``
+        instead of becoming OBSERVED children. Returns the nodes added.
         """
         cur = self.current
         added: list[Node] = []
@@ -72,11 +76,11 @@ class Tree:
             slot = slot_of(action, heading)
             if slot is None or slot in cur.children:
                 continue
-            node = Node(name=f"{slot.value}_n{self._next_id}", action=action, parent=cur)
-            self._next_id += 1
-            cur.children[slot] = node
-            self.number_of_nodes += 1
-            added.append(node)
+            if only_chosen and action is not chosen:
+                if (slot, action) not in cur.unrecorded:
+                    cur.unrecorded.append((slot, action))
+                continue
+            added.append(self._add_child(cur, slot, action))
         if added or cur.type is not NodeType.EXPLORED:
             self.version += 1
         cur.type = NodeType.EXPLORED
@@ -85,6 +89,29 @@ class Tree:
             self.current = cur.children[slot]
             self.version += 1
         return added
+
+    def reveal(self) -> list[Node]:
+        """Add every unrecorded side as an OBSERVED child (the route was dropped: exploring as
+        low must know them); returns the nodes added, root first."""
+        added: list[Node] = []
+        stack = [self.root]
+        while stack:
+            node = stack.pop()
+            for slot, action in node.unrecorded:
+                if slot not in node.children:
+                    added.append(self._add_child(node, slot, action))
+            node.unrecorded.clear()
+            stack.extend(node.children[s] for s in reversed(SLOT_ORDER) if s in node.children)
+        if added:
+            self.version += 1
+        return added
+
+    def _add_child(self, parent: Node, slot: Slot, action: Compass) -> Node:
+        node = Node(name=f"{slot.value}_n{self._next_id}", action=action, parent=parent)
+        self._next_id += 1
+        parent.children[slot] = node
+        self.number_of_nodes += 1
+        return node
 
     def update_escaping(self, chosen: Compass | None) -> bool:
         """ESCAPING at SENSING: a leaf or all-dead-end node becomes DEAD_END and current moves to

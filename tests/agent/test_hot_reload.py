@@ -36,7 +36,8 @@ def test_speed_edit_changes_wheel_commands_within_two_cycles_and_bad_edits_are_i
     endpoint = free_loopback_endpoint()
     keys = Keys(robot="hotreload")
     launch = subprocess.Popen([sys.executable, "launch.py", "--config", str(config), "--body", "kinematic", "--realtime",
-                               "--listen", endpoint, "--robot", keys.robot, "--out", str(tmp_path / "run")],
+                               "--listen", endpoint, "--robot", keys.robot, "--out", str(tmp_path / "run"),
+                               "--store", str(tmp_path / "store.jsonl")],
                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     session = open_session(Endpoints(connect=(endpoint,)))
     lock = threading.Lock()

@@ -29,6 +29,16 @@ def run_kinematic(maze_path: Path | str | Maze, config: ControllerConfig, *,
     file or a Maze; ``world`` replaces the world built from it (e.g. one whose gate cannot be
     reached); ``events``, if given, collects every drained Decision and TreeSnapshot.
     """
+    result, sim = run_kinematic_sim(maze_path, config, world=world, events=events)
+    return result, sim.truth()[4]
+
+
+def run_kinematic_sim(maze_path: Path | str | Maze, config: ControllerConfig, *,
+                      world: World | None = None,
+                      events: list[Decision | TreeSnapshot] | None = None
+                      ) -> tuple[RunResult, KinematicSim]:
+    """``run_kinematic`` that returns the body itself, for its ground truth (e.g. the distance
+    travelled, ``sim.truth()[3]``)."""
     maze = maze_path if isinstance(maze_path, Maze) else load_maze(maze_path)
     sim = KinematicSim(world=world or build_world(maze), model=FREENOVE_4WD)
     ctl = Controller(config=config, model=FREENOVE_4WD)
@@ -43,7 +53,7 @@ def run_kinematic(maze_path: Path | str | Maze, config: ControllerConfig, *,
             events.extend(drained)
         seq += 1
     assert ctl.result is not None
-    return ctl.result, sim.truth()[4]
+    return ctl.result, sim
 
 
 Readings = Callable[["FakeBody"], tuple[float | None, float | None, float | None]]

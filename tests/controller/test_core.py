@@ -87,11 +87,9 @@ def test_hot_reload_applies_from_the_next_cycle() -> None:
 
 
 def test_refused_configurations() -> None:
-    with pytest.raises(ValueError, match="intelligence 'high' is not available yet"):
-        Controller(config=ControllerConfig(intelligence="high"))
     ctl = Controller(config=ControllerConfig())
-    with pytest.raises(ValueError, match="intelligence 'high' is not available yet"):
-        ctl.configure(ControllerConfig(intelligence="high"))
+    with pytest.raises(ValueError, match="^route: compass point 'X' is not one of"):
+        ctl.configure(ControllerConfig(intelligence="high", route=["NORTH", "X"]))
     with pytest.raises(ValueError, match="priority_list NORTH, NORTH, EAST, SOUTH must name each"):
         Controller(config=ControllerConfig(priority_list=["NORTH", "NORTH", "EAST", "SOUTH"]))
     with pytest.raises(ValueError, match="'UP'"):

@@ -7,7 +7,7 @@ import pytest
 from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, NodeType, Position, State,
 )
-from actors.controller.policy import DecisionMaker, Status, control_policy
+from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.tree import Tree
 from bridge.messages import ControllerConfig, Frame
 
@@ -235,3 +235,22 @@ def test_mid_uses_the_fixed_list_outside_sensing() -> None:
     cands = [(Command.ROTATE, E), (Command.ROTATE, W)]
     picks = {dm.decide(cands, priority=SWEN, intelligence="mid", sensing=False) for _ in range(20)}
     assert picks == {(Command.ROTATE, W)}
+
+
+def test_route_takes_its_next_action_among_the_candidates() -> None:
+    route = Route(actions=[N, W])
+    assert route.take([(Command.ROTATE, E), (Command.RUN, N)]) == (Command.RUN, N)
+    assert route.take([(Command.ROTATE, W)]) == (Command.ROTATE, W)
+    assert route.step == 2 and route.active
+
+
+def test_route_says_why_it_cannot_go_on() -> None:
+    route = Route(actions=[N, W])
+    corner = [(Command.ROTATE, E)]
+    assert route.take(corner) is None and route.step == 0
+    assert route.why_not(corner) == "action 1 of 2 is NORTH but the open sides are EAST"
+    route.take([(Command.RUN, N)])
+    route.take([(Command.RUN, W)])
+    assert route.take(corner) is None
+    assert route.why_not(corner) == "all 2 actions followed and the exit not reached"
+    assert not Route(actions=[]).active

@@ -115,3 +115,28 @@ def test_version_changes_with_every_update() -> None:
     v1 = tree.version
     tree.update_escaping(S)
     assert v0 < v1 < tree.version
+
+
+def test_following_a_route_adds_only_the_chosen_child_and_keeps_the_others_aside() -> None:
+    tree = Tree()
+    tree.update_exploring([E, W, N], W, heading=N, only_chosen=True)  # right, left, front
+    assert [n.name for n in tree.root.children.values()] == ["L_n2"]
+    assert tree.root.unrecorded == [(Slot.RIGHT, E), (Slot.MID, N)]
+    tree.update_exploring([S, N], N, heading=W, only_chosen=True)
+    assert tree.build_tree_dict() == {"root": {"L_n2": "(L , W , E)"},
+                                      "L_n2": {"R_n3": "(R , N , O)"}, "R_n3": {}}
+    assert tree.number_of_nodes == 3
+
+
+def test_reveal_adds_the_sides_kept_aside_as_observed_depth_first() -> None:
+    tree = Tree()
+    tree.update_exploring([E, W, N], W, heading=N, only_chosen=True)
+    tree.update_exploring([S, N], N, heading=W, only_chosen=True)
+    version = tree.version
+    added = tree.reveal()
+    assert [(n.name, n.parent.name, n.type) for n in added] == [  # type: ignore[union-attr]
+        ("R_n4", "root", NodeType.OBSERVED), ("M_n5", "root", NodeType.OBSERVED),
+        ("L_n6", "L_n2", NodeType.OBSERVED)]
+    assert tree.version > version and tree.number_of_nodes == 6
+    assert tree.current.name == "R_n3"
+    assert tree.reveal() == [] and tree.root.unrecorded == []

@@ -1,0 +1,284 @@
+"""Record a run's Zenoh traffic to MCAP (``mp-record``) and publish it again (``mp-replay``).
+
+mp-record writes every sample on a key expression (default ``mp/**``) to an MCAP file that
+Foxglove opens: one JSON channel per key (and message type), whose schema is the message's JSON
+schema from msgspec and whose metadata keeps the Zenoh encoding; the log time is the receive
+time. mp-replay publishes a recording back on the same keys with the same encodings, at the
+recorded pace, faster, or as fast as possible, so tools and the agent see the same run again.
+Both join the network like mp-echo (default: connect to launch's hub on tcp/127.0.0.1:7447).
+Liveliness tokens are not samples: they are neither recorded nor replayed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import queue
+import signal
+import struct
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import msgspec
+import zenoh
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+from bridge import messages as m
+from bridge.cli import add_zenoh_args, endpoints_from_args
+from bridge.session import DEFAULT_HUB, zenoh_config
+
+ENCODING_KEY = "zenoh.encoding"
+"""Channel metadata entry holding the Zenoh encoding of the channel's samples."""
+CONNECT_TIMEOUT_S = 10.0
+RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
+"""How often an unreachable connect endpoint is retried."""
+SETTLE_S = 0.5
+"""After connecting, how long mp-replay waits for the network's subscriber declarations."""
+
+
+def json_schema(msg_type: type[m.Message]) -> dict[str, Any]:
+    """The JSON schema of a message type as a top-level object (what Foxglove expects).
+
+    msgspec returns ``{"$ref": ..., "$defs": ...}``; the referenced definition is lifted to the
+    top and keeps ``$defs`` so that nested structs (e.g. Start's ControllerConfig) still resolve.
+    """
+    schema = msgspec.json.schema(msg_type)
+    defs = schema["$defs"]
+    return {**defs[msg_type.__name__], "$defs": defs}
+
+
+def type_of_encoding(encoding: str) -> type[m.Message] | None:
+    """The message type an ``application/json;<Name>`` encoding names, or None."""
+    if not encoding.startswith("application/json;"):
+        return None
+    return m.BY_NAME.get(encoding.split(";", 1)[1])
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecordedSample:
+    """One sample of a recording: where it was published, how it was encoded, when it arrived."""
+
+    key: str
+    encoding: str
+    payload: bytes
+    log_time_ns: int
+
+
+class McapRecorder:
+    """Writes samples to an MCAP stream, registering a channel per (key, encoding) on first use."""
+
+    def __init__(self, *, stream: IO[bytes]) -> None:
+        self._writer = Writer(stream, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="metalphoenix mp-record")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[tuple[str, str], int] = {}
+        self._last_ns = 0
+        self.count = 0
+
+    def _schema_id(self, msg_type: type[m.Message] | None) -> int:
+        if msg_type is None:
+            return 0  # MCAP: no schema
+        name = msg_type.__name__
+        if name not in self._schemas:
+            data = json.dumps(json_schema(msg_type)).encode()
+            self._schemas[name] = self._writer.register_schema(name=name, encoding="jsonschema", data=data)
+        return self._schemas[name]
+
+    def _channel_id(self, key: str, encoding: str) -> int:
+        channel = self._channels.get((key, encoding))
+        if channel is None:
+            msg_type = type_of_encoding(encoding)
+            channel = self._channels[(key, encoding)] = self._writer.register_channel(
+                topic=key,
+                message_encoding="json" if encoding.startswith("application/json") else encoding,
+                schema_id=self._schema_id(msg_type),
+                metadata={ENCODING_KEY: encoding},
+            )
+        return channel
+
+    def add(self, *, key: str, encoding: str, payload: bytes, log_time_ns: int) -> None:
+        """Append one sample; log times are made strictly increasing so replay keeps the order."""
+        log_time_ns = max(log_time_ns, self._last_ns + 1)
+        self._last_ns = log_time_ns
+        self._writer.add_message(
+            channel_id=self._channel_id(key, encoding), log_time=log_time_ns,
+            publish_time=log_time_ns, data=payload, sequence=self.count,
+        )
+        self.count += 1
+
+    @property
+    def keys(self) -> int:
+        """How many distinct keys were recorded."""
+        return len({key for key, _ in self._channels})
+
+    def finish(self) -> None:
+        """Write the summary and indexes (the file is only complete after this)."""
+        self._writer.finish()
+
+
+def read_recording(path: Path) -> Iterator[RecordedSample]:
+    """The samples of an MCAP recording in log-time order; a bad file is a one-line ValueError."""
+    try:
+        with open(path, "rb") as stream:
+            for schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+                encoding = channel.metadata.get(ENCODING_KEY)
+                if encoding is None:  # an MCAP written by another tool: JSON channels still replay
+                    encoding = f"application/json;{schema.name}" if schema is not None else "application/json"
+                yield RecordedSample(key=channel.topic, encoding=encoding, payload=message.data,
+                                     log_time_ns=message.log_time)
+    except (McapError, ValueError, EOFError, struct.error) as exc:
+        raise ValueError(f"{path}: not a readable MCAP recording ({exc})") from None
+
+
+def _session(prog: str, args: argparse.Namespace) -> zenoh.Session:
+    """A session that retries its connect endpoints every 0.1-0.5 s (Zenoh's default backs off to
+    4 s): mp-record started before launch must catch the run's first messages."""
+    endpoints = endpoints_from_args(args)
+    cfg = zenoh_config(endpoints)
+    cfg.insert_json5("connect/retry", json.dumps(RETRY))
+    try:
+        return zenoh.open(cfg)
+    except zenoh.ZError as exc:
+        print(f"{prog}: cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def _stop_on_signals() -> threading.Event:
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def record_main(argv: list[str] | None = None) -> int:
+    """mp-record [--out FILE.mcap] [--duration S] [KEYEXPR]: write Zenoh traffic to MCAP."""
+    parser = argparse.ArgumentParser(prog="mp-record", description="Record every sample on a key expression to an MCAP file (Foxglove opens it).")
+    parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
+    parser.add_argument("--out", type=Path, default=None, help="MCAP file to write (default: recording-<time>.mcap here)")
+    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: on Ctrl-C)")
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    args = parser.parse_args(argv)
+    out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
+    try:
+        stream = open(out, "wb")
+    except OSError as exc:
+        print(f"mp-record: cannot write {out}: {exc.strerror}", file=sys.stderr)
+        return 2
+    stop = _stop_on_signals()
+    session = _session("mp-record", args)
+    samples: queue.SimpleQueue[RecordedSample] = queue.SimpleQueue()
+
+    def on_sample(sample: zenoh.Sample) -> None:  # on a Zenoh thread: queue only, write below
+        if sample.kind == zenoh.SampleKind.PUT:
+            samples.put(RecordedSample(key=str(sample.key_expr), encoding=str(sample.encoding),
+                                       payload=sample.payload.to_bytes(), log_time_ns=time.time_ns()))
+
+    recorder = McapRecorder(stream=stream)
+    sub = session.declare_subscriber(args.keyexpr, on_sample)
+    print(f"mp-record: recording {args.keyexpr} to {out} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+    deadline = None if args.duration is None else time.monotonic() + args.duration
+    try:
+        while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+            try:
+                sample = samples.get(timeout=0.1)
+            except queue.Empty:
+                continue
+            recorder.add(key=sample.key, encoding=sample.encoding, payload=sample.payload,
+                         log_time_ns=sample.log_time_ns)
+    finally:
+        sub.undeclare()
+        while not samples.empty():
+            sample = samples.get()
+            recorder.add(key=sample.key, encoding=sample.encoding, payload=sample.payload,
+                         log_time_ns=sample.log_time_ns)
+        recorder.finish()
+        stream.close()
+        session.close()
+    print(f"mp-record: {recorder.count} messages on {recorder.keys} keys written to {out}", file=sys.stderr)
+    return 0
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text} is not a positive factor")
+    return value
+
+
+def replay(session: zenoh.Session, samples: Iterator[RecordedSample], *, speed: float | None,
+           stop: threading.Event) -> int:
+    """Publish samples on their keys with their encodings; speed None means as fast as possible.
+
+    Publishers block rather than drop under congestion, so a fast replay loses nothing.
+    Returns how many samples were published.
+    """
+    publishers: dict[tuple[str, str], zenoh.Publisher] = {}
+    first_ns: int | None = None
+    start = time.monotonic()
+    count = 0
+    for sample in samples:
+        if speed is not None:
+            if first_ns is None:
+                first_ns, start = sample.log_time_ns, time.monotonic()
+            delay = start + (sample.log_time_ns - first_ns) / 1e9 / speed - time.monotonic()
+            if delay > 0 and stop.wait(delay):
+                break
+        elif stop.is_set():
+            break
+        pub = publishers.get((sample.key, sample.encoding))
+        if pub is None:
+            pub = publishers[(sample.key, sample.encoding)] = session.declare_publisher(
+                sample.key, encoding=zenoh.Encoding(sample.encoding),
+                congestion_control=zenoh.CongestionControl.BLOCK,
+            )
+        pub.put(sample.payload)
+        count += 1
+    for pub in publishers.values():
+        pub.undeclare()
+    return count
+
+
+def replay_main(argv: list[str] | None = None) -> int:
+    """mp-replay FILE.mcap [--speed X | --as-fast-as-possible]: publish a recording on Zenoh."""
+    parser = argparse.ArgumentParser(prog="mp-replay", description="Publish an MCAP recording back onto Zenoh on the same keys with the same encodings.")
+    parser.add_argument("file", type=Path, help="MCAP file written by mp-record")
+    pace = parser.add_mutually_exclusive_group()
+    pace.add_argument("--speed", type=_positive, default=1.0, help="playback speed factor (default %(default)s: as recorded)")
+    pace.add_argument("--as-fast-as-possible", action="store_true", help="publish without waiting between messages")
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    args = parser.parse_args(argv)
+    try:
+        next(iter(read_recording(args.file)), None)  # a missing or broken file fails before joining
+    except OSError as exc:
+        print(f"mp-replay: cannot read {args.file}: {exc.strerror}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"mp-replay: {exc}", file=sys.stderr)
+        return 2
+    stop = _stop_on_signals()
+    session = _session("mp-replay", args)
+    try:
+        deadline = time.monotonic() + CONNECT_TIMEOUT_S
+        while not (list(session.info.routers_zid()) or list(session.info.peers_zid())):
+            if stop.wait(0.02):
+                return 130
+            if time.monotonic() > deadline:
+                print(f"mp-replay: no Zenoh peer reachable within {CONNECT_TIMEOUT_S:.0f} s", file=sys.stderr)
+                return 1
+        stop.wait(SETTLE_S)
+        began = time.monotonic()
+        count = replay(session, read_recording(args.file), speed=None if args.as_fast_as_possible else args.speed, stop=stop)
+    except ValueError as exc:
+        print(f"mp-replay: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        session.close()
+    print(f"mp-replay: {count} messages from {args.file} in {time.monotonic() - began:.1f} s", file=sys.stderr)
+    return 0

@@ -1,0 +1,183 @@
+"""mp-record / mp-replay: a real Maze_1 run recorded to MCAP and replayed onto a fresh hub."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import zenoh
+from mcap.reader import make_reader
+
+from bridge import messages as m
+from bridge.keys import Keys
+from bridge.recording import ENCODING_KEY, McapRecorder, json_schema, read_recording, record_main, replay_main
+from bridge.session import free_loopback_endpoint
+from tests.conftest import MAZE_1, ROOT, wait_for
+
+RUN_TYPES = {"Frame", "WheelCommand", "Truth", "Decision", "TreeSnapshot", "RunResult", "Start", "LogRecord", "Heartbeat"}
+"""What a launch run publishes."""
+
+
+def tool(name: str, *args: str) -> list[str]:
+    """The command line of mp-record / mp-replay (whether or not the console scripts are installed)."""
+    return [sys.executable, "-c", f"import sys; from bridge.recording import {name}; sys.exit({name}())", *args]
+
+
+@dataclass(frozen=True)
+class Recording:
+    path: Path
+    keys: Keys
+    run: dict
+
+
+@pytest.fixture(scope="module")
+def maze_1_recording(tmp_path_factory: pytest.TempPathFactory) -> Recording:
+    """mp-record on the hub of a real launch run of Maze_1 with the kinematic body."""
+    tmp = tmp_path_factory.mktemp("recording")
+    keys = Keys(robot=f"t{os.getpid()}_recording")
+    endpoint = free_loopback_endpoint()
+    path = tmp / "maze_1.mcap"
+    recorder = subprocess.Popen(tool("record_main", "--out", str(path), "--connect", endpoint, keys.all),
+                                cwd=ROOT, stderr=subprocess.PIPE, text=True)
+    try:
+        assert "recording" in recorder.stderr.readline()
+        run = subprocess.run([sys.executable, "launch.py", "--body", "kinematic", "--maze", str(MAZE_1), "--listen", endpoint,
+                              "--robot", keys.robot, "--out", str(tmp / "run")], cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert run.returncode == 0, run.stderr
+    finally:
+        recorder.send_signal(2)  # Ctrl-C: the recorder finishes the file
+        _, err = recorder.communicate(timeout=10)
+    assert recorder.returncode == 0, err
+    assert f"written to {path}" in err
+    return Recording(path=path, keys=keys, run=json.loads((tmp / "run" / "run.json").read_text()))
+
+
+def test_the_recording_holds_every_message_type_of_the_run_with_its_json_schema(maze_1_recording: Recording) -> None:
+    with open(maze_1_recording.path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        schemas = {s.name: s for s in summary.schemas.values()}
+        assert set(schemas) >= RUN_TYPES
+        for name, schema in schemas.items():
+            assert schema.encoding == "jsonschema" and json.loads(schema.data) == json.loads(json.dumps(json_schema(m.BY_NAME[name])))
+        for channel in summary.channels.values():
+            assert channel.topic.startswith(maze_1_recording.keys.root + "/") and channel.message_encoding == "json"
+            assert channel.metadata[ENCODING_KEY] == f"application/json;{summary.schemas[channel.schema_id].name}"
+        counts: Counter[str] = Counter()
+        for schema, channel, message in reader.iter_messages():
+            m.decode(message.data, m.BY_NAME[schema.name])  # every payload is a valid message of its schema
+            counts[schema.name] += 1
+    assert summary.statistics.message_count == sum(counts.values())
+    decisions = [m.decode(s.payload, m.Decision) for s in read_recording(maze_1_recording.path) if s.encoding.endswith(";Decision")]
+    results = [m.decode(s.payload, m.RunResult) for s in read_recording(maze_1_recording.path) if s.encoding.endswith(";RunResult")]
+    # Nothing was lost: one Decision per controller cycle, in order, and the run's own result.
+    assert len(results) == 1 and results[0].solved and results[0].number_of_nodes == maze_1_recording.run["number_of_nodes"]
+    assert len(decisions) == results[0].cycles > 1000
+    assert [d.seq for d in decisions] == sorted({d.seq for d in decisions})
+
+
+def test_a_fast_replay_onto_a_fresh_hub_reproduces_the_decision_sequence(
+    maze_1_recording: Recording, hub: zenoh.Session, hub_endpoint: str,
+) -> None:
+    recorded = list(read_recording(maze_1_recording.path))
+    got: list[tuple[str, str, bytes]] = []
+    lock = threading.Lock()
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        with lock:
+            got.append((str(sample.key_expr), str(sample.encoding), sample.payload.to_bytes()))
+
+    sub = hub.declare_subscriber(maze_1_recording.keys.all, on_sample)
+    started = time.monotonic()
+    done = subprocess.run(tool("replay_main", str(maze_1_recording.path), "--as-fast-as-possible", "--connect", hub_endpoint),
+                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    assert wait_for(lambda: len(got) >= len(recorded), timeout_s=5)
+    elapsed = time.monotonic() - started
+    sub.undeclare()
+    recorded_span_s = (recorded[-1].log_time_ns - recorded[0].log_time_ns) / 1e9
+    assert elapsed < recorded_span_s  # faster than the run itself, startup included
+
+    def decisions(samples: list[tuple[str, str, bytes]]) -> list[m.Decision]:
+        return [m.decode(p, m.Decision) for _, e, p in samples if e == m.encoding_of(m.Decision)]
+
+    replayed = decisions(got)
+    assert len(replayed) > 1000 and replayed == decisions([(s.key, s.encoding, s.payload) for s in recorded])  # seq, chosen, node...
+    assert Counter((k, e) for k, e, _ in got) == Counter((s.key, s.encoding) for s in recorded)
+    assert f"{len(recorded)} messages" in done.stderr
+
+
+def write_recording(path: Path, samples: list[tuple[str, m.Message, int]]) -> None:
+    with open(path, "wb") as stream:
+        recorder = McapRecorder(stream=stream)
+        for key, msg, t_ns in samples:
+            recorder.add(key=key, encoding=m.encoding_of(type(msg)), payload=m.encode(msg), log_time_ns=t_ns)
+        recorder.finish()
+
+
+def test_replay_keeps_the_recorded_pace_scaled_by_the_speed(tmp_path: Path, hub: zenoh.Session, hub_endpoint: str, keys: Keys) -> None:
+    path = tmp_path / "paced.mcap"
+    beats = [m.Heartbeat(actor="body", seq=k, period_s=0.6) for k in range(3)]
+    write_recording(path, [(keys.heartbeat("body"), beat, 10**18 + k * 600_000_000) for k, beat in enumerate(beats)])
+    arrivals: list[tuple[float, m.Message]] = []
+    sub = hub.declare_subscriber(keys.heartbeats, lambda s: arrivals.append((time.monotonic(), m.decode_any(s.payload.to_bytes(), str(s.encoding)))))
+    done = subprocess.run(tool("replay_main", str(path), "--speed", "2", "--connect", hub_endpoint),
+                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    assert wait_for(lambda: len(arrivals) == 3, timeout_s=2)
+    sub.undeclare()
+    assert [msg for _, msg in arrivals] == beats
+    gaps = [b - a for (a, _), (b, _) in zip(arrivals, arrivals[1:])]
+    assert all(0.25 <= gap <= 0.45 for gap in gaps), gaps  # 0.6 s recorded at speed 2
+
+
+def test_the_recorder_keeps_order_schemas_and_encodings_of_any_sample(tmp_path: Path) -> None:
+    path = tmp_path / "mixed.mcap"
+    start = m.Start(config=m.ControllerConfig(), run_id="r1")
+    with open(path, "wb") as stream:
+        recorder = McapRecorder(stream=stream)
+        recorder.add(key="mp/r/agent/control", encoding=m.encoding_of(m.Start), payload=m.encode(start), log_time_ns=5)
+        recorder.add(key="mp/r/other", encoding="zenoh/bytes", payload=b"\x00\x01", log_time_ns=5)  # same time
+        recorder.add(key="mp/r/agent/control", encoding=m.encoding_of(m.Abort), payload=m.encode(m.Abort(reason="x")), log_time_ns=4)
+        recorder.finish()
+    samples = list(read_recording(path))
+    assert [(s.key, s.encoding) for s in samples] == [
+        ("mp/r/agent/control", "application/json;Start"), ("mp/r/other", "zenoh/bytes"), ("mp/r/agent/control", "application/json;Abort")]
+    assert [s.log_time_ns for s in samples] == [5, 6, 7]  # strictly increasing: arrival order survives replay
+    assert m.decode(samples[0].payload) == start and samples[1].payload == b"\x00\x01"
+    with open(path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    by_topic = {(c.topic, c.metadata[ENCODING_KEY]): c for c in summary.channels.values()}
+    assert by_topic[("mp/r/other", "zenoh/bytes")].schema_id == 0  # not ours: no schema
+    assert summary.schemas[by_topic[("mp/r/agent/control", "application/json;Start")].schema_id].name == "Start"
+
+
+@pytest.mark.parametrize("msg_type", m.ALL_MESSAGES, ids=lambda t: t.__name__)
+def test_each_schema_is_a_top_level_object_naming_every_field(msg_type: type[m.Message]) -> None:
+    schema = json_schema(msg_type)
+    assert schema["type"] == "object" and schema["title"] == msg_type.__name__
+    assert set(schema["properties"]) == {*msg_type.__struct_fields__, "type"}
+    for ref in json.dumps(schema).split('"$ref": "#/$defs/')[1:]:
+        assert ref.split('"', 1)[0] in schema["$defs"]
+
+
+def test_bad_files_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert replay_main([str(tmp_path / "missing.mcap")]) == 2
+    assert capsys.readouterr().err == f"mp-replay: cannot read {tmp_path / 'missing.mcap'}: No such file or directory\n"
+    junk = tmp_path / "junk.mcap"
+    junk.write_text("not mcap at all")
+    assert replay_main([str(junk)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"mp-replay: {junk}: not a readable MCAP recording") and err.count("\n") == 1
+    assert record_main(["--out", str(tmp_path / "no" / "such" / "dir.mcap")]) == 2
+    assert capsys.readouterr().err == f"mp-record: cannot write {tmp_path / 'no/such/dir.mcap'}: No such file or directory\n"
