@@ -149,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         world = build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
         keys = Keys(robot=args.robot, namespace=args.namespace)
         hub = (args.listen or [DEFAULT_HUB])[0]
+        if hub.endswith(":0"):
+            raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
         hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()))
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         print(f"launch: {exc}", file=sys.stderr)

@@ -214,7 +214,7 @@ class AgentActor(Actor):
         path = self.config.source
         file_cfg = load_config(path)
         async for _ in awatch(path.parent, watch_filter=lambda _c, p: Path(p) == path, debounce=50, step=10,
-                              stop_event=self.stop_requested):
+                              stop_event=self.stop_requested, recursive=False):
             try:
                 new_file = load_config(path)
                 kept = {opt: text for opt, text in self.overrides.items() if _same(file_cfg, new_file, opt)}

@@ -1,0 +1,135 @@
+"""Maze_1 SWEN on the PyBullet body at the report's settings: the whole actor system vs a bare loop.
+
+Prints robot time to the exit, wall time, real-time factor and balance events of
+``launch.py --body pybullet`` (logger, body, controller and agent over Zenoh), and, as the
+baseline measured in the same run, the wall time of a bare in-process PyBullet loop that replays
+the same wheel commands (``apply`` + ``sense`` only) and of the in-process Controller+PyBullet
+loop that recorded them; then the ratios to the bare loop. Each is measured REPEATS times,
+interleaved, and the best is taken: the machine may be shared. Asserts nothing.
+
+    python -m bench.maze1_pybullet
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from actors.agent.config import apply_overrides, load_config
+from actors.body.lockstep import frame_of
+from actors.body.registry import get_body
+from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.core import Controller
+from bridge.messages import ControllerConfig
+from bridge.session import free_loopback_endpoint
+from world.geometry import World, build_world
+from world.maze_file import load_maze
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "tests" / "data" / "maze_1_published_runs.json"
+"""The repository's copy of shared/reference/maze_1_published_runs.json."""
+RUN = "Maze_1_SWEN_0"
+TARGET_ROBOT_S = 250.0
+TARGET_RTF = 25.0
+TARGET_RATIO = 1.15
+REPEATS = 3
+
+
+def in_process(world: World, config: ControllerConfig) -> tuple[list[tuple[float, float]], float, bool]:
+    """Controller + PyBulletSim in one loop until the run ends: the commands, wall s, solved."""
+    sim = get_body("pybullet").make(world=world, noise_sigma_m=0.0, seed=0, gui=False)
+    ctl = Controller(config=config)
+    commands: list[tuple[float, float]] = []
+    t0 = time.perf_counter()
+    while not ctl.finished:
+        wheels = ctl.step(frame_of(sim, len(commands)))
+        ctl.drain_events()
+        if ctl.finished:
+            break
+        sim.apply(*wheels)
+        commands.append(wheels)
+    wall_s = time.perf_counter() - t0
+    sim.close()
+    return commands, wall_s, bool(ctl.result and ctl.result.solved)
+
+
+def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float, bool]:
+    """Replay the commands with sense + apply only (the physics and the rays): wall s, gate seen."""
+    sim = get_body("pybullet").make(world=world, noise_sigma_m=0.0, seed=0, gui=False)
+    t0 = time.perf_counter()
+    for left, right in commands:
+        sim.sense()
+        sim.apply(left, right)
+    gate = sim.sense()[4]
+    wall_s = time.perf_counter() - t0
+    sim.close()
+    return wall_s, gate
+
+
+def whole_system(priority: str, speed: float, out: Path) -> tuple[dict, float, int]:
+    """``launch.py --body pybullet`` as a subprocess: run.json, launch wall s, exit status."""
+    argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--priority", priority,
+            "--speed", f"{speed:g}", "--listen", free_loopback_endpoint(), "--out", str(out)]
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          timeout=1800)
+    wall_s = time.perf_counter() - t0
+    run_json = out / "run.json"
+    if not run_json.exists():
+        raise SystemExit(f"launch.py exited {proc.returncode} without run.json: {proc.stderr.strip()[-500:]}")
+    return json.loads(run_json.read_text()), wall_s, proc.returncode
+
+
+def main() -> int:
+    ref = json.loads(REFERENCE.read_text())[RUN]
+    priority = "".join(name[0] for name in ref["priority_list"])
+    app = apply_overrides(load_config(ROOT / "config.conf"), priority=priority, speed=ref["speed"])
+    config = app.robot
+    world = build_world(load_maze(app.maze_file), corridor_m=app.corridor_m, wall_m=app.wall_m)
+    print(f"{RUN}: {app.maze_file.name}, priority {priority}, speed {config.speed:g} rad/s, rot_speed "
+          f"{config.rot_speed:g} rad/s (the report's: {ref['speed']:g}, {ref['rotation_speed']:g}), "
+          "pybullet body")
+
+    commands, _, ctl_solved = in_process(world, config)
+    bare, ctl, system, launch = [], [], [], []
+    with tempfile.TemporaryDirectory(prefix="maze1_pybullet_") as tmp:
+        for k in range(REPEATS):
+            bare_s, bare_gate = bare_loop(world, commands)
+            bare.append(bare_s)
+            ctl.append(in_process(world, config)[1])
+            run, launch_s, status = whole_system(priority, config.speed, Path(tmp) / f"run{k}")
+            system.append(run["wall_time_s"])
+            launch.append(launch_s)
+    bare_wall_s, ctl_wall_s, wall_s, launch_wall_s = min(bare), min(ctl), min(system), min(launch)
+
+    robot_s = run["sim_time_s"]
+    periods = round(robot_s / FREENOVE_4WD.control_period_s)
+    print(f"solved (whole system)            : {run['solved']} "
+          f"(exit status {status}; failure {run['failure']})")
+    print(f"robot time to the exit           : {robot_s:.1f} s (original {ref['execution_time_sec']:.1f} s; "
+          f"target < {TARGET_ROBOT_S:g} s)")
+    print(f"wall time (run.json)             : {wall_s:.2f} s{_samples(system)}")
+    print(f"wall time of launch.py           : {launch_wall_s:.2f} s "
+          f"(start-up and results included){_samples(launch)}")
+    print(f"real-time factor                 : {robot_s / wall_s:.1f}x (target >= {TARGET_RTF:g}x)")
+    print(f"balance_events                   : {run['balance_events']} (original 10; target 0)")
+    print(f"collisions                       : {run['collisions']} (target 0)")
+    print(f"control periods                  : {periods} whole system, {len(commands)} in process "
+          f"(solved {ctl_solved}; the replay ends in the gate: {bare_gate})")
+    print(f"bare PyBullet loop (sense+apply) : {bare_wall_s:.2f} s{_samples(bare)}")
+    print(f"in-process Controller+PyBullet   : {ctl_wall_s:.2f} s{_samples(ctl)}")
+    print(f"whole system / bare loop         : {wall_s / bare_wall_s:.3f} (target <= {TARGET_RATIO:g})")
+    print(f"in-process controller / bare loop: {ctl_wall_s / bare_wall_s:.3f}")
+    return 0
+
+
+def _samples(values: list[float]) -> str:
+    return f" (best of {', '.join(f'{v:.2f}' for v in values)})"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
