@@ -46,6 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
+    parser.add_argument("--hardware", default="real", choices=("real", "fake"),
+                        help="freenove body: the car's hardware (default) or its hardware-free double")
     parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
     parser.add_argument("--severity", default=None, choices=("none", "low", "mid", "high"), help="log severity override")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
@@ -89,6 +91,8 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
             body.append("--gui")
         if args.realtime:
             body.append("--realtime")
+        if args.body == "freenove":
+            body += ["--hardware", args.hardware]
         specs.append(ActorSpec(name="body", stage=1, argv=body))
     if args.foxglove:
         specs.append(ActorSpec(name="foxglove", stage=1, argv=[

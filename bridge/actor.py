@@ -190,13 +190,14 @@ class Actor:
 
     # --- pub/sub helpers -----------------------------------------------------------------
 
-    def publisher(self, key: str, *, block: bool = False) -> Publisher:
+    def publisher(self, key: str, *, block: bool = False, priority: zenoh.Priority | None = None) -> Publisher:
         """Declare a publisher on key (block=True: never drop under congestion)."""
         assert self.session is not None
         pub = self.session.declare_publisher(
             key,
             congestion_control=zenoh.CongestionControl.BLOCK if block else None,
             express=True,
+            priority=priority,
         )
         self._undeclare.append(pub.undeclare)
         return Publisher(pub=pub)
@@ -295,7 +296,8 @@ class Actor:
         return task
 
     async def _heartbeat(self) -> None:
-        pub = self.publisher(self.keys.heartbeat(self.name))
+        # Highest priority: a heartbeat must not queue behind a busy data stream.
+        pub = self.publisher(self.keys.heartbeat(self.name), priority=zenoh.Priority.REAL_TIME)
         seq = 0
         while True:
             pub.put(m.Heartbeat(actor=self.name, seq=seq, period_s=self.heartbeat_period_s))

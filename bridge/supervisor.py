@@ -60,6 +60,17 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
 
 
+def is_hung(last_beat: dict[str, float], name: str, now: float, timeout_s: float = HEARTBEAT_TIMEOUT_S) -> bool:
+    """Whether name's heartbeat is overdue while the others kept beating.
+
+    When every heartbeat is late together, the watcher itself was starved (a loaded machine),
+    not one actor: that is not a hang.
+    """
+    last = last_beat.get(name, now)
+    newest = max(last_beat.values(), default=now)
+    return now - last > timeout_s and newest - last > timeout_s
+
+
 def describe_status(code: int) -> str:
     """'exit status 3' or 'killed by SIGKILL'."""
     if code < 0:
@@ -158,7 +169,7 @@ class Supervisor:
                 return Outcome(status=1, failed_actor=name, message=f"{name} died ({describe_status(code)})")
             now = time.monotonic()
             for name in (*self.procs, *self.remote):
-                if name in self.alive and now - self.last_beat.get(name, now) > HEARTBEAT_TIMEOUT_S:
+                if name in self.alive and is_hung(self.last_beat, name, now):
                     proc = self.procs.get(name)
                     if proc is not None:
                         proc.kill()

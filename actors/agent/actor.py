@@ -18,6 +18,7 @@ from typing import Any
 import msgspec
 
 from bridge.actor import Actor
+from bridge.supervisor import is_hung
 from bridge.messages import Abort, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, load_config
 from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
@@ -188,7 +189,7 @@ class AgentActor(Actor):
                 control.put(start)
                 next_start = now + START_REPEAT_S
             for actor in WATCHED:
-                if now - self.last_beat.get(actor, now) > HEARTBEAT_TIMEOUT_S:
+                if is_hung(self.last_beat, actor, now, HEARTBEAT_TIMEOUT_S):
                     self.failure = f"{actor} hung (no heartbeat for {HEARTBEAT_TIMEOUT_S:.0f} s)"
             await self._wait_change(0.1)
         if self.failure is not None:

@@ -29,6 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="noise seed")
     parser.add_argument("--gui", action="store_true", help="PyBullet window")
     parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
+    parser.add_argument("--hardware", default="real", choices=("real", "fake"),
+                        help="freenove body: the car's hardware (default) or its hardware-free double")
+    parser.add_argument("--car", type=Path, default=None,
+                        help="freenove body: car file, wiring and calibration (default ~/.config/metalphoenix/freenove.json)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
     kind = get_body(args.kind)
@@ -42,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     def make_core():  # type: ignore[no-untyped-def]
-        return kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui)
+        return kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
+                         hardware=args.hardware, car_file=args.car)
 
     actor = BodyActor(
         make_core=make_core, kind=args.kind, lockstep=kind.lockstep and not args.realtime,

@@ -41,7 +41,7 @@ class BodyKind:
 
     name: str
     make: Callable[..., BodyCore]
-    """make(world=World, noise_sigma_m=float, seed=int, gui=bool) -> BodyCore."""
+    """make(world=World, noise_sigma_m=float, seed=int, gui=bool, hardware=str, car_file=Path) -> BodyCore."""
     lockstep: bool = True
     description: str = ""
 
@@ -69,18 +69,23 @@ def get_body(name: str) -> BodyKind:
         raise ValueError(f"unknown body kind {name!r}; known: {', '.join(_REGISTRY)}") from None
 
 
-def _kinematic(**kw: Any) -> BodyCore:
+def _kinematic(*, world: Any, noise_sigma_m: float = 0.0, seed: int = 0, **_: Any) -> BodyCore:
     from actors.body.kinematic_sim import KinematicSim
 
-    kw.pop("gui", None)
-    return KinematicSim(**kw)
+    return KinematicSim(world=world, noise_sigma_m=noise_sigma_m, seed=seed)
 
 
-def _pybullet(**kw: Any) -> BodyCore:
+def _pybullet(*, world: Any, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False, **_: Any) -> BodyCore:
     with _quiet_stderr():  # pybullet prints its build time from C on import
         from actors.body.pybullet_sim import PyBulletSim
 
-    return PyBulletSim(**kw)
+    return PyBulletSim(world=world, noise_sigma_m=noise_sigma_m, seed=seed, gui=gui)
+
+
+def _freenove(**kw: Any) -> BodyCore:
+    from actors.body.freenove import make_freenove_core
+
+    return make_freenove_core(**kw)
 
 
 @contextlib.contextmanager
@@ -99,3 +104,5 @@ def _quiet_stderr() -> Iterator[None]:
 
 register(BodyKind(name="pybullet", make=_pybullet, description="PyBullet physics of the Freenove 4WD (default)"))
 register(BodyKind(name="kinematic", make=_kinematic, description="exact skid-steer kinematics, no physics: fast, deterministic"))
+register(BodyKind(name="freenove", make=_freenove, lockstep=False,
+                  description="the real Freenove 4WD car, real time only (--hardware fake: its hardware-free double)"))

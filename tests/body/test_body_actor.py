@@ -7,11 +7,13 @@ import threading
 import pytest
 import zenoh
 
-from actors.body.registry import body_kinds
+from actors.body.registry import body_kinds, get_body
 from bridge import messages as m
 from bridge.keys import Keys
 from tests.conftest import MAZE_1
 
+LOCKSTEP_KINDS = [k for k in body_kinds() if get_body(k).lockstep]
+"""Bodies that can be driven tick by tick (the real car runs in real time only)."""
 TOLERANCE_M = {"kinematic": 0.001, "pybullet": 0.01}
 TOLERANCE_DEG = {"kinematic": 1e-6, "pybullet": 3.0}
 
@@ -58,7 +60,7 @@ def drive(spawn, hub, keys, kind: str, script, limit: int) -> Driver:  # type: i
     return driver
 
 
-@pytest.mark.parametrize("kind", body_kinds())
+@pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
 def test_front_wall_appears_where_the_geometry_says(spawn, hub, keys, kind: str) -> None:
     # Maze_1's start (7,0) faces north up a 3-cell corridor... the first wall ahead is where the
     # map says: the front reading turns from None (open) to 0.40 m when the sensor is 0.40 m away.
@@ -81,7 +83,7 @@ def test_front_wall_appears_where_the_geometry_says(spawn, hub, keys, kind: str)
     assert wall_y - sensor_y > 0.40 - step_m - TOLERANCE_M[kind]
 
 
-@pytest.mark.parametrize("kind", body_kinds())
+@pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
 def test_a_spin_turns_by_the_commanded_angle(spawn, hub, keys, kind: str) -> None:
     # Spin left at yaw rate 1 rad/s for 30 periods (1.5 rad = 85.9 degrees), then stop.
     from actors.body.robot_model import FREENOVE_4WD
@@ -95,14 +97,14 @@ def test_a_spin_turns_by_the_commanded_angle(spawn, hub, keys, kind: str) -> Non
         assert turned > 30.0  # physics slips; the controller closes the loop on yaw
 
 
-@pytest.mark.parametrize("kind", body_kinds())
+@pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
 def test_driving_into_a_wall_is_a_contact(spawn, hub, keys, kind: str) -> None:
     driver = drive(spawn, hub, keys, kind, lambda f: (8.0, 8.0), limit=200)
     assert driver.truths[-1].contacts >= 1
     assert driver.truths[0].contacts == 0
 
 
-@pytest.mark.parametrize("kind", body_kinds())
+@pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
 def test_lockstep_runs_are_bit_for_bit_repeatable(spawn, hub, keys, kind: str) -> None:
     def script(f: m.Frame) -> tuple[float, float]:
         return (6.0, 6.0) if f.seq < 40 else (2.0, -2.0)
