@@ -20,7 +20,7 @@ from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
-RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "logs/")
+RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -43,6 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--speed", default=None, help="wheel speed override, rad/s (5-10)")
     parser.add_argument("--intelligence", default=None, choices=("low", "mid", "high"), help="intelligence override")
     parser.add_argument("--seed", type=int, default=None, help="seed for intelligence mid and sensor noise")
+    parser.add_argument("--strategy", default=None, choices=("tree", "tremaux", "floodfill"),
+                        help="strategy override: the report's tree search, or tremaux / floodfill for mazes with loops")
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
@@ -100,7 +102,7 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
             "--wall-m", str(cfg.wall_m), *common]))
     agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--maze", str(cfg.maze_file), "--out", str(out),
              "--body", args.body, "--store", str(args.store.resolve()), *common]
-    for opt in ("priority", "speed", "intelligence", "seed"):
+    for opt in ("priority", "speed", "intelligence", "seed", "strategy"):
         value = getattr(args, opt)
         if value is not None:
             agent += [f"--{opt}", str(value)]
@@ -126,7 +128,8 @@ def summary(out: Path) -> list[str]:
     verdict = "SOLVED" if record["solved"] else f"FAILED: {record['failure']}"
     priority = "".join(p[0] for p in record["priority_list"])
     return [
-        f"{record['maze']} on the {record['body']} body, priority {priority}, intelligence {record['intelligence']}: "
+        f"{record['maze']} on the {record['body']} body, {record['strategy']}, priority {priority}, "
+        f"intelligence {record['intelligence']}: "
         f"{verdict} ({record['sim_time_s']:.1f} s robot time, {record['wall_time_s']:.1f} s wall)",
         f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {record['distance_m']:.2f} m "
         f"(shortest {record['shortest_path_m']:.2f} m), rotations {record['rotations']}, balance {record['balance_events']}, "
@@ -145,12 +148,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = load_config(args.config)
         cfg = apply_overrides(cfg, priority=args.priority, speed=args.speed, intelligence=args.intelligence,
+                              strategy=args.strategy,
                               seed=args.seed, maze=args.maze)
         if args.severity is not None:
             import dataclasses
 
             cfg = dataclasses.replace(cfg, severity=args.severity)
-        world = build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
+        world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
         keys = Keys(robot=args.robot, namespace=args.namespace)
         hub = (args.listen or [DEFAULT_HUB])[0]
         if hub.endswith(":0"):

@@ -22,6 +22,7 @@ TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
     "wheels": ("controller/wheels", m.WheelCommand),
     "decision": ("controller/decision", m.Decision),
     "tree": ("controller/tree", m.TreeSnapshot),
+    "map": ("controller/map", m.CellMapSnapshot),
     "result": ("controller/result", m.RunResult),
     "control": ("agent/control", m.AgentCommand),
     "severity": ("agent/severity", m.LogSeverity),

@@ -111,6 +111,24 @@ class RunResult(Message, frozen=True):
     rotations: int
     balance_events: int
     cycles: int
+    cell_map: dict[str, list[list[int | str]]] | None = None
+    """Cell-map strategies: the sensed map at the end (CellMap.to_dict); None for tree."""
+
+
+class CellMapSnapshot(Message, frozen=True):
+    """The cell map of a cell-map strategy (tremaux, floodfill), sent when it changes.
+
+    Cells are (column, row) from the south-west; each sensed side appears once, as the N or E side
+    of its south or west cell; a side in neither list is unknown."""
+
+    seq: int
+    t_s: float
+    cell: tuple[int, int]
+    """Where the robot is by dead reckoning."""
+    heading: str
+    visited: list[list[int]]
+    walls: list[list[int | str]]
+    openings: list[list[int | str]]
 
 
 # --- agent -> controller (a tagged union of commands) ------------------------------------
@@ -205,6 +223,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Decision,
     TreeSnapshot,
     RunResult,
+    CellMapSnapshot,
     Start,
     Configure,
     Abort,

@@ -1,6 +1,7 @@
 """``mp-maze``: generate a maze file, or show one with its start, exit and shortest path.
 
     mp-maze generate --size 8x8 --seed 3 --out mazes/gen_8x8_s3.txt
+    mp-maze generate --size 16x16 --seed 3 --loops 20 --out mazes/loops_16x16_k20_s3.txt
     mp-maze show mazes/maze_1.txt
 
 A broken file prints its one-line error (file:line:column: what) on stderr and exits with status 2.
@@ -13,6 +14,7 @@ import sys
 from pathlib import Path
 
 from world.generator import generate_maze
+from world.loops import generate_loop_maze
 from world.geometry import build_world
 from world.maze_file import HEADING_DEG, Maze, MazeError, format_maze, load_maze
 
@@ -26,6 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     gen = sub.add_parser("generate", help="write a seeded perfect maze")
     gen.add_argument("--size", type=_size, required=True, help="WxH, e.g. 8x8")
     gen.add_argument("--seed", type=int, required=True)
+    gen.add_argument("--loops", type=int, default=None, metavar="K",
+                     help="a maze with K loops, start in the south-west corner, 2x2 goal in the centre")
     gen.add_argument("--out", type=Path, help="file to write (default: print it)")
     show = sub.add_parser("show", help="print a maze with its start, exit and shortest path")
     show.add_argument("file", type=Path)
@@ -34,7 +38,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "generate":
             width, height = args.size
-            text = format_maze(generate_maze(width=width, height=height, seed=args.seed))
+            if args.loops is None:
+                maze = generate_maze(width=width, height=height, seed=args.seed)
+            else:
+                maze = generate_loop_maze(width=width, height=height, loops=args.loops, seed=args.seed)
+            text = format_maze(maze)
             if args.out is None:
                 sys.stdout.write(text)
             else:

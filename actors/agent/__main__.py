@@ -29,6 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speed", type=float, default=None)
     parser.add_argument("--intelligence", default=None)
     parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument("--strategy", default=None)
     parser.add_argument("--store", type=Path, default=DEFAULT_STORE,
                         help="store of solved runs, intelligence high learns from it (default %(default)s)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,))
@@ -38,13 +39,13 @@ def main(argv: list[str] | None = None) -> int:
         from world.maze_file import load_maze
 
         cfg = apply_overrides(load_config(args.config), priority=args.priority, speed=args.speed,
-                              intelligence=args.intelligence, seed=args.seed, maze=args.maze)
-        world = build_world(load_maze(cfg.maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
+                              intelligence=args.intelligence, seed=args.seed, strategy=args.strategy, maze=args.maze)
+        world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     except (ConfigError, ValueError, OSError) as exc:
         print(f"agent: {exc}", file=sys.stderr)
         return 2
     overrides = {"priority": args.priority, "speed": args.speed, "intelligence": args.intelligence,
-                 "seed": args.seed, "maze": args.maze}
+                 "seed": args.seed, "strategy": args.strategy, "maze": args.maze}
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
                        store=RunStore(path=args.store),
                        overrides={k: str(v) for k, v in overrides.items() if v is not None},

@@ -3,8 +3,8 @@
 It waits until the body and the controller are alive, sends Start (repeated until the
 controller answers), then follows the run: the controller's RunResult ends it, and so does a
 body or controller that dies (liveliness token gone) or hangs (no heartbeat for 1 s), or a
-stop request. Whatever ends it, run.json and data_analysis.conf say how, with the tree as far
-as it got.
+stop request. Whatever ends it, run.json and data_analysis.conf say how, with the tree (and the
+cell map of a cell-map strategy, also drawn as cell_map.txt) as far as it got.
 """
 
 from __future__ import annotations
@@ -19,8 +19,10 @@ import msgspec
 
 from bridge.actor import Actor
 from bridge.supervisor import is_hung
-from bridge.messages import Abort, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth
-from actors.agent.config import AppConfig, ConfigError, apply_overrides, load_config
+from bridge.messages import (
+    Abort, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth,
+)
+from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
 from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
@@ -40,11 +42,11 @@ class AgentActor(Actor):
                  analysis_file: Path | None = None, overrides: dict[str, str] | None = None,
                  hot_reload: bool = True, store: RunStore | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.config = config
+        self.world = world
+        self.config = self._with_maze(config)
         self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
         """Command-line overrides (option -> text as typed); they win until the file's key changes."""
         self.hot_reload = hot_reload
-        self.world = world
         self.out = out
         self.body = body
         self.analysis_file = analysis_file or out / "data_analysis.conf"
@@ -56,6 +58,8 @@ class AgentActor(Actor):
         self.alive: set[str] = set()
         self.result: RunResult | None = None
         self.tree: TreeSnapshot | None = None
+        self.cell_map: CellMapSnapshot | None = None
+        """The last cell map of a cell-map strategy, for a run the controller did not finish."""
         self.truth: Truth | None = None
         self.decisions = 0
         self.last_beat: dict[str, float] = {}
@@ -98,6 +102,9 @@ class AgentActor(Actor):
     def _on_tree(self, tree: TreeSnapshot) -> None:
         self.tree = tree
 
+    def _on_map(self, snapshot: CellMapSnapshot) -> None:
+        self.cell_map = snapshot
+
     def _on_truth(self, truth: Truth) -> None:
         self.truth = truth
         self.poses.append((truth.t_s, truth.x_m, truth.y_m))
@@ -121,6 +128,7 @@ class AgentActor(Actor):
         self.subscribe(self.keys.heartbeats, Heartbeat, self._on_beat)
         self.subscribe_topic("result", self._on_result)
         self.subscribe_topic("tree", self._on_tree)
+        self.subscribe_topic("map", self._on_map)
         self.subscribe_topic("truth", self._on_truth)
         self.subscribe_topic("decision", self._on_decision)
         self.subscribe_topic("stop", self._on_stop_request)
@@ -165,6 +173,10 @@ class AgentActor(Actor):
         else:
             self.log.info("no past runs: exploring as low with the configured priority")
         self.config = self._with_learned(self.config)
+
+    def _with_maze(self, cfg: AppConfig) -> AppConfig:
+        """The start, goal cells and pitch of this run's maze in the controller's configuration."""
+        return dataclasses.replace(cfg, robot=for_maze(cfg.robot, self.world))
 
     def _with_learned(self, cfg: AppConfig) -> AppConfig:
         if not self.learned or cfg.robot.intelligence != "high":
@@ -219,7 +231,7 @@ class AgentActor(Actor):
             try:
                 new_file = load_config(path)
                 kept = {opt: text for opt, text in self.overrides.items() if _same(file_cfg, new_file, opt)}
-                cfg = self._with_learned(apply_overrides(new_file, **kept))
+                cfg = self._with_maze(self._with_learned(apply_overrides(new_file, **kept)))
             except ConfigError as exc:
                 self.log.warning("config edit refused, the run goes on with the old values: %s", exc)
                 continue
@@ -251,6 +263,8 @@ class AgentActor(Actor):
         )
         self.out.mkdir(parents=True, exist_ok=True)
         write_run_json(self.out / "run.json", record)
+        if record["cell_map"] is not None:
+            self._write_cell_map(record["cell_map"])
         if record["solved"] and self.store is not None:
             try:
                 self.store.append(StoredRun.from_record(
@@ -276,7 +290,18 @@ class AgentActor(Actor):
             number_of_dead_end=tree.number_of_dead_end if tree else 0,
             tree_dict=tree.tree_dict if tree else {}, trajectory=[], performed_com_actions=[],
             rotations=0, balance_events=0, cycles=self.decisions,
+            cell_map=None if self.cell_map is None else {
+                "visited": self.cell_map.visited, "walls": self.cell_map.walls, "openings": self.cell_map.openings},
         )
+
+    def _write_cell_map(self, data: dict[str, Any]) -> None:
+        """cell_map.txt: the sensed map in the micromouse layout, start S, goal cells G."""
+        from actors.controller.cellmap import CellMap
+
+        maze = self.world.maze
+        marks = {**{cell: "G" for cell in maze.goal_cells}, maze.start: "S"}
+        text = CellMap.from_dict(data).render(marks=marks, size=(maze.width, maze.height))
+        (self.out / "cell_map.txt").write_text(text, encoding="utf-8")
 
     def _draw(self, record: dict[str, Any]) -> None:
         from actors.agent.drawing import draw_trajectory, draw_tree
@@ -292,12 +317,13 @@ class AgentActor(Actor):
                 nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in self.node_xy.items()
                          if name == "root" or name in types]
                 draw_trajectory(world=self.world, poses=self.poses, nodes=nodes,
-                                path=self.out / "trajectory.png", title=title)
+                                path=self.out / "trajectory.png", title=title, cell_map=record["cell_map"])
         except Exception as exc:  # a drawing problem must never lose the results
             self.log.warning("drawing failed: %s", exc)
 
 
-_OVERRIDE_FIELD = {"priority": "priority_list", "speed": "speed", "intelligence": "intelligence", "seed": "seed"}
+_OVERRIDE_FIELD = {"priority": "priority_list", "speed": "speed", "intelligence": "intelligence", "seed": "seed",
+                   "strategy": "strategy"}
 
 
 def _same(old: AppConfig, new: AppConfig, option: str) -> bool:

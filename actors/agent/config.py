@@ -15,13 +15,16 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import msgspec
 
 from bridge.keys import check_name
 from bridge.logs import SEVERITIES
 from bridge.messages import ControllerConfig
+
+if TYPE_CHECKING:
+    from world.geometry import World
 
 COMPASS_NAMES: tuple[str, ...] = ("NORTH", "SOUTH", "EAST", "WEST")
 DEFAULT_LISTEN = "tcp/127.0.0.1:0"
@@ -123,6 +126,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "intelligence"): Spec(kind="choice", choices=("low", "mid", "high")),
     ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
     ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
+    ("ROBOT", "strategy"): Spec(kind="choice", choices=("tree", "tremaux", "floodfill")),
     ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=0.45, hi=0.50, fmt=".2f"),
@@ -147,6 +151,7 @@ OVERRIDES: dict[str, tuple[str, str]] = {
     "speed": ("ROBOT", "speed"),
     "intelligence": ("ROBOT", "intelligence"),
     "seed": ("ROBOT", "seed"),
+    "strategy": ("ROBOT", "strategy"),
     "maze": ("MAZE", "file"),
 }
 """Command-line option (without ``--``) -> the key it overrides."""
@@ -220,6 +225,7 @@ def apply_overrides(
     speed: str | float | None = None,
     intelligence: str | None = None,
     seed: str | int | None = None,
+    strategy: str | None = None,
     maze: str | Path | None = None,
 ) -> AppConfig:
     """cfg with the command-line options that were given; same ranges as the file.
@@ -227,7 +233,8 @@ def apply_overrides(
     A relative ``maze`` path is taken from the current directory. Pass the option text as typed
     so that an error quotes it, e.g. ``--speed 12: out of range 5–10``.
     """
-    given = {"priority": priority, "speed": speed, "intelligence": intelligence, "seed": seed, "maze": maze}
+    given = {"priority": priority, "speed": speed, "intelligence": intelligence, "seed": seed, "strategy": strategy,
+             "maze": maze}
     parsed: dict[str, object] = {}
     for option, raw in given.items():
         if raw is None:
@@ -242,6 +249,14 @@ def apply_overrides(
         cfg.robot, **{OVERRIDES[option][1]: value for option, value in parsed.items()}
     )
     return dataclasses.replace(cfg, robot=robot, **changes)
+
+
+def for_maze(robot: ControllerConfig, world: World) -> ControllerConfig:
+    """The controller's configuration with what the maze file says: start cell, goal (G) cells and
+    cell pitch (the cell-map strategies localise on that grid)."""
+    maze = world.maze
+    return msgspec.structs.replace(robot, start_cell=maze.start, goal_cells=sorted(maze.goal_cells),
+                                   cell_pitch_m=world.pitch_m)
 
 
 def config_digest(path: Path) -> str:

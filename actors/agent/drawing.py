@@ -187,11 +187,13 @@ def draw_trajectory(
     nodes: list[tuple[str, str, float, float]],
     path: Path,
     title: str = "",
+    cell_map: Mapping[str, Any] | None = None,
 ) -> None:
     """Draw the maze from above with the robot's path coloured by time and the tree's nodes.
 
     poses are (t_s, x_m, y_m); nodes are (name, type letter O/E/D/F, x_m, y_m), the node named
-    ``root`` drawn as the root whatever its letter.
+    ``root`` drawn as the root whatever its letter. cell_map (a CellMap.to_dict export) adds
+    what the robot sensed: its visited cells shaded, the walls it saw as orange lines.
     """
     marks = [(name, ROOT if name == ROOT else kind, x, y) for name, kind, x, y in nodes]
     for name, kind, _, _ in marks:
@@ -215,6 +217,8 @@ def draw_trajectory(
     gx0, gy0, gx1, gy1 = world.gate_box
     ax.add_patch(Rectangle((gx0, gy0), gx1 - gx0, gy1 - gy0, facecolor="#00e676", edgecolor="#1b5e20",
                            hatch="///", linewidth=1.5, zorder=2))
+    if cell_map is not None:
+        _draw_cell_map(ax, cell_map, pitch=world.pitch_m, wall=world.wall_m)
 
     track = np.asarray(poses, dtype=float).reshape(-1, 3)
     if len(track) >= 2:
@@ -238,10 +242,28 @@ def draw_trajectory(
                markeredgecolor="#1b5e20", markeredgewidth=2.0, label="start"),
         Patch(facecolor="#00e676", edgecolor="#1b5e20", hatch="///", label="exit gate"),
         *(_legend_dot(t, TYPE_NAMES[t], marker=True) for t in present),
+        *([Patch(facecolor=_VISITED, label="visited cell"), Line2D([], [], color=_SENSED, linewidth=2.5,
+                                                                    label="sensed wall")] if cell_map else []),
     ]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.07), ncol=len(handles),
               fontsize=8, frameon=False, handlelength=1.4, columnspacing=1.0)
     _save(fig, Path(path))
+
+
+_VISITED = "#bbdefb"
+_SENSED = "#ff6d00"
+
+
+def _draw_cell_map(ax: Any, cell_map: Mapping[str, Any], *, pitch: float, wall: float) -> None:
+    """Visited cells as light squares, sensed walls as lines along the wall's centre, post to post."""
+    squares = [Rectangle((c * pitch + wall, r * pitch + wall), pitch - wall, pitch - wall)
+               for c, r in cell_map["visited"]]
+    ax.add_collection(PatchCollection(squares, facecolor=_VISITED, edgecolor="none", zorder=1.5))
+    mid = wall / 2.0
+    segments = [((c * pitch + wall, (r + 1) * pitch + mid), ((c + 1) * pitch, (r + 1) * pitch + mid)) if side == "N"
+                else (((c + 1) * pitch + mid, r * pitch + wall), ((c + 1) * pitch + mid, (r + 1) * pitch))
+                for c, r, side in cell_map["walls"]]
+    ax.add_collection(LineCollection(segments, colors=_SENSED, linewidths=2.5, zorder=2.5))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -41,8 +41,10 @@ RUN_KEYS: tuple[str, ...] = (
     "rotations",
     "balance_events",
     "collisions",
+    "strategy",
+    "cell_map",
 )
-"""The keys of run.json, in order."""
+"""The keys of run.json, in order (issue 10 added strategy and cell_map, null for tree)."""
 
 DATA_ANALYSIS_KEYS: tuple[str, ...] = (
     "maze_solved",
@@ -116,6 +118,8 @@ def build_run_record(
         "rotations": result.rotations,
         "balance_events": result.balance_events,
         "collisions": collisions,
+        "strategy": config.robot.strategy,
+        "cell_map": result.cell_map,
     }
     return record
 

@@ -1,7 +1,8 @@
 """The controller actor: runs the report's Sense-Think-Act on every frame of the body.
 
-It waits for the agent's Start (which carries the configuration), then answers each frame
-with a wheel command, publishing the cycle's Decision and the tree when it changes. A frame
+It waits for the agent's Start (which carries the configuration and names the strategy: the
+report's tree search, or a cell-map strategy), then answers each frame with a wheel command,
+publishing the cycle's Decision, and the tree and the cell map when they change. A frame
 seen twice (the body re-publishes while waiting) is answered with the same command. When the
 run ends it publishes the RunResult and stops answering. Frames are handled on Zenoh's thread
 (the lockstep hot path); agent commands on the event loop; a lock keeps them apart.
@@ -13,7 +14,10 @@ import threading
 from typing import Any
 
 from bridge.actor import Actor
-from bridge.messages import Abort, Configure, Frame, RunResult, Start, TreeSnapshot, WheelCommand
+from bridge.messages import (
+    Abort, CellMapSnapshot, Configure, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
+)
+from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
 
 
@@ -24,7 +28,7 @@ class ControllerActor(Actor):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.controller: Controller | None = None
+        self.controller: Controller | CellController | None = None
         self.run_id: str | None = None
         self._last: WheelCommand | None = None
         self._lock = threading.Lock()
@@ -36,6 +40,8 @@ class ControllerActor(Actor):
         self._wheels = self.topic_publisher("wheels")
         self._decisions = self.topic_publisher("decision")
         self._trees = self.topic_publisher("tree", block=True)
+        self._maps = self.topic_publisher("map", block=True)
+        self._publishers = {Decision: self._decisions, TreeSnapshot: self._trees, CellMapSnapshot: self._maps}
         self._results = self.topic_publisher("result", block=True)
         self.subscribe_topic("control", self._on_control)
         self.subscribe_topic("frame", self._on_frame, in_thread=True)
@@ -51,7 +57,8 @@ class ControllerActor(Actor):
             if cmd.run_id == self.run_id:
                 return  # the agent repeats Start until it sees us answer
             try:
-                self.controller = Controller(config=cmd.config)
+                kind = Controller if cmd.config.strategy == "tree" else CellController
+                self.controller = kind(config=cmd.config)
             except ValueError as exc:
                 self.log.error("cannot start run %s: %s", cmd.run_id, exc)
                 self._results.put(RunResult(
@@ -91,7 +98,7 @@ class ControllerActor(Actor):
         self._last = WheelCommand(seq=frame.seq, left_rad_s=left, right_rad_s=right)
         self._wheels.put(self._last)
         for event in ctl.drain_events():
-            (self._trees if isinstance(event, TreeSnapshot) else self._decisions).put(event)
+            self._publishers[type(event)].put(event)
         if ctl.finished and ctl.result is not None:
             self._results.put(ctl.result)
             self.log.info("run %s finished: %s", self.run_id, "solved" if ctl.result.solved else ctl.result.failure)

@@ -17,6 +17,7 @@ from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSn
 from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
+from actors.controller.localisation import LOOP_FAILURE, LoopDetector
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.tree import Tree
@@ -74,6 +75,8 @@ class Controller:
         self.model = model
         self.tree = Tree()
         self.status = Status()
+        self.loops = LoopDetector(pitch_m=config.cell_pitch_m, model=model)
+        """Dead reckoning on the cell grid, to end cleanly on a maze with loops."""
         self._decider = DecisionMaker(seed=config.seed)
         self._motion: Motion | None = None
         self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
@@ -122,16 +125,20 @@ class Controller:
         budget_s = (self._pending or self.config).time_budget_s
         if frame.t_s - self._t0_s > budget_s:
             return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
+        self.loops.advance(frame.t_s, frame.yaw_deg)
         try:
             if self._algorithm_gen is None:
                 self._motion = Motion(model=self.model, config=self.config, frame=frame)
                 self._algorithm_gen = self.algorithm()
-                return next(self._algorithm_gen)
-            return self._algorithm_gen.send(frame)
+                wheels = next(self._algorithm_gen)
+            else:
+                wheels = self._algorithm_gen.send(frame)
         except StopIteration:
             return STOP
         except ControllerFailure as exc:
             return self._fail(str(exc), frame)
+        self.loops.command(wheels)
+        return wheels
 
     # --- the algorithm -----------------------------------------------------------------
 
@@ -155,9 +162,13 @@ class Controller:
                 self._finish(solved=True, failure=None, frame=frame)
                 return
             self.cycles += 1
+            arrived_exploring = self.status.mode is Mode.EXPLORING
             # THINK
             actions, candidates = control_policy(self.status, frame, self.tree, self.config)
             sensing = self.status.state is State.SENSING
+            if sensing and (cell := self.loops.sensing(exploring=arrived_exploring)) is not None:
+                log.warning("exploring a new branch led back into cell %s (from the start): a loop", cell)
+                raise ControllerFailure(LOOP_FAILURE)
             chosen = self._follow_route(actions, candidates) if sensing else None
             if chosen is None:
                 chosen = self._decider.decide(candidates, priority=self.priority,

@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
         from world.geometry import build_world
         from world.maze_file import load_maze
 
-        world = build_world(load_maze(args.maze), corridor_m=args.corridor_m, wall_m=args.wall_m)
+        world = build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
     except (ValueError, OSError) as exc:
         print(f"foxglove: {exc}", file=sys.stderr)
         return 2

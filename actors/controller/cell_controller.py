@@ -1,0 +1,326 @@
+"""The cell-map controller: Trémaux or flood fill on mazes with loops, same interface as Controller.
+
+The robot drives from cell centre to cell centre on the report's motion primitives (RUN ticks
+at speed holding the heading and the corridor centre line, STOP, ROTATE, BALANCE). Its cell
+comes from dead reckoning (``localisation``), corrected by the wall measured ahead and snapped
+to the grid at every stop. A cell's three visible sides are sensed into the ``CellMap`` just
+before its centre (the side sensors sit at the chassis centre, so they see that cell's side
+walls); the strategy then picks the side to leave by. Straight on, the robot does not stop;
+otherwise it stops at the centre and turns. The run ends at the exit gate once the strategy
+says the gate counts (flood fill: on its speed run). Decisions, the tree (``visit_tree``: the
+report's format) and the result are the same messages as the tree strategy's; the map goes out
+as a CellMapSnapshot whenever it changed and ends in the result's ``cell_map``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Generator
+
+from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
+from actors.controller.cellmap import CellMap, Side, neighbour
+from actors.controller.core import Performed, check_config
+from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
+from actors.controller.localisation import DeadReckoning
+from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.strategies import Strategy, make_strategy
+from actors.controller.strategies.visit_tree import VisitTree
+from world.maze_file import Cell
+
+log = logging.getLogger("controller")
+
+SENSE_LEAD_M = 0.08
+"""A cell's sides are sensed this far before its centre: far enough to stop at the centre if the
+strategy turns there, well clear of the posts at the cell's corners."""
+FRONT_FIX_M = 0.08
+"""A wall measured ahead within this of where the grid puts a wall corrects the position."""
+FRONT_GUARD_M = 0.03
+"""A wall this much closer than a cell centre's reading stops the robot whatever it thought."""
+RUN_FIXED = ("strategy", "start_cell", "goal_cells", "cell_pitch_m")
+"""Configuration fields a hot reload cannot change during a run."""
+
+
+class CellController:
+    """Trémaux or flood fill on the cell map, fed one frame per tick (the Controller interface)."""
+
+    def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
+        self.config = config
+        self.priority, _ = check_config(config)
+        self.strategy: Strategy = make_strategy(config, self.priority)
+        self.model = model
+        self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))
+        self.cell_map = CellMap()
+        self.odometry = DeadReckoning(cell=self.start, pitch_m=config.cell_pitch_m, model=model)
+        self.visits = VisitTree(start=self.start, cmap=self.cell_map)
+        self.tree = self.visits.tree
+        self.performed = Performed()
+        self.result: RunResult | None = None
+        self.cycles = 0
+        self.rotations = 0
+        self.balance_events = 0
+        self._motion: Motion | None = None
+        self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
+        self._pending: ControllerConfig | None = None
+        self._abort_reason: str | None = None
+        self._events: list[Decision | TreeSnapshot | CellMapSnapshot] = []
+        self._published_version = -1
+        self._published_map = -1
+        self._published_content: tuple[object, ...] | None = None
+        self._t0_s: float | None = None
+        self._gate_ignored = False
+
+    # --- the interface the actor calls -------------------------------------------------
+
+    @property
+    def finished(self) -> bool:
+        return self.result is not None
+
+    def configure(self, config: ControllerConfig) -> None:
+        """Hot reload from the next cell on; the strategy, start, goal and pitch stay the run's."""
+        check_config(config)
+        changed = [name for name in RUN_FIXED if getattr(config, name) != getattr(self.config, name)]
+        if changed:
+            raise ValueError(f"{', '.join(changed)} cannot change during a run (they apply to the next one)")
+        self._pending = config
+
+    def abort(self, reason: str) -> None:
+        """The next step stops the wheels and ends the run as a failure with this reason."""
+        self._abort_reason = reason
+
+    def drain_events(self) -> list[Decision | TreeSnapshot | CellMapSnapshot]:
+        """The decisions, tree snapshots and cell maps to publish since the last call."""
+        events, self._events = self._events, []
+        return events
+
+    def step(self, frame: Frame) -> Wheels:
+        """One control tick: the wheel speeds (left, right rad/s) answering this frame."""
+        if self.result is not None:
+            return STOP
+        if self._t0_s is None:
+            self._t0_s = frame.t_s
+        self.odometry.advance(frame.t_s, frame.yaw_deg)
+        if self._abort_reason is not None:
+            return self._fail(f"aborted: {self._abort_reason}", frame)
+        budget_s = (self._pending or self.config).time_budget_s
+        if frame.t_s - self._t0_s > budget_s:
+            return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
+        if frame.gate:
+            if self.strategy.final:
+                return self._goal(frame)
+            if not self._gate_ignored:
+                self._gate_ignored = True
+                log.info("gate passed on the %s run: the run goes on", self.strategy.mode)
+        try:
+            if self._algorithm_gen is None:
+                self._motion = Motion(model=self.model, config=self.config, frame=frame)
+                self._algorithm_gen = self.algorithm()
+                wheels = next(self._algorithm_gen)
+            else:
+                wheels = self._algorithm_gen.send(frame)
+        except StopIteration:
+            wheels = STOP
+        except ControllerFailure as exc:
+            return self._fail(str(exc), frame)
+        self.odometry.command(wheels)
+        return wheels
+
+    # --- the algorithm -----------------------------------------------------------------
+
+    def algorithm(self) -> Generator[Wheels, Frame, None]:
+        """Sense the start cell, then forever: decide, turn if needed, drive to the next stop."""
+        assert self._motion is not None
+        motion = self._motion
+        heading = Compass.nearest(motion.frame.yaw_deg)
+        cell = self.odometry.snap()
+        goal = sorted(tuple(c) for c in self.config.goal_cells) if self.config.strategy == "floodfill" else None
+        log.info("cell controller started: strategy %s, start %s facing %s, goal %s, speed %g, priority %s",
+                 self.config.strategy, cell, heading.name, goal or "the exit gate (unknown)",
+                 self.config.speed, ", ".join(c.name for c in self.priority))
+        self.performed.record((Command.START, None))
+        self._sense(cell, heading, along_m=0.0)
+        # SPEC §2: the robot starts with its back against a wall
+        if self.cell_map.get(cell, heading.opposite) is Side.UNKNOWN:
+            self.cell_map.set(cell, heading.opposite, Side.WALL)
+        yield from self._balance_if_needed()
+        side = self._decide(cell, None, heading)
+        while True:
+            if side is not heading:
+                yield from self._rotate(side)
+                heading = side
+            cell, side = yield from self._drive(cell, heading)
+
+    def _drive(self, cell: Cell, heading: Compass) -> Generator[Wheels, Frame, tuple[Cell, Compass]]:
+        """Drive on from cell: sense each next cell just before its centre and go straight through
+        while the strategy says so; stop at the centre of the first cell where it turns."""
+        self._perform((Command.RUN, heading))
+        target = neighbour(cell, heading)
+        while True:
+            yield from self._advance(target, heading, until_m=-SENSE_LEAD_M, stopping=False)
+            self._sense(target, heading, along_m=self.odometry.along_m(target, heading))
+            side = self._decide(target, heading.opposite, heading)
+            if side is heading:
+                target = neighbour(target, heading)
+                continue
+            yield from self._advance(target, heading, until_m=0.0, stopping=True)
+            self._perform((Command.STOP, None))
+            yield from self._motion.stop()  # type: ignore[union-attr]
+            self.odometry.snap()
+            yield from self._balance_if_needed()
+            return target, side
+
+    def _advance(self, target: Cell, heading: Compass, *, until_m: float,
+                 stopping: bool) -> Generator[Wheels, Frame, None]:
+        """RUN ticks toward target until the robot is until_m past its centre; stopping, the last
+        tick is shortened to land there. A wall closer than a centre's reading stops it early."""
+        motion, cfg = self._motion, self.config
+        assert motion is not None
+        tick_m = self.model.linear_speed_m_s(cfg.speed) * self.model.control_period_s
+        centre_reading_m = cfg.junction_distance_m - self.model.sensor("front").x_m
+        while (remaining_m := until_m - self.odometry.along_m(target, heading)) > 1e-4:
+            front = motion.frame.front_m
+            if front is not None and front < centre_reading_m - FRONT_GUARD_M:
+                log.warning("wall %.3f m ahead before the centre of cell %s: stopping here", front, target)
+                return
+            speed = cfg.speed if not stopping or remaining_m >= tick_m else cfg.speed * remaining_m / tick_m
+            yield from motion.tick(motion.drive_wheels(heading, speed))
+            self._fix_from_front(target, heading)
+
+    def _fix_from_front(self, target: Cell, heading: Compass) -> None:
+        """A wall measured ahead puts the robot where the grid says that wall is."""
+        front = self._motion.frame.front_m  # type: ignore[union-attr]
+        if front is None:
+            return
+        pitch, half = self.config.cell_pitch_m, self.config.junction_distance_m
+        sensor_m = self.model.sensor("front").x_m
+        wall_m = self.odometry.along_m(target, heading) + sensor_m + front
+        grid_m = half + round((wall_m - half) / pitch) * pitch
+        if abs(wall_m - grid_m) < FRONT_FIX_M:
+            self.odometry.set_along(target, heading, grid_m - sensor_m - front)
+
+    def _sense(self, cell: Cell, heading: Compass, *, along_m: float) -> None:
+        """Record the front, left and right sides of cell from the newest frame, taken along_m
+        past its centre."""
+        frame = self._motion.frame  # type: ignore[union-attr]
+        pitch, half = self.config.cell_pitch_m, self.config.junction_distance_m
+        front_limit = half - along_m - self.model.sensor("front").x_m + pitch / 2
+        side_limit = half - abs(self.model.sensor("left").y_m) + pitch / 2
+        cmap = self.cell_map
+        for side, reading, limit in ((heading, frame.front_m, front_limit),
+                                     (heading.left, frame.left_m, side_limit),
+                                     (heading.right, frame.right_m, side_limit)):
+            state = Side.WALL if reading is not None and reading < limit else Side.OPEN
+            before = cmap.get(cell, side)
+            if cmap.set(cell, side, state) and before is not Side.UNKNOWN:
+                log.warning("cell %s %s was sensed %s, now %s", cell, side.name, before.value, state.value)
+        cmap.visit(cell)
+
+    def _decide(self, cell: Cell, came_from: Compass | None, heading: Compass) -> Compass:
+        """The strategy's side for this cell, with the tree, the decision and the snapshots."""
+        self._apply_pending()
+        self.cycles += 1
+        self.visits.arrive(cell, heading)
+        side = self.strategy.decide(cell, came_from, self.cell_map, heading)
+        self.visits.leave(cell, side)
+        frame = self._motion.frame  # type: ignore[union-attr]
+        node_cell = self.visits.is_node(cell)
+        candidates: list[Pair] = [(Command.RUN if s is heading else Command.ROTATE, s)
+                                  for s in self.cell_map.open_sides(cell)]
+        chosen: Pair = (Command.RUN if side is heading else Command.ROTATE, side)
+        self._events.append(Decision(
+            seq=frame.seq, t_s=frame.t_s, mode=self.strategy.mode,
+            state="SENSING" if node_cell else "RUNNING", position="JUNCTION" if node_cell else "CORRIDOR",
+            candidates=[pair_names(p) for p in candidates], chosen=pair_names(chosen),
+            node=self.tree.current.name))
+        log.debug("cell %s facing %s: %s, open %s, chosen %s, node %s", cell, heading.name, self.strategy.mode,
+                  [s.name for s in self.cell_map.open_sides(cell)], side.name, self.tree.current.name)
+        self._publish_tree(frame)
+        self._publish_map(frame, cell, heading)
+        return side
+
+    def _rotate(self, side: Compass) -> Generator[Wheels, Frame, None]:
+        self._perform((Command.ROTATE, side))
+        self.rotations += 1
+        if not (yield from self._motion.rotate_to(side)):  # type: ignore[union-attr]
+            raise ControllerFailure(f"max rotation attempts ({self.config.max_rot_attempts}) "
+                                    f"reached turning to {side.name}")
+
+    def _balance_if_needed(self) -> Generator[Wheels, Frame, None]:
+        """BALANCE at a stop when a side wall is under safe_side_dist (auto-balancing on)."""
+        frame, cfg = self._motion.frame, self.config  # type: ignore[union-attr]
+        if not cfg.auto_balancing or not any(
+                d is not None and d < cfg.safe_side_dist for d in (frame.left_m, frame.right_m)):
+            return
+        self._perform((Command.BALANCE, None))
+        self.balance_events += 1
+        log.info("BALANCE %d", self.balance_events)
+        if not (yield from self._motion.balance()):  # type: ignore[union-attr]
+            raise ControllerFailure(f"max rotation attempts ({cfg.max_rot_attempts}) reached while balancing")
+        self.odometry.snap()
+
+    # --- bookkeeping -------------------------------------------------------------------
+
+    def _perform(self, pair: Pair) -> None:
+        if self.performed.record(pair):
+            log.debug("performing [%s, %s]", *pair_names(pair))
+
+    def _apply_pending(self) -> None:
+        if self._pending is None:
+            return
+        config, self._pending = self._pending, None
+        self.priority, _ = check_config(config)
+        self.strategy.priority = self.priority
+        self.config = config
+        if self._motion is not None:
+            self._motion.config = config
+        log.info("configuration reloaded: speed %g, rot_speed %g, priority %s",
+                 config.speed, config.rot_speed, ", ".join(c.name for c in self.priority))
+
+    def _publish_tree(self, frame: Frame) -> None:
+        tree = self.tree
+        if tree.version == self._published_version:
+            return
+        self._published_version = tree.version
+        tree_dict = tree.build_tree_dict()
+        content = (tree_dict, tree.current.name, tree.number_of_dead_end)
+        if content == self._published_content:
+            return
+        self._published_content = content
+        self._events.append(TreeSnapshot(
+            seq=frame.seq, t_s=frame.t_s, tree_dict=tree_dict, number_of_nodes=tree.number_of_nodes,
+            number_of_dead_end=tree.number_of_dead_end, current=tree.current.name))
+
+    def _publish_map(self, frame: Frame, cell: Cell, heading: Compass) -> None:
+        if self.cell_map.version == self._published_map:
+            return
+        self._published_map = self.cell_map.version
+        self._events.append(CellMapSnapshot(seq=frame.seq, t_s=frame.t_s, cell=cell, heading=heading.name,
+                                            **self.cell_map.to_dict()))
+
+    def _goal(self, frame: Frame) -> Wheels:
+        self.visits.finalize()
+        self._publish_tree(frame)
+        log.info("GOAL REACHED at t=%.2f s (%s): %d nodes, %d dead ends, %d cells visited", frame.t_s,
+                 self.strategy.mode, self.tree.number_of_nodes, self.tree.number_of_dead_end,
+                 len(self.cell_map.visited))
+        if self._algorithm_gen is not None:
+            self._algorithm_gen.close()
+        self._finish(solved=True, failure=None, frame=frame)
+        return STOP
+
+    def _fail(self, reason: str, frame: Frame) -> Wheels:
+        log.error("FAILURE: %s", reason)
+        if self._algorithm_gen is not None:
+            self._algorithm_gen.close()
+        self._finish(solved=False, failure=reason, frame=frame)
+        return STOP
+
+    def _finish(self, *, solved: bool, failure: str | None, frame: Frame) -> None:
+        tree = self.tree
+        self.result = RunResult(
+            solved=solved, failure=failure, t_s=frame.t_s, number_of_nodes=tree.number_of_nodes,
+            number_of_dead_end=tree.number_of_dead_end, tree_dict=tree.build_tree_dict(),
+            trajectory=list(self.performed.trajectory),
+            performed_com_actions=list(self.performed.com_actions),
+            rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles,
+            cell_map=self.cell_map.to_dict())

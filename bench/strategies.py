@@ -1,0 +1,162 @@
+"""Strategies compared: distance driven ÷ shortest path, tree vs Trémaux vs flood fill.
+
+- tree (the report's search) on 20 perfect 16x16 mazes, where it is at home;
+- Trémaux and flood fill on the 40 contest mazes with loops (16x16, 5 to 40 loops, 2x2 centre
+  goal; world.loops.contest_mazes), also counting how many of them tree ends on with the loop
+  message;
+- flood fill's search run (start to the first goal cell), its whole run (search, return, speed
+  run) and its speed run alone; the speed run's target is at most 1.05 on the mazes where the
+  explored map holds a shortest path.
+
+Everything runs in process on the kinematic body, over two processes. ``--pybullet N`` also runs
+Trémaux and flood fill on the first N contest mazes with the PyBullet body (about 5 to 30 s of wall
+time a run). Prints the median and mean of each ratio and every failure; asserts nothing. A ratio
+can be under 1: the shortest path is counted centre to centre, and the gate sees the robot's nose.
+
+    python -m bench.strategies [--pybullet 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import multiprocessing
+import statistics
+import time
+from dataclasses import dataclass
+
+from actors.body.lockstep import frame_of
+from actors.body.registry import get_body
+from actors.controller.cell_controller import CellController
+from actors.controller.core import Controller
+from actors.controller.enums import Compass
+from actors.controller.localisation import LOOP_FAILURE
+from actors.controller.strategies.floodfill import shortest_known_path
+from bridge.messages import ControllerConfig, Decision
+from world.generator import generate_maze
+from world.geometry import build_world
+from world.loops import contest_mazes
+from world.maze_file import Maze
+
+PRIORITY = ["NORTH", "EAST", "WEST", "SOUTH"]
+SPEED_RUN_TARGET = 1.05
+MAX_PERIODS = 150_000
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outcome:
+    """One run: how it ended and the distances the ratios need (metres, ground truth)."""
+
+    maze: str
+    strategy: str
+    body: str
+    solved: bool
+    failure: str | None
+    contacts: int
+    shortest_m: float
+    distance_m: float
+    search_m: float | None = None
+    speed_run_m: float | None = None
+    map_holds_shortest: bool = False
+    map_errors: int = 0
+    robot_s: float = 0.0
+    wall_s: float = 0.0
+
+
+def run(job: tuple[Maze, str, str]) -> Outcome:
+    """Explore maze with strategy on body (a pool worker)."""
+    maze, strategy, body = job
+    logging.disable(logging.CRITICAL)  # failures are counted and printed by report()
+    world = build_world(maze)
+    sim = get_body(body).make(world=world, noise_sigma_m=0.0, seed=0)
+    config = ControllerConfig(strategy=strategy, speed=10.0, rot_speed=4.0, priority_list=PRIORITY,
+                              start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
+    ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
+    marks: dict[str, float] = {}
+    t0 = time.perf_counter()
+    try:
+        for seq in range(MAX_PERIODS):
+            wheels = ctl.step(frame_of(sim, seq))
+            for event in ctl.drain_events():
+                if isinstance(event, Decision) and event.mode not in marks:
+                    marks[event.mode] = sim.truth()[3]
+            if ctl.finished:
+                break
+            sim.apply(*wheels)
+        truth = sim.truth()
+    finally:
+        sim.close()
+    result = ctl.result
+    extra = {}
+    if isinstance(ctl, CellController):
+        extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
+        if "SPEED_RUN" in marks:
+            known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
+            extra.update(search_m=marks["RETURNING"], speed_run_m=truth[3] - marks["SPEED_RUN"],
+                         map_holds_shortest=known is not None and len(known) == len(world.shortest_path_cells()))
+    return Outcome(maze=maze.name, strategy=strategy, body=body,
+                   solved=result is not None and result.solved,
+                   failure=result.failure if result is not None else f"not finished in {MAX_PERIODS} periods",
+                   contacts=truth[4], shortest_m=world.shortest_path_m(), distance_m=truth[3],
+                   robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
+
+
+def _stats(label: str, ratios: list[float]) -> str:
+    if not ratios:
+        return f"  {label:<40} (none)"
+    return (f"  {label:<40} median {statistics.median(ratios):6.2f}   mean {statistics.fmean(ratios):6.2f}"
+            f"   max {max(ratios):6.2f}   n {len(ratios)}")
+
+
+def report(outcomes: list[Outcome]) -> None:
+    for body in sorted({o.body for o in outcomes}, reverse=True):
+        mine = [o for o in outcomes if o.body == body]
+        print(f"\n{body} body")
+        for strategy, where in (("tree", "perfect mazes"), ("tremaux", "mazes with loops"),
+                                ("floodfill", "mazes with loops")):
+            runs = [o for o in mine if o.strategy == strategy and o.maze.startswith("gen_") == (where == "perfect mazes")]
+            if not runs:
+                continue
+            solved = [o for o in runs if o.solved]
+            print(f"{strategy} on {len(runs)} {where}: {len(solved)} solved, "
+                  f"{sum(o.contacts for o in runs)} contacts, {sum(o.map_errors for o in runs)} map errors, "
+                  f"{sum(o.robot_s for o in runs):.0f} s robot time, {sum(o.wall_s for o in runs):.0f} s wall")
+            print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
+            if strategy == "floodfill":
+                print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
+                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest]
+                print(_stats("speed run / shortest path (map holds it)", held))
+                print(f"  speed run target <= {SPEED_RUN_TARGET}: "
+                      f"{'met' if held and max(held) <= SPEED_RUN_TARGET else 'NOT met'} "
+                      f"({len(held)} of {len(solved)} maps hold a shortest path)")
+            for o in runs:
+                if not o.solved:
+                    print(f"  FAILED {o.maze}: {o.failure}")
+        loops = [o for o in mine if o.strategy == "tree" and o.maze.startswith("loops_")]
+        if loops:
+            ended = sum(o.failure == LOOP_FAILURE for o in loops)
+            print(f"tree on the {len(loops)} mazes with loops: {ended} ended with \"{LOOP_FAILURE}\", "
+                  f"{sum(o.solved for o in loops)} solved before any revisit, "
+                  f"{len(loops) - ended - sum(o.solved for o in loops)} other endings")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.strategies", description=__doc__.split("\n")[0])
+    parser.add_argument("--pybullet", type=int, default=0, metavar="N",
+                        help="also run Trémaux and flood fill on the first N contest mazes with the PyBullet body")
+    args = parser.parse_args(argv)
+    loops = contest_mazes()
+    perfect = [generate_maze(width=16, height=16, seed=seed) for seed in range(20)]
+    jobs = [(m, s, "kinematic") for s in ("tremaux", "floodfill", "tree") for m in loops]
+    jobs += [(m, "tree", "kinematic") for m in perfect]
+    jobs = [(m, s, "pybullet") for s in ("tremaux", "floodfill") for m in loops[:args.pybullet]] + jobs
+    t0 = time.perf_counter()
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        outcomes = list(pool.imap_unordered(run, jobs))
+    report(outcomes)
+    print(f"\n{len(jobs)} runs in {time.perf_counter() - t0:.0f} s wall")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
