@@ -83,7 +83,7 @@ def test_speed_edit_changes_wheel_commands_within_two_cycles_and_bad_edits_are_i
         session.close()
         launch.send_signal(signal.SIGINT)
         out, err = launch.communicate(timeout=20)
-    assert launch.returncode == 130
+    assert launch.returncode == 130, err
     record = json.loads((tmp_path / "run" / "run.json").read_text())
     assert record["failure"] == "interrupted"
     agent_log = (tmp_path / "run" / "logs" / "agent.log").read_text()
