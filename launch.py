@@ -127,12 +127,14 @@ def summary(out: Path) -> list[str]:
     record = json.loads((out / "run.json").read_text())
     verdict = "SOLVED" if record["solved"] else f"FAILED: {record['failure']}"
     priority = "".join(p[0] for p in record["priority_list"])
+    num = {k: "-" if record[k] is None else f"{record[k]:.{d}f}"  # null: not measured (e.g. the agent died)
+           for k, d in (("sim_time_s", 1), ("wall_time_s", 1), ("distance_m", 2), ("shortest_path_m", 2))}
     return [
         f"{record['maze']} on the {record['body']} body, {record['strategy']}, priority {priority}, "
         f"intelligence {record['intelligence']}: "
-        f"{verdict} ({record['sim_time_s']:.1f} s robot time, {record['wall_time_s']:.1f} s wall)",
-        f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {record['distance_m']:.2f} m "
-        f"(shortest {record['shortest_path_m']:.2f} m), rotations {record['rotations']}, balance {record['balance_events']}, "
+        f"{verdict} ({num['sim_time_s']} s robot time, {num['wall_time_s']} s wall)",
+        f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {num['distance_m']} m "
+        f"(shortest {num['shortest_path_m']} m), rotations {record['rotations']}, balance {record['balance_events']}, "
         f"collisions {record['collisions']}",
         f"results: {out}/ ({', '.join(f for f in RESULT_FILES if (out / f).exists())})",
     ]

@@ -47,6 +47,9 @@ _NODE_PT = 30.0
 """Node circle diameter in points; names (5 characters at 7 pt) fit inside."""
 _MAX_PX = 30000
 """Largest side of a PNG; the dpi drops for huge trees rather than hitting Agg's limit."""
+_MAX_PIXELS = 40e6
+"""Largest PNG area (160 MB of RGBA while drawing): a tree's figure grows with its width times
+its depth, so without this cap a 32x32 maze's tree takes seconds and gigabytes per drawing."""
 
 
 class TreeError(ValueError):
@@ -352,7 +355,8 @@ def _legend_dot(node_type: str, label: str, *, marker: bool = False) -> Line2D:
 def _save(fig: Figure, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     width_in, height_in = fig.get_size_inches()
-    fig.savefig(path, dpi=min(110.0, _MAX_PX / max(width_in, height_in)), facecolor="white",
+    dpi = min(110.0, _MAX_PX / max(width_in, height_in), (_MAX_PIXELS / (width_in * height_in)) ** 0.5)
+    fig.savefig(path, dpi=dpi, facecolor="white",
                 bbox_inches="tight", pad_inches=0.15)
 
 

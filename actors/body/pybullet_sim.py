@@ -12,8 +12,10 @@ makes a skid-steer car spin 20x slower at the compass headings than at 45 degree
 off its line. The floor is frictionless for Bullet; each physics step every wheel in contact
 gets a Coulomb force from its contact-point slip, with a lower lateral than longitudinal
 coefficient (the ``TYRE_*`` constants), the same at every heading.
-Walls are one Bullet body per wall box, created in batches (one shape per distinct box size);
-rays see walls only (their own collision group), never the robot or the floor.
+Walls are one static rigid body per wall box (maximal coordinates: Bullet gives a fixed
+multibody per-step work), created in batches (one shape per distinct box size); rays see walls
+only (their own collision group), never the robot or the floor. Walls and floor collide with
+the robot only, not with each other: a floor-wall pair per wall would cost every physics step.
 """
 
 from __future__ import annotations
@@ -53,6 +55,7 @@ _WALL_GROUP = 0x8
 """Collision group of the walls; rays are cast with this mask. Walls collide with dynamic
 bodies (Bullet's default group 1) only, not with each other or the floor."""
 _DYNAMIC_GROUP = 0x1
+_FLOOR_GROUP = 0x2
 _DROP_M = 0.0005
 """The car is placed this far above the floor and settles onto its wheels."""
 _WALL_RGBA = (0.55, 0.55, 0.6, 1.0)
@@ -225,10 +228,11 @@ class PyBulletSim:
         floor = p.createMultiBody(0.0, col, vis, physicsClientId=self._cid)
         p.changeDynamics(floor, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
                          physicsClientId=self._cid)
+        p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
         return floor
 
     def _make_walls(self, boxes: np.ndarray, height_m: float) -> tuple[int, ...]:
-        """One static body per box, batch-created per distinct box size; verified one by one.
+        """One static rigid body per box, batch-created per distinct box size; verified one by one.
 
         PyBullet drops compound children beyond 16 and multibody links beyond 127 without a
         word, so this checks that every box got its own body at the right place and size.
@@ -236,14 +240,16 @@ class PyBulletSim:
         sizes = np.round(boxes[:, 2:] - boxes[:, :2], 9)
         centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
         ids = [-1] * len(boxes)
-        for size in sorted({tuple(s) for s in sizes}):
-            rows = [k for k in range(len(boxes)) if tuple(sizes[k]) == size]
+        by_size: dict[tuple[float, ...], list[int]] = {}
+        for k, size in enumerate(map(tuple, sizes)):
+            by_size.setdefault(size, []).append(k)
+        for size, rows in sorted(by_size.items()):
             half = (size[0] / 2.0, size[1] / 2.0, height_m / 2.0)
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self._cid)
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=_WALL_RGBA, physicsClientId=self._cid)
             made = p.createMultiBody(
                 0.0, col, vis, batchPositions=[(centres[k, 0], centres[k, 1], height_m / 2.0) for k in rows],
-                physicsClientId=self._cid,
+                useMaximalCoordinates=True, physicsClientId=self._cid,
             )
             made = (made,) if isinstance(made, int) else tuple(made)
             if len(made) != len(rows):
@@ -252,11 +258,9 @@ class PyBulletSim:
                 ids[k] = body
         p.syncBodyInfo(physicsClientId=self._cid)
         for k, body in enumerate(ids):
-            pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=self._cid)
-            shape = p.getCollisionShapeData(body, -1, physicsClientId=self._cid)
-            if len(shape) != 1 or not np.allclose(pos[:2], centres[k], atol=1e-9) or not np.allclose(
-                shape[0][3][:2], sizes[k], atol=1e-9
-            ):
+            # getCollisionShapeData does not answer for maximal-coordinate bodies: their AABB does
+            lo, hi = p.getAABB(body, physicsClientId=self._cid)
+            if not (np.allclose(lo[:2], boxes[k, :2], atol=1e-9) and np.allclose(hi[:2], boxes[k, 2:], atol=1e-9)):
                 raise RuntimeError(f"wall box {k} {boxes[k].tolist()} was not created as asked")
             p.setCollisionFilterGroupMask(body, -1, _WALL_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
         return tuple(ids)

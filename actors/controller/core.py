@@ -24,6 +24,9 @@ from actors.controller.tree import Tree
 
 log = logging.getLogger("controller")
 
+SNAPSHOT_EVERY = 16
+"""Tree snapshots are published after tree.number_of_nodes / SNAPSHOT_EVERY changes (at least one)."""
+
 
 def check_config(config: ControllerConfig) -> tuple[list[Compass], list[Compass]]:
     """The priority list and the route as compass points; ValueError (one line) if refused."""
@@ -156,7 +159,7 @@ class Controller:
             frame = motion.frame
             if self._gate_seen:
                 self.tree.finalize()
-                self._publish_tree(frame)
+                self._publish_tree(frame, final=True)
                 log.info("GOAL REACHED at t=%.2f s: %d nodes, %d dead ends", frame.t_s,
                          self.tree.number_of_nodes, self.tree.number_of_dead_end)
                 self._finish(solved=True, failure=None, frame=frame)
@@ -299,9 +302,13 @@ class Controller:
                     decision.candidates, list(decision.chosen), decision.node, frame.front_m,
                     frame.left_m, frame.right_m, frame.yaw_deg)
 
-    def _publish_tree(self, frame: Frame) -> None:
+    def _publish_tree(self, frame: Frame, *, final: bool = False) -> None:
+        """Queue a snapshot once the tree changed by 1/SNAPSHOT_EVERY of its nodes (always the
+        first and the final one): a snapshot is O(nodes), so one per change would make a run's
+        publishing O(nodes^2); this keeps it linear."""
         tree = self.tree
-        if tree.version == self._published_version:
+        changes = tree.version - self._published_version
+        if changes == 0 or (not final and changes < tree.number_of_nodes // SNAPSHOT_EVERY):
             return
         self._published_version = tree.version
         tree_dict = tree.build_tree_dict()

@@ -74,8 +74,8 @@ def test_one_wall_body_per_box_at_its_place(world: World, make_sim: Callable[...
     for box, body in zip(world.wall_boxes, ids):
         pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=cid)
         np.testing.assert_allclose(pos[:2], (box[:2] + box[2:]) / 2.0, atol=1e-9)
-        (shape,) = p.getCollisionShapeData(body, -1, physicsClientId=cid)
-        np.testing.assert_allclose(shape[3][:2], box[2:] - box[:2], atol=1e-9)
+        lo, hi = p.getAABB(body, physicsClientId=cid)  # a static rigid body: no collision shape data
+        np.testing.assert_allclose((*lo[:2], *hi[:2]), box, atol=1e-9)
     assert p.getNumBodies(physicsClientId=cid) == len(ids) + 3  # + floor, gate marker, robot
 
 

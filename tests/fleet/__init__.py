@@ -1,0 +1,1 @@
+"""Fleet tests: several robots, each its own launch, on one Zenoh network."""
