@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from actors.agent.console import LiveStatus
-from bridge.cli import add_zenoh_args
+from bridge.cli import add_zenoh_args, security_argv, security_from_args
 from bridge.keys import Keys
 from bridge.session import DEFAULT_HUB, Endpoints
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
@@ -46,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--strategy", default=None, choices=("tree", "tremaux", "floodfill"),
                         help="strategy override: the report's tree search, or tremaux / floodfill for mazes with loops")
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
+    parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                        help="inject a sensor fault into a simulated body (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
+                        "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:all=0.01")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
@@ -74,7 +77,8 @@ def default_out(maze: Path, priority: list[str]) -> Path:
 def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[ActorSpec]:  # type: ignore[no-untyped-def]
     """The command lines of the four actors, all connected to the hub."""
     py = sys.executable
-    common = ["--robot", args.robot, "--namespace", args.namespace, "--connect", hub, "--severity", cfg.severity]
+    common = ["--robot", args.robot, "--namespace", args.namespace, "--connect", hub, "--severity", cfg.severity,
+              *security_argv(security_from_args(args))]
     for endpoint in args.connect or ():
         common += ["--connect", endpoint]
     specs = [
@@ -93,6 +97,8 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
             body.append("--gui")
         if args.realtime:
             body.append("--realtime")
+        for fault in args.fault:
+            body += ["--fault", fault]
         if args.body == "freenove":
             body += ["--hardware", args.hardware]
         specs.append(ActorSpec(name="body", stage=1, argv=body))
@@ -142,6 +148,7 @@ def summary(out: Path) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     from actors.agent.config import ConfigError, apply_overrides, load_config
+    from actors.body.faults import parse_fault
     from world.geometry import build_world
     from world.maze_file import MazeError, load_maze
 
@@ -157,11 +164,16 @@ def main(argv: list[str] | None = None) -> int:
 
             cfg = dataclasses.replace(cfg, severity=args.severity)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
+        if args.fault and args.body in ("remote", "freenove"):
+            raise ValueError(f"--fault needs a simulated body (kinematic, pybullet), not --body {args.body}")
+        for fault in args.fault:
+            parse_fault(fault)
         keys = Keys(robot=args.robot, namespace=args.namespace)
         hub = (args.listen or [DEFAULT_HUB])[0]
         if hub.endswith(":0"):
             raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
-        hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()))
+        hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()),
+                                  security=security_from_args(args))
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2

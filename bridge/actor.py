@@ -50,22 +50,42 @@ class Publisher:
         self._pub.put(m.encode(msg), encoding=encoding)
 
 
+class Rejected(ValueError):
+    """Raised by a handler that refuses a well-typed message (a NaN, a negative distance...):
+    the runtime counts and logs it like a malformed one. The message starts with its kind,
+    e.g. ``out of range front_m: -1.0``; warnings are rate-limited per key and kind."""
+
+
 class RejectCounter:
     """Counts accepted/rejected samples per key and rate-limits the warnings about them."""
 
     def __init__(self, *, log: logging.Logger, interval_s: float = 5.0) -> None:
         self.accepted = 0
         self.rejected = 0
+        self.by_key: dict[str, list[int]] = {}
+        """key -> [accepted, rejected]."""
         self._log = log
         self._interval_s = interval_s
         self._last: dict[tuple[str, str], float] = {}
         self._lock = threading.Lock()
+
+    def accept(self, key: str) -> None:
+        with self._lock:
+            self.accepted += 1
+            self.by_key.setdefault(key, [0, 0])[0] += 1
+
+    def snapshot(self) -> dict[str, Any]:
+        """{"accepted": n, "rejected": n, "by_key": {key: [accepted, rejected]}} (for info())."""
+        with self._lock:
+            return {"accepted": self.accepted, "rejected": self.rejected,
+                    "by_key": {key: list(pair) for key, pair in self.by_key.items()}}
 
     def reject(self, key: str, reason: str) -> None:
         kind = reason.split(":", 1)[0]
         now = time.monotonic()
         with self._lock:
             self.rejected += 1
+            self.by_key.setdefault(key, [0, 0])[1] += 1
             last = self._last.get((key, kind))
             warn = last is None or now - last >= self._interval_s
             if warn:
@@ -173,6 +193,9 @@ class Actor:
         self._log_handler: ZenohLogHandler | None = None
         self._logger_seen = asyncio.Event()
         self._tasks: list[asyncio.Task[Any]] = []
+        self._closing = False
+        self._dispatching = threading.Lock()
+        """Held by handlers running on Zenoh's threads, so that shutdown waits for them."""
 
     # --- to override ---------------------------------------------------------------------
 
@@ -186,7 +209,7 @@ class Actor:
 
     def info(self) -> dict[str, Any]:
         """What the actor tells about itself on ``<root>/info/<name>`` queries."""
-        return {"actor": self.name, "pid": os.getpid()}
+        return {"actor": self.name, "pid": os.getpid(), **self.rejects.snapshot()}
 
     # --- pub/sub helpers -----------------------------------------------------------------
 
@@ -215,14 +238,13 @@ class Actor:
         a handler must be short and thread-safe.
         """
         assert self.session is not None and self.loop is not None
-        loop = self.loop
 
         def on_sample(sample: zenoh.Sample) -> None:
-            payload = sample.payload.to_bytes()
-            loop.call_soon_threadsafe(self._dispatch, str(sample.key_expr), payload, msg_type, handler)
+            self._to_loop(self._dispatch, str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
         def on_sample_here(sample: zenoh.Sample) -> None:
-            self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
+            with self._dispatching:
+                self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
         sub = self.session.declare_subscriber(key, on_sample_here if in_thread else on_sample)
         self._undeclare.append(sub.undeclare)
@@ -231,26 +253,40 @@ class Actor:
         """Subscribe to one of the robot's named topics with its message type."""
         self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
 
+    def _to_loop(self, callback: Callable[..., None], *args: Any) -> None:
+        """From a Zenoh thread: run callback(*args) on the event loop, unless the actor is closing
+        (a sample or liveliness change can still arrive while, or after, the loop closes)."""
+        if self._closing or self.loop is None:
+            return
+        try:
+            self.loop.call_soon_threadsafe(callback, *args)
+        except RuntimeError:  # the loop closed meanwhile
+            pass
+
     def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
+        if self._closing:
+            return  # the session is closing: its publishers may be gone
         try:
             msg = m.decode(payload, msg_type)
         except m.SchemaError as exc:
             self.rejects.reject(key, str(exc))
             return
-        self.rejects.accepted += 1
         try:
             handler(msg)
+        except Rejected as exc:
+            self.rejects.reject(key, str(exc))
+            return
         except Exception:
             self.log.exception("handler for %s failed", key)
+        self.rejects.accept(key)
 
     def watch_alive(self, on_change: Callable[[str, bool], None]) -> None:
         """Call on_change(actor, alive) for every liveliness change of this robot's actors."""
         assert self.session is not None and self.loop is not None
-        loop = self.loop
 
         def on_sample(sample: zenoh.Sample) -> None:
             alive = sample.kind == zenoh.SampleKind.PUT
-            loop.call_soon_threadsafe(on_change, actor_of(str(sample.key_expr)), alive)
+            self._to_loop(on_change, actor_of(str(sample.key_expr)), alive)
 
         sub = self.session.liveliness().declare_subscriber(self.keys.alive_all, on_sample, history=True)
         self._undeclare.append(sub.undeclare)
@@ -385,10 +421,16 @@ class Actor:
             if self._logger_seen.is_set():
                 self._log_handler.logger_ready()
             self._log_handler.close()
-        for undeclare in self._undeclare:
+        # The liveliness token first (peers see the actor leave), then the rest newest first, so
+        # that subscribers go before the publishers their callbacks use: undeclaring a publisher
+        # that a callback on Zenoh's thread is putting on raises RuntimeError ("Already borrowed").
+        with self._dispatching:  # no handler runs (or starts) while publishers are undeclared
+            self._closing = True
+        first, rest = self._undeclare[:1], self._undeclare[1:]
+        for undeclare in (*first, *reversed(rest)):
             try:
                 undeclare()
-            except zenoh.ZError:
+            except (zenoh.ZError, RuntimeError):
                 pass
         if self.session is not None:
             self.session.close()

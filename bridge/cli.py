@@ -1,12 +1,23 @@
-"""Command-line options every actor and tool shares: robot, namespace, Zenoh endpoints."""
+"""Command-line options every actor and tool shares: robot, namespace, Zenoh endpoints, security."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
 from bridge.logs import SEVERITIES
+from bridge.security import Security
 from bridge.session import EPHEMERAL_LOOPBACK, Endpoints
+
+SECURITY_OPTIONS: dict[str, str] = {
+    "tls_ca": "--tls-ca",
+    "tls_certificate": "--tls-cert",
+    "tls_private_key": "--tls-key",
+    "credentials": "--credentials",
+    "users": "--users",
+}
+"""Security field -> its command-line option (launch forwards them to the actors it starts)."""
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = ()) -> None:
@@ -23,6 +34,17 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
         help=f"Zenoh endpoint to listen on (repeatable; default {EPHEMERAL_LOOPBACK}: loopback only)",
     )
     group.add_argument("--mode", default="peer", choices=("peer", "client", "router"), help="Zenoh mode (default %(default)s)")
+    secure = parser.add_argument_group("security (a car on Wi-Fi: see docs/security.md)")
+    secure.add_argument("--tls-ca", type=Path, default=None, dest="tls_ca", metavar="FILE",
+                        help="CA certificate (PEM) that signed the certificate of the tls/ peers to connect to")
+    secure.add_argument("--tls-cert", type=Path, default=None, dest="tls_certificate", metavar="FILE",
+                        help="this session's certificate (PEM), to listen on tls/ endpoints")
+    secure.add_argument("--tls-key", type=Path, default=None, dest="tls_private_key", metavar="FILE",
+                        help="the private key (PEM) of --tls-cert")
+    secure.add_argument("--credentials", type=Path, default=None, metavar="FILE",
+                        help="file of one line user:password: who this session is to its peers")
+    secure.add_argument("--users", type=Path, default=None, metavar="FILE",
+                        help="file of user:password lines: the only peers this session admits")
     parser.set_defaults(_default_connect=default_connect)
 
 
@@ -32,11 +54,27 @@ def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
     parser.add_argument("--severity", default="mid", choices=SEVERITIES, help="log severity (default %(default)s)")
 
 
+def security_from_args(args: argparse.Namespace) -> Security | None:
+    """The Security the parsed options describe, None if no security option was given."""
+    given = {field: getattr(args, field, None) for field in SECURITY_OPTIONS}
+    return Security(**given) if any(v is not None for v in given.values()) else None
+
+
+def security_argv(security: Security | None) -> list[str]:
+    """The command-line options that describe security (to start another process with it)."""
+    argv: list[str] = []
+    for field, option in SECURITY_OPTIONS.items():
+        value = getattr(security, field, None)
+        if value is not None:
+            argv += [option, str(Path(value).resolve())]
+    return argv
+
+
 def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
-    """The Endpoints the parsed options describe."""
+    """The Endpoints the parsed options describe (ValueError: a bad security file or endpoint)."""
     connect = tuple(args.connect) if args.connect else tuple(args._default_connect)
     listen = tuple(args.listen) if args.listen else (EPHEMERAL_LOOPBACK,)
-    return Endpoints(mode=args.mode, listen=listen, connect=connect)
+    return Endpoints(mode=args.mode, listen=listen, connect=connect, security=security_from_args(args))
 
 
 def keys_from_args(args: argparse.Namespace) -> Keys:

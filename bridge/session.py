@@ -1,15 +1,22 @@
 """Zenoh session setup: peer mode, no multicast scouting, loopback unless configured.
 
-Nothing listens beyond 127.0.0.1 unless the user passes a ``--listen`` endpoint that does.
+Nothing listens beyond 127.0.0.1 unless the user passes a ``--listen`` endpoint that does; such a
+session should use TLS and user/password authentication (bridge.security), and is warned about
+otherwise.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import socket
 from dataclasses import dataclass, field
 
 import zenoh
+
+from bridge.security import Security, apply_security, exposure_warning
+
+log = logging.getLogger("zenoh-session")
 
 DEFAULT_HUB = "tcp/127.0.0.1:7447"
 """Where launch's hub listens and where tools connect by default."""
@@ -25,6 +32,8 @@ class Endpoints:
     connect: tuple[str, ...] = ()
     lease_ms: int = 1000
     """Link lease: a frozen peer is noticed within about this long (Zenoh's default is 10 s)."""
+    security: Security | None = None
+    """TLS files and user/password credentials (None: plain TCP, no authentication)."""
 
     def __post_init__(self) -> None:
         if self.mode not in ("peer", "client", "router"):
@@ -32,6 +41,11 @@ class Endpoints:
         for endpoint in (*self.listen, *self.connect):
             if "/" not in endpoint:
                 raise ValueError(f"zenoh endpoint {endpoint!r} is not of the form tcp/HOST:PORT")
+        sec = self.security
+        if any(e.startswith("tls/") for e in self.listen) and not (sec and sec.can_listen_tls):
+            raise ValueError("a tls/ listen endpoint needs a certificate and its key (--tls-cert, --tls-key)")
+        if any(e.startswith("tls/") for e in self.connect) and not (sec and sec.can_connect_tls):
+            raise ValueError("a tls/ connect endpoint needs the CA certificate that signed the peer's (--tls-ca)")
 
 
 def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
@@ -45,11 +59,16 @@ def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
     # Retry a connect endpoint instead of failing at open: a body may come up after the hub.
     cfg.insert_json5("connect/timeout_ms", "-1")
     cfg.insert_json5("connect/exit_on_failure", "false")
+    if endpoints.security is not None:
+        apply_security(cfg, endpoints.security)
     return cfg
 
 
 def open_session(endpoints: Endpoints) -> zenoh.Session:
     """Open a session; a listen endpoint already in use is a one-line error."""
+    warning = exposure_warning(endpoints.listen, endpoints.security)
+    if warning is not None:
+        log.warning(warning)
     try:
         return zenoh.open(zenoh_config(endpoints))
     except zenoh.ZError as exc:

@@ -31,6 +31,8 @@ log = logging.getLogger("launch")
 
 STOP_TIMEOUT_S = 1.5
 HEARTBEAT_TIMEOUT_S = 1.0
+LEAVE_GRACE_S = 0.5
+"""How long the final actor, once it withdrew its liveliness token, may take to exit before it counts as hung."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -164,12 +166,25 @@ class Supervisor:
             exited = self._exited()
             if exited is not None:
                 name, code = exited
-                if name == self.final:
+                if name == self.final and code >= 0:
                     return Outcome(status=code, final_status=code)
-                return Outcome(status=1, failed_actor=name, message=f"{name} died ({describe_status(code)})")
+                # Killed by a signal, the final actor died too: it could not say why the run ended.
+                return Outcome(status=1, final_status=code if name == self.final else None, failed_actor=name,
+                               message=f"{name} died ({describe_status(code)})")
             now = time.monotonic()
             for name in (*self.procs, *self.remote):
-                if name in self.alive and is_hung(self.last_beat, name, now):
+                if name not in self.last_beat:
+                    continue
+                # A frozen process (SIGSTOP) loses its token when its lease expires, about when its
+                # heartbeat is late: still running without a heartbeat, it is hung all the same. Only
+                # the final actor withdraws its token to end the run: it gets a moment to exit.
+                if name in self.alive or (name in self.procs and name != self.final):
+                    hung = is_hung(self.last_beat, name, now)
+                elif name in self.procs:
+                    hung = is_hung(self.last_beat, name, now, HEARTBEAT_TIMEOUT_S + LEAVE_GRACE_S)
+                else:
+                    continue
+                if hung:
                     proc = self.procs.get(name)
                     if proc is not None:
                         proc.kill()

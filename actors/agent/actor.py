@@ -20,8 +20,9 @@ import msgspec
 from bridge.actor import Actor
 from bridge.supervisor import is_hung
 from bridge.messages import (
-    Abort, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth,
+    Abort, ControllerConfig, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth,
 )
+from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
 from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
@@ -143,7 +144,7 @@ class AgentActor(Actor):
                 run_id = f"{self.out.name}-{int(time.time())}"
                 self.log.info("starting run %s: maze %s, priority %s, intelligence %s", run_id,
                               self.world.maze.name, ", ".join(self.config.robot.priority_list), self.config.robot.intelligence)
-                await self._follow(control, Start(config=self.config.robot, run_id=run_id))
+                await self._follow(control, Start(config=self._robot(self.config), run_id=run_id))
         finally:
             if self.result is None and self.failure is None:
                 self.failure = "interrupted"
@@ -182,6 +183,10 @@ class AgentActor(Actor):
         if not self.learned or cfg.robot.intelligence != "high":
             return cfg
         return dataclasses.replace(cfg, robot=msgspec.structs.replace(cfg.robot, **self.learned))
+
+    def _robot(self, cfg: AppConfig) -> ControllerConfig:
+        """The controller's configuration, with the robot-time budget of this maze."""
+        return msgspec.structs.replace(cfg.robot, time_budget_s=robot_time_budget_s(world=self.world, config=cfg.robot))
 
     async def _wait_for_peers(self) -> None:
         deadline = time.monotonic() + PEER_TIMEOUT_S
@@ -237,7 +242,7 @@ class AgentActor(Actor):
                 continue
             file_cfg = new_file
             if cfg.robot != self.config.robot:
-                control.put(Configure(config=cfg.robot))
+                control.put(Configure(config=self._robot(cfg)))
                 self.log.info("config reloaded: speed %g, rot_speed %g, priority %s, intelligence %s",
                               cfg.robot.speed, cfg.robot.rot_speed, ", ".join(cfg.robot.priority_list),
                               cfg.robot.intelligence)

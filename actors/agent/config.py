@@ -59,6 +59,21 @@ class Spec:
     choices: tuple[str, ...] = ()
 
     @property
+    def expected(self) -> str:
+        """What a value of this key must be, e.g. ``allowed 5–10`` or ``one of on, off``."""
+        if self.kind in ("int", "float"):
+            return f"allowed {self.range_text}"
+        if self.kind in ("choice", "onoff"):
+            return f"one of {', '.join(self.choices or ('on', 'off'))}"
+        return {
+            "priority": f"each of {', '.join(COMPASS_NAMES)} once",
+            "file": "a file, relative to this config file",
+            "text": "a non-empty text",
+            "name": "letters, digits, '_' or '-'",
+            "endpoints": "comma-separated <protocol>/<address>, or nothing",
+        }[self.kind]
+
+    @property
     def range_text(self) -> str:
         """The allowed range as messages write it, e.g. ``0.18–0.20``."""
         fmt = "d" if self.kind == "int" else self.fmt
@@ -209,7 +224,7 @@ def load_config(path: Path) -> AppConfig:
                 )
         for key in known:
             if not parser.has_option(section, key):
-                raise ConfigError(f"{path}: [{section}] {key}: missing")
+                raise ConfigError(f"{path}: [{section}] {key}: missing ({SPECS[section, key].expected})")
             text = parser.get(section, key).strip()
             try:
                 values[section, key] = SPECS[section, key].parse(text, base=path.parent)

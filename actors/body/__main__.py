@@ -1,8 +1,9 @@
 """``python -m actors.body --kind KIND --maze FILE``: run a body actor alone.
 
 On the car's Raspberry Pi, for example: ``python -m actors.body --kind freenove
---listen tcp/0.0.0.0:7447`` and on the laptop ``python launch.py --body remote --connect
-tcp/<pi>:7447``.
+--listen tls/0.0.0.0:7447 --tls-cert car.pem --tls-key car.key --credentials car.txt --users
+users.txt`` and on the laptop ``python launch.py --body remote --connect tls/<pi>:7447 --tls-ca
+ca.pem --credentials laptop.txt --users users.txt`` (docs/security.md).
 """
 
 from __future__ import annotations
@@ -27,6 +28,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="sensor noise sigma, metres")
     parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
+                        help="inject a sensor fault (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
+                        "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:left,right=0.01")
     parser.add_argument("--gui", action="store_true", help="PyBullet window")
     parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
@@ -40,14 +44,18 @@ def main(argv: list[str] | None = None) -> int:
         from world.geometry import build_world
         from world.maze_file import load_maze
 
+        from actors.body.faults import FaultyBody, parse_fault
+
         world = build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
+        faults = [parse_fault(text) for text in args.fault]
     except ValueError as exc:
         print(f"body: {exc}", file=sys.stderr)
         return 2
 
     def make_core():  # type: ignore[no-untyped-def]
-        return kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
+        core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
                          hardware=args.hardware, car_file=args.car)
+        return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core
 
     actor = BodyActor(
         make_core=make_core, kind=args.kind, lockstep=kind.lockstep and not args.realtime,

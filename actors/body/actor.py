@@ -10,18 +10,21 @@ and stop the wheels when no command arrived for ``COMMAND_TIMEOUT_S``.
 from __future__ import annotations
 
 import asyncio
+import math
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
-from bridge.actor import Actor
+from bridge.actor import Actor, Rejected
 from bridge.messages import Frame, Truth, WheelCommand
 from actors.body.lockstep import frame_of
 from actors.body.registry import BodyCore
 
 REPUBLISH_S = 0.1
 COMMAND_TIMEOUT_S = 0.3
+MAX_WHEEL_RAD_S = 30.0
+"""A wheel command beyond this (the controller asks at most ~12.5 rad/s) is refused, not applied."""
 
 
 class BodyActor(Actor):
@@ -46,6 +49,10 @@ class BodyActor(Actor):
 
     def _on_command(self, cmd: WheelCommand) -> None:
         """On Zenoh's thread: keep the command; in lockstep, only the answer to our frame."""
+        for name in ("left_rad_s", "right_rad_s"):
+            value = getattr(cmd, name)
+            if not (math.isfinite(value) and abs(value) <= MAX_WHEEL_RAD_S):
+                raise Rejected(f"out of range {name}: {value!r} (|speed| <= {MAX_WHEEL_RAD_S:g} rad/s)")
         if self.lockstep and cmd.seq != self._waiting_seq:
             return  # an answer to an older frame (a re-published one)
         self._command = cmd

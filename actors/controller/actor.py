@@ -13,12 +13,13 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-from bridge.actor import Actor
+from bridge.actor import Actor, Rejected
 from bridge.messages import (
     Abort, CellMapSnapshot, Configure, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
 )
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
+from actors.controller.guard import frame_fault
 
 
 class ControllerActor(Actor):
@@ -82,10 +83,13 @@ class ControllerActor(Actor):
             self.controller.abort(cmd.reason)
 
     def _on_frame(self, frame: Frame) -> None:
+        fault = frame_fault(frame)
         with self._lock:
-            self._frame(frame)
+            self._frame(frame, refused=fault is not None)
+        if fault is not None:
+            raise Rejected(fault)  # not answered; counted and logged (rate limited) by the runtime
 
-    def _frame(self, frame: Frame) -> None:
+    def _frame(self, frame: Frame, *, refused: bool = False) -> None:
         ctl = self.controller
         if ctl is None:
             return
@@ -94,7 +98,11 @@ class ControllerActor(Actor):
             return
         if ctl.finished:
             return
-        left, right = ctl.step(frame)
+        if refused and not isinstance(ctl, Controller):
+            return  # the cell-map controllers do not check frames (yet): never feed them an impossible one
+        left, right = ctl.step(frame)  # an impossible frame: the tree controller counts it, never acts on it
+        if refused and not ctl.finished:
+            return
         self._last = WheelCommand(seq=frame.seq, left_rad_s=left, right_rad_s=right)
         self._wheels.put(self._last)
         for event in ctl.drain_events():

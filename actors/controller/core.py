@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 from collections.abc import Generator
 
+import msgspec
+
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
@@ -18,11 +20,15 @@ from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
+from actors.controller.guard import SensorGuard, frame_fault
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.tree import Tree
 
 log = logging.getLogger("controller")
+
+MAX_BAD_FRAMES = 20
+"""Impossible frames in a row (1 s of them) that end the run as a sensor fault."""
 
 SNAPSHOT_EVERY = 16
 """Tree snapshots are published after tree.number_of_nodes / SNAPSHOT_EVERY changes (at least one)."""
@@ -95,6 +101,10 @@ class Controller:
         self.rotations = 0
         self.balance_events = 0
         self.performed = Performed()
+        self.guard = SensorGuard(model=model)
+        self.bad_frames = 0
+        """Impossible frames in a row (frame_fault), answered with the wheels off."""
+        self._good: Frame | None = None
 
     # --- the interface the actor calls -------------------------------------------------
 
@@ -117,9 +127,28 @@ class Controller:
         return events
 
     def step(self, frame: Frame) -> Wheels:
-        """One control tick: the wheel speeds (left, right rad/s) answering this frame."""
+        """One control tick: the wheel speeds (left, right rad/s) answering this frame.
+
+        An impossible frame (``frame_fault``) never reaches the algorithm: it is answered with
+        the wheels off, and MAX_BAD_FRAMES of them in a row end the run as a sensor fault.
+        """
         if self.result is not None:
             return STOP
+        fault = frame_fault(frame)
+        if fault is not None:
+            self.bad_frames += 1
+            log.debug("frame %d refused: %s", frame.seq, fault)
+            if self.bad_frames >= MAX_BAD_FRAMES:
+                last = self._good or msgspec.structs.replace(frame, t_s=0.0)
+                return self._fail(f"sensor fault: {fault} ({self.bad_frames} frames in a row)", last)
+            return STOP
+        self.bad_frames = 0
+        self._good = frame
+        wheels = self._step(frame)
+        self.guard.commanded(wheels)
+        return wheels
+
+    def _step(self, frame: Frame) -> Wheels:
         if self._t0_s is None:
             self._t0_s = frame.t_s
         self._gate_seen = self._gate_seen or frame.gate
@@ -130,6 +159,7 @@ class Controller:
             return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
         self.loops.advance(frame.t_s, frame.yaw_deg)
         try:
+            frame = self.guard.check(frame)
             if self._algorithm_gen is None:
                 self._motion = Motion(model=self.model, config=self.config, frame=frame)
                 self._algorithm_gen = self.algorithm()

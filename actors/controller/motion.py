@@ -41,6 +41,10 @@ CENTRING_MAX_DEG = 10.0
 """The largest heading offset the centring asks for."""
 MAX_YAW_RATE_RAD_S = 1.0
 """The largest yaw rate the heading controller commands while driving."""
+SPIN_STALL_S = 0.5
+SPIN_STALL_DEG = 0.05
+"""A spin whose yaw moved less than this over SPIN_STALL_S is blocked (a wall, slipping wheels):
+the attempt ends there, so that a contact never lasts more than a touch."""
 
 
 class Motion:
@@ -149,6 +153,7 @@ class Motion:
                     attempt, self.frame.yaw_deg, abs(err),
                     "counter-clockwise" if err > 0 else "clockwise")
             deadline_s = self.frame.t_s + 2.0 * math.radians(abs(err)) / full_rate + 2.0
+            moved = (self.frame.t_s, self.frame.yaw_deg)
             while abs(err) > ROT_STOP_DEG and self.frame.t_s < deadline_s:
                 if abs(err) > ROT_SLOW_DEG:
                     rate = direction * full_rate
@@ -157,6 +162,12 @@ class Motion:
                                              math.radians(abs(err)) / period_s), err)
                 yield from self.tick(self.model.wheels_for_twist(0.0, rate))
                 err = angle_diff_deg(target.value, self.frame.yaw_deg)
+                if abs(angle_diff_deg(self.frame.yaw_deg, moved[1])) >= SPIN_STALL_DEG:
+                    moved = (self.frame.t_s, self.frame.yaw_deg)
+                elif self.frame.t_s - moved[0] >= SPIN_STALL_S - 1e-6:
+                    log.debug("rotation to %s blocked at %.2f deg (attempt %d)", target.name,
+                              self.frame.yaw_deg, attempt)
+                    break
             yield from self.pause(SETTLE_PAUSE_S)
             err = angle_diff_deg(target.value, self.frame.yaw_deg)
             if abs(err) <= ROT_ACCEPT_DEG:

@@ -9,17 +9,21 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 import sys
 from pathlib import Path
 from typing import IO, Any
 
-from bridge.actor import Actor
+from bridge.actor import Actor, Rejected
+from bridge.keys import check_name
 from bridge.logs import passes
 from bridge.messages import LogRecord
 from actors.logger.format import colour_line, format_line
 
 DRAIN_QUIET_S = 0.15
 DRAIN_MAX_S = 0.6
+MAX_TIME_S = 2.0**33
+"""Log times are seconds since the epoch; beyond this (the year 2242) a record is refused."""
 
 
 class LoggerActor(Actor):
@@ -62,6 +66,13 @@ class LoggerActor(Actor):
         assert self.loop is not None
         self._last_rx = self.loop.time()
         comp = rec.component
+        for field, text in (("component", comp), ("levelname", rec.levelname)):
+            try:
+                check_name(field, text)  # the component names a file: never a path
+            except ValueError:
+                raise Rejected(f"bad {field}: {text!r} (letters, digits, '_' or '-' only)") from None
+        if not (math.isfinite(rec.time_s) and 0.0 <= rec.time_s < MAX_TIME_S):
+            raise Rejected(f"out of range time_s: {rec.time_s!r} (seconds since the epoch)")
         self.received[comp] = self.received.get(comp, 0) + 1
         last = self._last_seq.get(comp)
         if last is not None and rec.seq > last + 1:

@@ -145,7 +145,7 @@ def test_shipped_comments_document_the_table_range(section: str, key: str) -> No
 @pytest.mark.parametrize(("section", "key"), list(SPECS))
 def test_missing_key_is_named(tmp_path: Path, section: str, key: str) -> None:
     path = write_config(tmp_path, drop=(section, key))
-    assert error_of(path) == f"{path}: [{section}] {key}: missing"
+    assert error_of(path) == f"{path}: [{section}] {key}: missing ({SPECS[section, key].expected})"
 
 
 @pytest.mark.parametrize("section", SECTIONS)

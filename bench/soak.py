@@ -1,0 +1,146 @@
+"""Soak: many consecutive launch.py runs of a maze, watching memory and file descriptors.
+
+``python -m bench.soak [--runs 30] [--maze mazes/maze_1.txt] [--body kinematic]`` runs launch
+``--runs`` times in a row and samples every 20 ms the resident memory (RSS) and the open file
+descriptors (sockets apart) of launch and of each actor process. It prints one line per run
+(status, wall time, peak RSS, fds and sockets per process) and, per process, the trend: the
+median of the last five runs over the median of the first five; exit status 1 if a run failed, a
+process was left behind, or the trend of RSS or of the other fds exceeds --limit (the number of
+sockets follows how many peer links Zenoh's gossip opened, and is shown, not judged).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import psutil
+
+ROOT = Path(__file__).resolve().parents[1]
+NAMES = ("launch", "logger", "body", "controller", "agent")
+
+
+@dataclass(kw_only=True)
+class RunFigures:
+    """Peaks of one run, per process name."""
+
+    status: int
+    wall_s: float
+    rss_mb: dict[str, float] = field(default_factory=dict)
+    fds: dict[str, int] = field(default_factory=dict)
+    """Open descriptors that are not sockets (files, pipes, event fds)."""
+    sockets: dict[str, int] = field(default_factory=dict)
+    """Sockets: how many peer links Zenoh's gossip opens varies by a few from run to run."""
+    left_behind: int = 0
+    error: str = ""
+
+
+def _name(proc: psutil.Process) -> str | None:
+    try:
+        argv = proc.cmdline()
+    except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
+        return None
+    for k, arg in enumerate(argv[:-1]):
+        if arg == "-m" and argv[k + 1].startswith("actors."):
+            return argv[k + 1].split(".", 1)[1]
+    return None
+
+
+def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunFigures:
+    """Run launch once to its end, sampling its processes; the peaks."""
+    from bridge.session import free_loopback_endpoint
+
+    start = time.monotonic()
+    err = (out.parent / f"{out.name}.stderr").open("w+")
+    proc = subprocess.Popen([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", body,
+                             "--maze", str(maze), "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
+    figures = RunFigures(status=0, wall_s=0.0)
+    launch = psutil.Process(proc.pid)
+    children: dict[int, psutil.Process] = {}
+    while proc.poll() is None:
+        try:
+            procs = {"launch": launch}
+            for child in launch.children():
+                children.setdefault(child.pid, child)
+                name = _name(child)
+                if name is not None:
+                    procs[name] = child
+            for name, p in procs.items():
+                with p.oneshot():
+                    rss = p.memory_info().rss / 2**20
+                    sockets = len(p.net_connections(kind="all"))
+                    fds = p.num_fds() - sockets
+                figures.rss_mb[name] = max(figures.rss_mb.get(name, 0.0), rss)
+                figures.fds[name] = max(figures.fds.get(name, 0), fds)
+                figures.sockets[name] = max(figures.sockets.get(name, 0), sockets)
+        except (psutil.NoSuchProcess, psutil.ZombieProcess):
+            pass
+        time.sleep(period_s)
+    figures.status = proc.returncode
+    err.seek(0)
+    lines = [ln for ln in err.read().splitlines() if ln.startswith("launch:") or "Error" in ln]
+    figures.error = lines[-1] if figures.status and lines else ""
+    err.close()
+    figures.wall_s = time.monotonic() - start
+    figures.left_behind = sum(1 for c in children.values() if c.is_running() and c.status() != psutil.STATUS_ZOMBIE)
+    return figures
+
+
+def growth(runs: list[RunFigures], metric: str, name: str, *, window: int = 5) -> tuple[float, float]:
+    """(trend, largest): the median of the last ``window`` runs and the largest run after the
+    first ``window``, each relative to the median of the first ``window`` runs (0.1 = 10 %).
+
+    Each launch starts fresh processes, and how many peer links Zenoh's gossip opens varies from
+    run to run by a few descriptors: one run is noise, a leak shows as a drift of the medians."""
+    values = [v for v in (getattr(r, metric).get(name) for r in runs) if v is not None]
+    window = max(1, min(window, len(values) // 2))
+    if len(values) < 2:
+        return 0.0, 0.0
+    early = statistics.median(values[:window])
+    return statistics.median(values[-window:]) / early - 1.0, max(values[window:]) / early - 1.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.soak", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", type=int, default=30)
+    parser.add_argument("--maze", type=Path, default=ROOT / "mazes" / "maze_1.txt")
+    parser.add_argument("--body", default="kinematic")
+    parser.add_argument("--limit", type=float, default=0.10, help="largest growth allowed (default %(default)s)")
+    args = parser.parse_args(argv)
+    runs: list[RunFigures] = []
+    with tempfile.TemporaryDirectory(prefix="mp-soak-") as tmp:
+        for k in range(args.runs):
+            fig = one_run(maze=args.maze, body=args.body, out=Path(tmp) / f"run{k}")
+            runs.append(fig)
+            cells = "  ".join(f"{n} {fig.rss_mb.get(n, 0):5.1f} MB/{fig.fds.get(n, 0):2d} fd/{fig.sockets.get(n, 0):2d} so"
+                              for n in NAMES)
+            print(f"run {k + 1:2d}: status {fig.status} {fig.wall_s:5.1f} s  {cells}  left behind {fig.left_behind}"
+                  + (f"  {fig.error}" if fig.error else ""), flush=True)
+    print(f"\n{len(runs)} runs, wall time median {statistics.median(r.wall_s for r in runs):.1f} s")
+    worst = 0.0
+    for name in NAMES:
+        (rss, rss_max), (fds, fds_max) = growth(runs, "rss_mb", name), growth(runs, "fds", name)
+        sockets, sockets_max = growth(runs, "sockets", name)
+        worst = max(worst, rss, fds)
+        print(f"{name:10s} peak RSS run 1 {runs[0].rss_mb.get(name, 0):6.1f} MB, trend {rss:+6.1%} "
+              f"(largest run {rss_max:+6.1%}); other fds run 1 {runs[0].fds.get(name, 0):3d}, trend {fds:+6.1%} "
+              f"(largest run {fds_max:+6.1%}); sockets run 1 {runs[0].sockets.get(name, 0):2d}, trend {sockets:+6.1%} "
+              f"(largest run {sockets_max:+6.1%})")
+    failed = [k + 1 for k, r in enumerate(runs) if r.status != 0]
+    behind = sum(r.left_behind for r in runs)
+    ok = not failed and not behind and worst <= args.limit
+    print(f"{'PASS' if ok else 'FAIL'}: failed runs {failed or 'none'}, processes left behind {behind}, "
+          f"largest trend {worst:+.1%} (limit {args.limit:.0%})")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

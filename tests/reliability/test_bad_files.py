@@ -1,0 +1,154 @@
+"""Bad config.conf and maze files through launch.py end to end: exit status 2 and one line.
+
+tests/agent and tests/world cover the loaders key by key; here a representative set goes through
+``python launch.py`` itself: nothing starts, no traceback, and the one line on stderr names the
+section, key, value and allowed range (config) or the line and column (maze).
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bridge.session import free_loopback_endpoint
+from tests.conftest import MAZE_1, ROOT
+
+CONFIG = (ROOT / "config.conf").read_text()
+
+
+def _launch(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", "kinematic",
+                           "--out", str(tmp_path / "out"), *args],
+                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+
+
+def _config(tmp_path: Path, section: str, key: str, value: str | None) -> Path:
+    """config.conf with one key set to value (None: the key removed), the maze by absolute path."""
+    out, current = [], ""
+    for line in CONFIG.splitlines():
+        header = re.fullmatch(r"\[(\w+)\]", line.strip())
+        if header:
+            current = header.group(1)
+        name = line.split("=", 1)[0].strip() if "=" in line and not line.lstrip().startswith("#") else None
+        if current == "MAZE" and name == "file":
+            line = f"file = {MAZE_1}"
+        if current == section and name == key:
+            if value is None:
+                continue
+            line = f"{key} = {value}"
+        out.append(line)
+    path = tmp_path / "config.conf"
+    path.write_text("\n".join(out) + "\n")
+    return path
+
+
+def _one_line(done: subprocess.CompletedProcess[str]) -> str:
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert not done.stdout.strip()
+    return lines[0]
+
+
+@pytest.mark.parametrize(("section", "key", "value", "allowed"), [
+    ("ROBOT", "speed", "12", "5–10"),
+    ("ROBOT", "speed", "fast", "5–10"),
+    ("ROBOT", "speed", "nan", "5–10"),
+    ("ROBOT", "rot_speed", "1.5", "2–4"),
+    ("ROBOT", "safe_dist", "0.30", "0.18–0.20"),
+    ("ROBOT", "safe_side_dist", "-0.12", "0.12–0.15"),
+    ("ROBOT", "max_rot_attempts", "0", "1–100"),
+    ("ROBOT", "max_rot_attempts", "2.5", "1–100"),
+    ("ROBOT", "priority_list", "NORTH, NORTH, EAST, SOUTH", "NORTH, SOUTH, EAST, WEST"),
+    ("ROBOT", "intelligence", "genius", "low, mid, high"),
+    ("ROBOT", "auto_balancing", "maybe", "on, off"),
+    ("ROBOT", "seed", "-1", "0–4294967295"),
+    ("MAZE", "maze_number", "10000", "0–9999"),
+    ("MAZE", "corridor_m", "0.60", "0.45–0.50"),
+    ("MAZE", "wall_m", "0.05", "0.10–0.20"),
+    ("MAZE", "file", "no/such/maze.txt", "no such file"),
+    ("UTILITY", "severity", "loud", "none, low, mid, high"),
+    ("UTILITY", "ext", "l/og", "letters, digits"),
+    ("ZENOH", "mode", "mesh", "peer, client, router"),
+    ("ZENOH", "connect", "127.0.0.1:7447", "<protocol>/<address>"),
+    ("ZENOH", "namespace", "a/b", "letters, digits"),
+])
+def test_a_bad_config_value_names_section_key_value_and_range(tmp_path: Path, section: str, key: str,
+                                                             value: str, allowed: str) -> None:
+    line = _one_line(_launch(tmp_path, "--config", str(_config(tmp_path, section, key, value))))
+    assert f"[{section}] {key} = {value}:" in line and allowed in line, line
+    assert not (tmp_path / "out").exists(), "a run folder was made for a run that never started"
+
+
+@pytest.mark.parametrize(("section", "key", "allowed"), [
+    ("ROBOT", "speed", "5–10"),
+    ("ROBOT", "priority_list", None),
+    ("MAZE", "wall_m", "0.10–0.20"),
+    ("UTILITY", "severity", "none, low, mid, high"),
+])
+def test_a_missing_config_key_is_named_with_its_range(tmp_path: Path, section: str, key: str, allowed: str | None) -> None:
+    line = _one_line(_launch(tmp_path, "--config", str(_config(tmp_path, section, key, None))))
+    assert f"[{section}] {key}: missing" in line, line
+    if allowed is not None:
+        assert allowed in line, line
+
+
+def test_a_missing_section_is_named(tmp_path: Path) -> None:
+    path = tmp_path / "config.conf"
+    path.write_text(CONFIG.split("[UTILITY]")[0].replace("file = mazes/maze_1.txt", f"file = {MAZE_1}"))
+    line = _one_line(_launch(tmp_path, "--config", str(path)))
+    assert "[UTILITY]: missing" in line, line
+
+
+def _maze(lines: list[str], edit: str) -> str:
+    text = "\n".join(lines) + "\n"
+    if edit == "truncated":
+        return "\n".join(lines[:-1]) + "\n"
+    if edit == "non-rectangular":
+        return "\n".join(lines[:5] + [lines[5] + "   o"] + lines[6:]) + "\n"
+    if edit == "unknown character":
+        return text.replace("| S |", "| X |")
+    if edit == "two starts":
+        return "\n".join([lines[0], lines[1].replace("|       |", "| S     |", 1)] + lines[2:]) + "\n"
+    if edit == "no exit":
+        return text.replace("o   o---o", "o---o---o", 1)
+    if edit == "a loop":
+        return "\n".join(lines[:2] + [lines[2].replace("o---o   o", "o   o   o", 1)] + lines[3:]) + "\n"
+    if edit == "unreachable exit":  # wall the exit cell (top left) off from the rest
+        return "\n".join([lines[0], "|   |   " + lines[1][8:], "o---o" + lines[2][5:]] + lines[3:]) + "\n"
+    if edit == "too wide":
+        return "\n".join(["o" + "---o" * 65, "|" + "   |" * 64 + " S |", "o" + "---o" * 65]) + "\n"
+    raise AssertionError(edit)
+
+
+@pytest.mark.parametrize(("edit", "where", "what"), [
+    ("truncated", r"16", "truncated"),
+    ("non-rectangular", r"6:34", "longer than the north line"),
+    ("unknown character", r"16:31", "unknown character 'X'"),
+    ("two starts", r"16:31", "second start"),
+    ("no exit", r"1", "no exit"),
+    ("unreachable exit", r"1:3", "exit unreachable"),
+    ("too wide", r"1:\d+", "width 65 out of range 1..64"),
+])
+def test_a_bad_maze_file_names_line_and_column(tmp_path: Path, edit: str, where: str, what: str) -> None:
+    maze = tmp_path / "bad.txt"
+    maze.write_text(_maze(MAZE_1.read_text().splitlines(), edit))
+    line = _one_line(_launch(tmp_path, "--maze", str(maze)))
+    assert re.match(rf"launch: {re.escape(str(maze))}:{where}: ", line), line
+    assert what in line, line
+
+
+def test_a_loop_is_refused_where_a_tree_is_required_and_run_by_launch(tmp_path: Path) -> None:
+    """The report's mazes are trees: ``mp-maze show`` refuses a loop (line and column); launch
+    accepts it, since the cell-map strategies explore mazes with loops."""
+    maze = tmp_path / "loop.txt"
+    maze.write_text(_maze(MAZE_1.read_text().splitlines(), "a loop"))
+    done = subprocess.run([sys.executable, "-m", "world.cli", "show", str(maze)], cwd=ROOT, capture_output=True,
+                          text=True, timeout=30)
+    line = _one_line(done)
+    assert line.startswith(f"{maze}:4:5: loop: ") and "a tree is required" in line, line
