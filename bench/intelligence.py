@@ -18,9 +18,10 @@ from pathlib import Path
 
 from actors.agent.store import RunStore, StoredRun
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.lockstep import run_lockstep
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
-from bridge.messages import ControllerConfig, Frame, RunResult
+from bridge.messages import ControllerConfig, RunResult
 from world.generator import generate_maze
 from world.geometry import build_world
 from world.maze_file import Maze
@@ -32,14 +33,9 @@ def run_in_process(maze: Maze, config: ControllerConfig) -> tuple[RunResult, flo
     """One run of the controller on the kinematic body: its result and the distance driven."""
     sim = KinematicSim(world=build_world(maze), model=FREENOVE_4WD)
     ctl = Controller(config=config, model=FREENOVE_4WD)
-    seq = 0
-    while not ctl.finished:
-        front, left, right, yaw, gate = sim.sense()
-        sim.apply(*ctl.step(Frame(seq=seq, t_s=sim.time_s, front_m=front, left_m=left, right_m=right,
-                                  yaw_deg=yaw, gate=gate)))
-        seq += 1
-    assert ctl.result is not None
-    return ctl.result, sim.truth()[3]
+    result = run_lockstep(sim, ctl)
+    assert result is not None
+    return result, sim.truth()[3]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from actors.agent.config import apply_overrides, load_config
-from actors.body.lockstep import frame_of
+from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
@@ -40,18 +40,17 @@ REPEATS = 3
 
 
 def in_process(world: World, config: ControllerConfig) -> tuple[list[tuple[float, float]], float, bool]:
-    """Controller + PyBulletSim in one loop until the run ends: the commands, wall s, solved."""
+    """Controller + PyBulletSim in one lockstep loop until the run ends: the commands applied, wall s, solved."""
     sim = get_body("pybullet").make(world=world, noise_sigma_m=0.0, seed=0, gui=False)
     ctl = Controller(config=config)
+    delayed = DelayedWheels(core=sim)
     commands: list[tuple[float, float]] = []
     t0 = time.perf_counter()
     while not ctl.finished:
         wheels = ctl.step(frame_of(sim, len(commands)))
         ctl.drain_events()
-        if ctl.finished:
-            break
-        sim.apply(*wheels)
-        commands.append(wheels)
+        commands.append(delayed.acting)
+        delayed.step(wheels)
     wall_s = time.perf_counter() - t0
     sim.close()
     return commands, wall_s, bool(ctl.result and ctl.result.solved)

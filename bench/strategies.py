@@ -25,7 +25,7 @@ import statistics
 import time
 from dataclasses import dataclass
 
-from actors.body.lockstep import frame_of
+from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
@@ -73,6 +73,7 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
                               start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
     ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
     marks: dict[str, float] = {}
+    delayed = DelayedWheels(core=sim)
     t0 = time.perf_counter()
     try:
         for seq in range(MAX_PERIODS):
@@ -80,9 +81,9 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
             for event in ctl.drain_events():
                 if isinstance(event, Decision) and event.mode not in marks:
                     marks[event.mode] = sim.truth()[3]
+            delayed.step(wheels)
             if ctl.finished:
                 break
-            sim.apply(*wheels)
         truth = sim.truth()
     finally:
         sim.close()

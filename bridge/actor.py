@@ -30,6 +30,8 @@ from bridge.session import Endpoints, open_session
 
 Handler = Callable[[Any], None]
 
+POLL_CAPACITY = 256
+"""Samples a polled subscription keeps; when full, the oldest is dropped (Zenoh's thread never waits)."""
 STOP_GRACE_S = 1.5
 """How long main() may take to finish after a stop request before it is cancelled."""
 
@@ -252,6 +254,29 @@ class Actor:
     def subscribe_topic(self, topic: str, handler: Handler, *, in_thread: bool = False) -> None:
         """Subscribe to one of the robot's named topics with its message type."""
         self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
+
+    def poll_topic(self, topic: str, handler: Handler) -> Callable[[], int]:
+        """Subscribe to a named topic through a Zenoh ring channel; returns ``drain()``.
+
+        ``drain()`` runs handler(msg) on the calling thread for every sample queued since the
+        last call (validated and counted as for ``subscribe``) and returns how many it took.
+        Zenoh queues samples without taking the GIL, so a thread busy with the physics gets its
+        answer without a thread switch: the lockstep body uses it for its wheel commands.
+        """
+        assert self.session is not None
+        key, msg_type = self.keys.topic(topic), TOPICS[topic][1]
+        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(POLL_CAPACITY))
+        self._undeclare.append(sub.undeclare)
+
+        def drain() -> int:
+            taken = 0
+            with self._dispatching:
+                while not self._closing and (sample := sub.try_recv()) is not None:
+                    self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
+                    taken += 1
+            return taken
+
+        return drain
 
     def _to_loop(self, callback: Callable[..., None], *args: Any) -> None:
         """From a Zenoh thread: run callback(*args) on the event loop, unless the actor is closing

@@ -1,22 +1,23 @@
-"""Command-line options every actor and tool shares: robot, namespace, Zenoh endpoints, security."""
+"""Command-line options every actor and tool shares: robot, namespace, Zenoh endpoints, security.
+
+Security files are checked where the options become a Security (``security_from_args``), so every
+actor, tool and launch refuses a bad TLS file before Zenoh loads it; ``endpoints_from_args`` turns
+such a mistake into one line on stderr and exit status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import NoReturn
 
 from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
 from bridge.logs import SEVERITIES
-from bridge.security import Security
+from bridge.security import OPTIONS, Security, check_tls_files
 from bridge.session import EPHEMERAL_LOOPBACK, Endpoints
 
-SECURITY_OPTIONS: dict[str, str] = {
-    "tls_ca": "--tls-ca",
-    "tls_certificate": "--tls-cert",
-    "tls_private_key": "--tls-key",
-    "credentials": "--credentials",
-    "users": "--users",
-}
+SECURITY_OPTIONS: dict[str, str] = OPTIONS
 """Security field -> its command-line option (launch forwards them to the actors it starts)."""
 
 
@@ -45,7 +46,7 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
                         help="file of one line user:password: who this session is to its peers")
     secure.add_argument("--users", type=Path, default=None, metavar="FILE",
                         help="file of user:password lines: the only peers this session admits")
-    parser.set_defaults(_default_connect=default_connect)
+    parser.set_defaults(_default_connect=default_connect, _prog=parser.prog)
 
 
 def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = ()) -> None:
@@ -55,9 +56,14 @@ def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
 
 
 def security_from_args(args: argparse.Namespace) -> Security | None:
-    """The Security the parsed options describe, None if no security option was given."""
+    """The Security the parsed options describe, None if no security option was given; its TLS
+    files are checked (bridge.security.check_tls_files). ValueError: a bad file, in one line."""
     given = {field: getattr(args, field, None) for field in SECURITY_OPTIONS}
-    return Security(**given) if any(v is not None for v in given.values()) else None
+    if all(v is None for v in given.values()):
+        return None
+    security = Security(**given)
+    check_tls_files(security)
+    return security
 
 
 def security_argv(security: Security | None) -> list[str]:
@@ -70,11 +76,20 @@ def security_argv(security: Security | None) -> list[str]:
     return argv
 
 
+def _exit_bad_input(prog: str, message: object) -> NoReturn:
+    print(f"{prog}: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
-    """The Endpoints the parsed options describe (ValueError: a bad security file or endpoint)."""
+    """The Endpoints the parsed options describe. A bad security file or endpoint is a user error,
+    like a bad option to argparse: one line ``<prog>: <what is wrong>`` on stderr, exit status 2."""
     connect = tuple(args.connect) if args.connect else tuple(args._default_connect)
     listen = tuple(args.listen) if args.listen else (EPHEMERAL_LOOPBACK,)
-    return Endpoints(mode=args.mode, listen=listen, connect=connect, security=security_from_args(args))
+    try:
+        return Endpoints(mode=args.mode, listen=listen, connect=connect, security=security_from_args(args))
+    except ValueError as exc:
+        _exit_bad_input(getattr(args, "_prog", None) or sys.argv[0], exc)
 
 
 def keys_from_args(args: argparse.Namespace) -> Keys:

@@ -32,7 +32,8 @@ from mcap.writer import CompressionType, Writer
 
 from bridge import messages as m
 from bridge.cli import add_zenoh_args, endpoints_from_args
-from bridge.session import DEFAULT_HUB, zenoh_config
+from bridge.session import DEFAULT_HUB, Endpoints, zenoh_config
+from bridge.tools import zenoh_message
 
 ENCODING_KEY = "zenoh.encoding"
 """Channel metadata entry holding the Zenoh encoding of the channel's samples."""
@@ -137,16 +138,17 @@ def read_recording(path: Path) -> Iterator[RecordedSample]:
         raise ValueError(f"{path}: not a readable MCAP recording ({exc})") from None
 
 
-def _session(prog: str, args: argparse.Namespace) -> zenoh.Session:
+def _session(prog: str, endpoints: Endpoints) -> zenoh.Session:
     """A session that retries its connect endpoints every 0.1-0.5 s (Zenoh's default backs off to
-    4 s): mp-record started before launch must catch the run's first messages."""
-    endpoints = endpoints_from_args(args)
+    4 s): mp-record started before launch must catch the run's first messages. The endpoints come
+    from endpoints_from_args, which has refused bad options and security files in one line."""
     cfg = zenoh_config(endpoints)
     cfg.insert_json5("connect/retry", json.dumps(RETRY))
     try:
         return zenoh.open(cfg)
     except zenoh.ZError as exc:
-        print(f"{prog}: cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: {exc}", file=sys.stderr)
+        print(f"{prog}: cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: "
+              f"{zenoh_message(exc)}", file=sys.stderr)
         raise SystemExit(2) from None
 
 
@@ -165,6 +167,7 @@ def record_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: on Ctrl-C)")
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
+    endpoints = endpoints_from_args(args)  # before the file: a bad option leaves no empty recording
     out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
     try:
         stream = open(out, "wb")
@@ -172,7 +175,7 @@ def record_main(argv: list[str] | None = None) -> int:
         print(f"mp-record: cannot write {out}: {exc.strerror}", file=sys.stderr)
         return 2
     stop = _stop_on_signals()
-    session = _session("mp-record", args)
+    session = _session("mp-record", endpoints)
     samples: queue.SimpleQueue[RecordedSample] = queue.SimpleQueue()
 
     def on_sample(sample: zenoh.Sample) -> None:  # on a Zenoh thread: queue only, write below
@@ -254,6 +257,7 @@ def replay_main(argv: list[str] | None = None) -> int:
     pace.add_argument("--as-fast-as-possible", action="store_true", help="publish without waiting between messages")
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
+    endpoints = endpoints_from_args(args)
     try:
         next(iter(read_recording(args.file)), None)  # a missing or broken file fails before joining
     except OSError as exc:
@@ -263,7 +267,7 @@ def replay_main(argv: list[str] | None = None) -> int:
         print(f"mp-replay: {exc}", file=sys.stderr)
         return 2
     stop = _stop_on_signals()
-    session = _session("mp-replay", args)
+    session = _session("mp-replay", endpoints)
     try:
         deadline = time.monotonic() + CONNECT_TIMEOUT_S
         while not (list(session.info.routers_zid()) or list(session.info.peers_zid())):

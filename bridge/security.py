@@ -8,19 +8,37 @@ user and password. A peer without both can neither read the car's frames nor ste
 docs/security.md walks through the set-up.
 
 Files, not command-line values, hold the secrets: a command line is visible to every local user.
+``check_tls_files`` refuses, in one line naming the option and the file, TLS files Zenoh could not
+load and a key that is not its certificate's, before Zenoh sees them (bridge.cli runs it wherever
+a command line becomes a Security).
 """
 
 from __future__ import annotations
 
+import base64
+import binascii
 import ipaddress
 import json
 import re
+import ssl
 from dataclasses import dataclass
 from pathlib import Path
 
 import zenoh
 
 LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})
+OPTIONS: dict[str, str] = {
+    "tls_ca": "--tls-ca",
+    "tls_certificate": "--tls-cert",
+    "tls_private_key": "--tls-key",
+    "credentials": "--credentials",
+    "users": "--users",
+}
+"""Security field -> the command-line option that sets it (what error messages name)."""
+_PEM_BLOCK = re.compile(rb"-----BEGIN ([A-Z0-9 ]+)-----(.*?)-----END \1-----", re.DOTALL)
+CERTIFICATE_LABELS = frozenset({"CERTIFICATE"})
+PRIVATE_KEY_LABELS = frozenset({"PRIVATE KEY", "RSA PRIVATE KEY", "EC PRIVATE KEY"})
+"""The PEM blocks Zenoh's TLS link loads: X.509 certificates; PKCS#8, PKCS#1 or SEC1 keys."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,11 +56,10 @@ class Security:
     """dictionary_file: ``user:password`` lines, the only peers this session admits."""
 
     def __post_init__(self) -> None:
-        for label, path in (("TLS CA certificate", self.tls_ca), ("TLS certificate", self.tls_certificate),
-                            ("TLS private key", self.tls_private_key), ("credentials file", self.credentials),
-                            ("users file", self.users)):
+        for field, option in OPTIONS.items():
+            path = getattr(self, field)
             if path is not None and not Path(path).is_file():
-                raise ValueError(f"{label} {path}: no such file")
+                raise ValueError(f"{option} {path}: no such file")
         if (self.tls_certificate is None) != (self.tls_private_key is None):
             raise ValueError("a TLS certificate needs its private key and the other way round (--tls-cert with --tls-key)")
         if (self.credentials is None) != (self.users is None):
@@ -93,6 +110,97 @@ def _pair(path: Path, number: int, line: str) -> tuple[str, str]:
     if not sep or not user or not password or any(c.isspace() for c in line):
         raise ValueError(f"{path}:{number}: expected user:password (no spaces, no blank or comment line)")
     return user, password
+
+
+def _is_der(data: bytes) -> bool:
+    """Whether data is exactly one DER SEQUENCE (what a certificate or a key encodes to)."""
+    if len(data) < 2 or data[0] != 0x30:
+        return False
+    size, header = data[1], 2
+    if size & 0x80:
+        count = size & 0x7F
+        if not 1 <= count <= 4 or len(data) < 2 + count:
+            return False
+        size, header = int.from_bytes(data[2:2 + count], "big"), 2 + count
+    return header + size == len(data)
+
+
+def _pem_labels(option: str, path: Path) -> list[str]:
+    """The labels of the PEM blocks of a file; ValueError (one line) if one is not PEM-encoded DER."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise ValueError(f"{option} {path}: cannot read: {exc.strerror or exc}") from None
+    labels = []
+    begun = re.findall(rb"-----BEGIN ([A-Z0-9 ]+)-----", data)
+    ended = re.findall(rb"-----END ([A-Z0-9 ]+)-----", data)
+    if len(begun) != len(ended):
+        label = begun[-1].decode("ascii") if begun else "?"
+        raise ValueError(f"{option} {path}: a {label} block without its END line (truncated?)")
+    for match in _PEM_BLOCK.finditer(data):
+        label = match.group(1).decode("ascii")
+        if b"Proc-Type: 4,ENCRYPTED" in match.group(2):  # OpenSSL's legacy encrypted PEM key
+            labels.append(f"ENCRYPTED {label}")
+            continue
+        try:
+            der = base64.b64decode(b"".join(match.group(2).split()), validate=True)
+        except binascii.Error:
+            raise ValueError(f"{option} {path}: the {label} block is not valid base64") from None
+        if not _is_der(der):
+            raise ValueError(f"{option} {path}: the {label} block does not hold DER data (truncated or corrupt)")
+        labels.append(label)
+    return labels
+
+
+def _ssl_reason(exc: ssl.SSLError) -> str:
+    """An OpenSSL error in a few words (it names no reason when the DER data does not parse)."""
+    return exc.reason.lower().replace("_", " ") if exc.reason else "its DER data does not parse"
+
+
+_ENCRYPTED = "the key is encrypted; Zenoh needs it unencrypted (keep the file readable by its owner only)"
+
+
+def _no_password() -> bytes:
+    """OpenSSL's password callback: never prompt on the terminal, Zenoh cannot use an encrypted key."""
+    raise ValueError(_ENCRYPTED)
+
+
+def check_tls_files(security: Security | None) -> None:
+    """Refuse TLS files Zenoh could not load, and a key that is not its certificate's, before Zenoh
+    fails a link with them (a bad CA is only noticed at each connect attempt, which Zenoh retries
+    forever without a word; an unused certificate not at all). Runs in milliseconds.
+    ValueError names the option, the file and what is wrong, in one line."""
+    if security is None:
+        return
+    for option, path in (("--tls-ca", security.tls_ca), ("--tls-cert", security.tls_certificate)):
+        if path is None:
+            continue
+        if not CERTIFICATE_LABELS & set(_pem_labels(option, path)):
+            raise ValueError(f"{option} {path}: not a PEM certificate (no -----BEGIN CERTIFICATE----- block)")
+        try:
+            ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT).load_verify_locations(cafile=str(path))
+        except ssl.SSLError as exc:
+            raise ValueError(f"{option} {path}: not a valid X.509 certificate ({_ssl_reason(exc)})") from None
+    key, cert = security.tls_private_key, security.tls_certificate
+    if key is None:
+        return
+    labels = set(_pem_labels("--tls-key", key))
+    if not PRIVATE_KEY_LABELS & labels:
+        if any(label.startswith("ENCRYPTED ") for label in labels):
+            raise ValueError(f"--tls-key {key}: {_ENCRYPTED}")
+        raise ValueError(f"--tls-key {key}: not a PEM private key (no -----BEGIN PRIVATE KEY----- block)")
+    if cert is None:
+        return
+    context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    context.set_ciphers("DEFAULT:@SECLEVEL=0")  # pairing and parsing only: Zenoh's TLS sets the policy
+    try:
+        context.load_cert_chain(str(cert), str(key), password=_no_password)
+    except ssl.SSLError as exc:
+        if exc.reason == "KEY_VALUES_MISMATCH":
+            raise ValueError(f"--tls-key {key}: not the private key of --tls-cert {cert}") from None
+        raise ValueError(f"--tls-key {key}: not a valid private key ({_ssl_reason(exc)})") from None
+    except ValueError:
+        raise ValueError(f"--tls-key {key}: {_ENCRYPTED}") from None
 
 
 def apply_security(cfg: zenoh.Config, security: Security) -> None:

@@ -2,32 +2,67 @@
 
 They join the Zenoh network like any peer (default: connect to launch's hub on
 tcp/127.0.0.1:7447) and decode every MetalPhoenix message by its encoding's schema name.
+A user error (a missing or malformed security file, a bad endpoint or robot name) is one line
+on stderr naming the file or option at fault, and exit status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import signal
 import sys
 import threading
 import time
 from collections import defaultdict
+from typing import NoReturn
 
 import msgspec
 import zenoh
 
 from bridge import messages as m
 from bridge.cli import add_zenoh_args, endpoints_from_args, keys_from_args
-from bridge.keys import actor_of
+from bridge.keys import Keys, actor_of
 from bridge.session import DEFAULT_HUB, open_session
 
 
-def _session(args: argparse.Namespace) -> zenoh.Session:
+def _fail(prog: str, message: object) -> NoReturn:
+    print(f"{prog}: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+_ZENOH_WHERE = re.compile(r"\s+at \S+\.rs:\d+\.?")
+"""The Rust source locations Zenoh appends to its errors (noise to a user)."""
+
+
+def zenoh_message(text: object) -> str:
+    """A Zenoh error as one line for a user: without Rust source locations."""
+    return " ".join(_ZENOH_WHERE.sub("", str(text)).split()).rstrip(".")
+
+
+def _keys(prog: str, args: argparse.Namespace) -> Keys:
     try:
-        return open_session(endpoints_from_args(args))
+        return keys_from_args(args)
+    except ValueError as exc:
+        _fail(prog, exc)
+
+
+def _session(prog: str, args: argparse.Namespace) -> zenoh.Session:
+    """The tool's session; a bad option or security file is a one-line error and exit status 2
+    (endpoints_from_args checks the files, bridge.security.check_tls_files)."""
+    endpoints = endpoints_from_args(args)
+    try:
+        return open_session(endpoints)
     except ConnectionError as exc:
-        print(f"{sys.argv[0]}: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
+        _fail(prog, zenoh_message(exc))
+
+
+def _subscribe(prog: str, session: zenoh.Session, keyexpr: str, callback: object) -> zenoh.Subscriber:
+    try:
+        return session.declare_subscriber(keyexpr, callback)  # type: ignore[arg-type]
+    except zenoh.ZError as exc:
+        session.close()
+        _fail(prog, f"key expression {keyexpr!r}: {zenoh_message(exc)}")
 
 
 def decode_sample(sample: zenoh.Sample) -> str:
@@ -48,7 +83,7 @@ def echo_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
-    session = _session(args)
+    session = _session(parser.prog, args)
     seen = 0
     done = threading.Event()
     lock = threading.Lock()
@@ -64,7 +99,7 @@ def echo_main(argv: list[str] | None = None) -> int:
             if args.count is not None and seen >= args.count:
                 done.set()
 
-    sub = session.declare_subscriber(args.keyexpr, on_sample)
+    sub = _subscribe(parser.prog, session, args.keyexpr, on_sample)
     signal.signal(signal.SIGINT, lambda *_: done.set())
     done.wait(args.duration)
     sub.undeclare()
@@ -79,7 +114,7 @@ def hz_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
-    session = _session(args)
+    session = _session(parser.prog, args)
     counts: dict[str, int] = defaultdict(int)
     lock = threading.Lock()
 
@@ -87,7 +122,7 @@ def hz_main(argv: list[str] | None = None) -> int:
         with lock:
             counts[str(sample.key_expr)] += 1
 
-    sub = session.declare_subscriber(args.keyexpr, on_sample)
+    sub = _subscribe(parser.prog, session, args.keyexpr, on_sample)
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     start = time.monotonic()
@@ -113,8 +148,8 @@ def actors_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wait", type=float, default=1.0, help="seconds to wait for tokens (default %(default)s)")
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
     args = parser.parse_args(argv)
-    keys = keys_from_args(args)
-    session = _session(args)
+    keys = _keys(parser.prog, args)
+    session = _session(parser.prog, args)
     time.sleep(args.wait)
     names = sorted({actor_of(str(r.ok.key_expr)) for r in session.liveliness().get(keys.alive_all, timeout=args.wait) if r.ok})
     if not names:

@@ -1,9 +1,10 @@
 """The body actor: publishes sensor frames, applies wheel commands. Same keys for every kind.
 
-Lockstep (simulated bodies, default): publish frame k, wait for the command answering frame k,
-advance one control period, publish frame k+1 — deterministic and as fast as the controller.
-Until the answer comes, frame k is re-published every ``REPUBLISH_S`` (so a controller that
-starts later still gets it). Real time: advance at the wall-clock rate with the latest command,
+Lockstep (simulated bodies, default; the protocol of actors.body.lockstep): publish frame k,
+advance one control period with the answer to frame k - 1 while the controller computes its
+answer to frame k, wait for that answer, publish frame k + 1 — deterministic, and the exchange
+over Zenoh hides behind the physics. Until the answer comes, frame k is re-published every
+``REPUBLISH_S`` (so a controller that starts later still gets it). Real time: advance at the wall-clock rate with the latest command,
 and stop the wheels when no command arrived for ``COMMAND_TIMEOUT_S``.
 """
 
@@ -18,10 +19,13 @@ from typing import Any
 
 from bridge.actor import Actor, Rejected
 from bridge.messages import Frame, Truth, WheelCommand
-from actors.body.lockstep import frame_of
+from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
 
 REPUBLISH_S = 0.1
+POLL_FIRST_S = 0.00005
+POLL_MAX_S = 0.002
+"""While the answer is late, the lockstep body polls for it at growing intervals up to this."""
 COMMAND_TIMEOUT_S = 0.3
 MAX_WHEEL_RAD_S = 30.0
 """A wheel command beyond this (the controller asks at most ~12.5 rad/s) is refused, not applied."""
@@ -78,11 +82,12 @@ class BodyActor(Actor):
         self.log.info("body %s ready (%s)", self.kind, "lockstep" if self.lockstep else "real time")
         frames = self.topic_publisher("frame")
         truths = self.topic_publisher("truth")
-        self.subscribe_topic("wheels", self._on_command, in_thread=True)
         if self.lockstep:
-            # The lockstep loop runs on its own thread, woken straight from Zenoh's callback:
-            # no event-loop hop on the hot path. The loop keeps the heartbeat and the rest.
-            worker = threading.Thread(target=self._lockstep, args=(frames, truths), name="lockstep")
+            # The lockstep loop runs on its own thread and takes the wheel commands from a Zenoh
+            # channel itself: no event-loop hop, no thread switch on the hot path. The event
+            # loop keeps the heartbeat and the rest.
+            commands = self.poll_topic("wheels", self._on_command)
+            worker = threading.Thread(target=self._lockstep, args=(frames, truths, commands), name="lockstep")
             worker.start()
             try:
                 while worker.is_alive() and not self.stop_requested.is_set():
@@ -91,28 +96,41 @@ class BodyActor(Actor):
                 self._halt.set()
                 await asyncio.to_thread(worker.join)
         else:
+            self.subscribe_topic("wheels", self._on_command, in_thread=True)
             await self._realtime(frames, truths)
         return 0
 
-    def _lockstep(self, frames: Any, truths: Any) -> None:
+    def _lockstep(self, frames: Any, truths: Any, commands: Callable[[], int]) -> None:
+        """Frame k out, the physics of period k, then the answer to frame k (drained, not called
+        back: it has usually arrived during the physics, and taking it costs no thread switch)."""
         assert self.core is not None
+        wheels = DelayedWheels(core=self.core)
         seq = 0
         while not self._halt.is_set():
             frame = self._frame(seq)
             truth = self._truth(seq)
             self._waiting_seq = seq
             self._answered.clear()
-            while not self._halt.is_set():
-                frames.put(frame)
-                if truth is not None:
-                    truths.put(truth)
-                if self._answered.wait(REPUBLISH_S):
+            frames.put(frame)
+            if truth is not None:
+                truths.put(truth)
+            wheels.advance()  # the physics of period seq, while the controller thinks
+            pause_s, republish_at = POLL_FIRST_S, time.monotonic() + REPUBLISH_S
+            while True:
+                commands()
+                if self._answered.is_set():
                     break
-            else:
-                return
+                if self._halt.wait(pause_s):
+                    return
+                pause_s = min(2.0 * pause_s, POLL_MAX_S)
+                if time.monotonic() >= republish_at:
+                    republish_at += REPUBLISH_S
+                    frames.put(frame)
+                    if truth is not None:
+                        truths.put(truth)
             cmd = self._command
             assert cmd is not None
-            self.core.apply(cmd.left_rad_s, cmd.right_rad_s)
+            wheels.answer((cmd.left_rad_s, cmd.right_rad_s))
             seq += 1
 
     async def _realtime(self, frames: Any, truths: Any) -> None:

@@ -1,7 +1,14 @@
-"""A body core and a controller in one process, in lockstep: the loop without Zenoh.
+"""The lockstep protocol between a simulated body and a controller, and its in-process form.
 
-The same frame/command exchange the body and controller actors make over Zenoh, for tests,
-benchmarks and tools that want the algorithm's decisions without processes.
+Frame k is sensed at the start of control period k; the wheel command answering it acts from the
+start of period k + 1 (one period of actuation latency, as on a real car, where sensing,
+thinking and the PWM write all take time). During period k the body applies the answer to
+frame k - 1 — which is what lets the body actor step the physics while the controller, in
+another process, computes its answer: the exchange costs no wall time next to the physics.
+
+``DelayedWheels`` is that one rule; the body actor, ``run_lockstep`` and every in-process loop
+(tests, benchmarks, tools) use it, so that a run over Zenoh and the same run in one process are
+the same run, bit for bit.
 """
 
 from __future__ import annotations
@@ -12,11 +19,36 @@ from typing import Any
 from bridge.messages import Frame, RunResult
 from actors.body.registry import BodyCore
 
+Wheels = tuple[float, float]
+"""Left and right wheel speed, rad/s."""
+
 
 def frame_of(core: BodyCore, seq: int) -> Frame:
     """The sensor frame a body core gives now, numbered seq."""
     front, left, right, yaw, gate = core.sense()
     return Frame(seq=seq, t_s=core.time_s, front_m=front, left_m=left, right_m=right, yaw_deg=yaw, gate=gate)
+
+
+class DelayedWheels:
+    """The actuation latency of the lockstep protocol: holds each answer for one control period."""
+
+    def __init__(self, *, core: BodyCore) -> None:
+        self.core = core
+        self.acting: Wheels = (0.0, 0.0)
+        """The command acting during the current period (the answer to the previous frame)."""
+
+    def advance(self) -> None:
+        """Step the core one control period with the acting command."""
+        self.core.apply(*self.acting)
+
+    def answer(self, wheels: Wheels) -> None:
+        """The answer to the current frame: it acts from the next period on."""
+        self.acting = (float(wheels[0]), float(wheels[1]))
+
+    def step(self, wheels: Wheels) -> None:
+        """In process: advance one period, then take the answer to the frame sensed before it."""
+        self.advance()
+        self.answer(wheels)
 
 
 def run_lockstep(core: BodyCore, controller: Any, *, on_events: Callable[[list[Any]], None] | None = None,
@@ -25,9 +57,10 @@ def run_lockstep(core: BodyCore, controller: Any, *, on_events: Callable[[list[A
 
     on_events receives the Decision/TreeSnapshot messages drained after each step.
     """
+    wheels = DelayedWheels(core=core)
     seq = 0
     while not controller.finished and (max_steps is None or seq < max_steps):
-        core.apply(*controller.step(frame_of(core, seq)))
+        wheels.step(controller.step(frame_of(core, seq)))
         events = controller.drain_events()
         if on_events is not None:
             on_events(events)

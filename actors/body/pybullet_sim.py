@@ -12,10 +12,13 @@ makes a skid-steer car spin 20x slower at the compass headings than at 45 degree
 off its line. The floor is frictionless for Bullet; each physics step every wheel in contact
 gets a Coulomb force from its contact-point slip, with a lower lateral than longitudinal
 coefficient (the ``TYRE_*`` constants), the same at every heading.
-Walls are one static rigid body per wall box (maximal coordinates: Bullet gives a fixed
-multibody per-step work), created in batches (one shape per distinct box size); rays see walls
-only (their own collision group), never the robot or the floor. Walls and floor collide with
-the robot only, not with each other: a floor-wall pair per wall would cost every physics step.
+Walls are static rigid bodies (maximal coordinates: Bullet gives a fixed multibody per-step
+work), each a compound of up to 16 wall boxes that lie close together (a tile of the maze, see
+:func:`wall_tiles`): Bullet's per-step work grows with the number of bodies, so one body per
+box made a 32x32 maze cost more per cell than an 8x8 one; local compounds keep the bodies few
+(a sixteenth) and each one's broadphase AABB near its own part of the maze. Rays see walls only (their own collision group),
+never the robot or the floor. Walls and floor collide with the robot only, not with each other:
+a floor-wall pair per wall would cost every physics step.
 """
 
 from __future__ import annotations
@@ -51,11 +54,18 @@ TYRE_SLIP_EPS_M_S = 0.05
 SETTLE_STEPS = 48
 """Physics steps (0.2 s) to let the car settle on its wheels before robot time 0."""
 
-_WALL_GROUP = 0x8
+MAX_BOXES_PER_WALL_BODY = 16
+"""PyBullet's limit on the children of one compound shape (MAX_COMPOUND_COLLISION_SHAPES):
+createCollisionShapeArray given more drops the rest without a word (20) or crashes the
+process (29, pybullet 3.2.7), so no larger array is ever passed to it."""
+
+WALL_COLLISION_GROUP = 0x8
 """Collision group of the walls; rays are cast with this mask. Walls collide with dynamic
 bodies (Bullet's default group 1) only, not with each other or the floor."""
 _DYNAMIC_GROUP = 0x1
 _FLOOR_GROUP = 0x2
+_RAY_BATCH = 4096
+"""Rays per rayTestBatch call when checking the walls (PyBullet caps a batch's size)."""
 _DROP_M = 0.0005
 """The car is placed this far above the floor and settles onto its wheels."""
 _WALL_RGBA = (0.55, 0.55, 0.6, 1.0)
@@ -106,7 +116,9 @@ class PyBulletSim:
             )
             self._floor = self._make_floor()
             self._load_robot(wall_height_m)
-            self._walls = self._make_walls(np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4), wall_height_m)
+            self._walls, self._wall_rows = self._make_walls(
+                np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4), wall_height_m
+            )
             self._wall_set = frozenset(self._walls)
             self._make_gate()
         except BaseException:
@@ -142,8 +154,19 @@ class PyBulletSim:
 
     @property
     def wall_body_ids(self) -> tuple[int, ...]:
-        """The Bullet body of each row of ``world.wall_boxes``, in row order."""
+        """The Bullet bodies of the walls, one per tile (a compound of nearby wall boxes).
+
+        A contact with any of them is a wall contact; ``wall_body_rows`` says which boxes each holds.
+        """
         return self._walls
+
+    @property
+    def wall_body_rows(self) -> tuple[tuple[int, ...], ...]:
+        """For each of ``wall_body_ids``, the rows of ``world.wall_boxes`` it holds, ascending.
+
+        Every row is in exactly one body; a body's children are its rows in this order.
+        """
+        return self._wall_rows
 
     def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
         """(front_m, left_m, right_m, yaw_deg, gate) at the current pose."""
@@ -156,7 +179,7 @@ class PyBulletSim:
             for d in self._ray_dirs_local @ rot.T:
                 froms.append(origin)
                 tos.append(origin + d * self._cast_m)
-        hits = p.rayTestBatch(froms, tos, collisionFilterMask=_WALL_GROUP, physicsClientId=self._cid)
+        hits = p.rayTestBatch(froms, tos, collisionFilterMask=WALL_COLLISION_GROUP, physicsClientId=self._cid)
         n = len(self._ray_dirs_local)
         fractions = np.array([h[2] if h[0] >= 0 else np.inf for h in hits]).reshape(len(states), n)
         dist = fractions.min(axis=1) * self._cast_m
@@ -231,39 +254,75 @@ class PyBulletSim:
         p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
         return floor
 
-    def _make_walls(self, boxes: np.ndarray, height_m: float) -> tuple[int, ...]:
-        """One static rigid body per box, batch-created per distinct box size; verified one by one.
+    def _make_walls(
+        self, boxes: np.ndarray, height_m: float
+    ) -> tuple[tuple[int, ...], tuple[tuple[int, ...], ...]]:
+        """One static compound body per tile of boxes; (body ids, rows of each), verified.
 
-        PyBullet drops compound children beyond 16 and multibody links beyond 127 without a
-        word, so this checks that every box got its own body at the right place and size.
+        Each body stands at (0, 0, height_m / 2) with its boxes at their own centres as
+        children, so a child's world frame is the box's exact centre. The check after creation
+        catches a body PyBullet did not build as asked: each body's visual children are its
+        boxes, its AABB is their union, and a vertical ray onto each box's centre hits a wall top
+        there.
         """
-        sizes = np.round(boxes[:, 2:] - boxes[:, :2], 9)
+        tiles = wall_tiles(boxes)
         centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
-        ids = [-1] * len(boxes)
-        by_size: dict[tuple[float, ...], list[int]] = {}
-        for k, size in enumerate(map(tuple, sizes)):
-            by_size.setdefault(size, []).append(k)
-        for size, rows in sorted(by_size.items()):
-            half = (size[0] / 2.0, size[1] / 2.0, height_m / 2.0)
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self._cid)
-            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=_WALL_RGBA, physicsClientId=self._cid)
-            made = p.createMultiBody(
-                0.0, col, vis, batchPositions=[(centres[k, 0], centres[k, 1], height_m / 2.0) for k in rows],
-                useMaximalCoordinates=True, physicsClientId=self._cid,
+        halves = (boxes[:, 2:] - boxes[:, :2]) / 2.0
+        z = height_m / 2.0
+        bodies = []
+        for rows in tiles:
+            n = len(rows)
+            if not 1 <= n <= MAX_BOXES_PER_WALL_BODY:
+                limit = MAX_BOXES_PER_WALL_BODY
+                raise RuntimeError(f"a wall body of {n} boxes is beyond PyBullet's {limit} per compound")
+            half = [(halves[k, 0], halves[k, 1], z) for k in rows]
+            frames = [(centres[k, 0], centres[k, 1], 0.0) for k in rows]
+            col = p.createCollisionShapeArray(
+                [p.GEOM_BOX] * n, halfExtents=half, collisionFramePositions=frames, physicsClientId=self._cid
             )
-            made = (made,) if isinstance(made, int) else tuple(made)
-            if len(made) != len(rows):
-                raise RuntimeError(f"pybullet created {len(made)} wall bodies for {len(rows)} boxes")
-            for k, body in zip(rows, made):
-                ids[k] = body
+            vis = p.createVisualShapeArray(
+                [p.GEOM_BOX] * n, halfExtents=half, visualFramePositions=frames, rgbaColors=[_WALL_RGBA] * n,
+                physicsClientId=self._cid,
+            )
+            if col < 0 or vis < 0:
+                raise RuntimeError(f"pybullet could not create the shapes of wall boxes {list(rows)}")
+            body = p.createMultiBody(0.0, col, vis, basePosition=(0.0, 0.0, z), useMaximalCoordinates=True,
+                                     physicsClientId=self._cid)
+            p.setCollisionFilterGroupMask(body, -1, WALL_COLLISION_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
+            bodies.append(body)
         p.syncBodyInfo(physicsClientId=self._cid)
-        for k, body in enumerate(ids):
+        self._check_walls(boxes, tiles, bodies, height_m)
+        return tuple(bodies), tuple(tiles)
+
+    def _check_walls(self, boxes: np.ndarray, tiles: list[tuple[int, ...]], bodies: list[int], height_m: float) -> None:
+        """Refuse walls PyBullet did not build as asked (see ``_make_walls``); one line naming the box."""
+        cid = self._cid
+        owner = np.empty(len(boxes), dtype=np.int64)
+        for rows, body in zip(tiles, bodies):
+            owner[list(rows)] = body
+            visuals = p.getVisualShapeData(body, physicsClientId=cid)
+            if len(visuals) != len(rows):
+                raise RuntimeError(f"pybullet made {len(visuals)} of the {len(rows)} wall boxes {list(rows)}")
+            for k, shape in zip(rows, visuals):
+                size, (x, y, _) = shape[3], shape[5]
+                made = (x - size[0] / 2.0, y - size[1] / 2.0, x + size[0] / 2.0, y + size[1] / 2.0)
+                if not np.allclose(made, boxes[k], atol=1e-9):
+                    raise RuntimeError(f"wall box {k} {boxes[k].tolist()} was not created as asked")
             # getCollisionShapeData does not answer for maximal-coordinate bodies: their AABB does
-            lo, hi = p.getAABB(body, physicsClientId=self._cid)
-            if not (np.allclose(lo[:2], boxes[k, :2], atol=1e-9) and np.allclose(hi[:2], boxes[k, 2:], atol=1e-9)):
-                raise RuntimeError(f"wall box {k} {boxes[k].tolist()} was not created as asked")
-            p.setCollisionFilterGroupMask(body, -1, _WALL_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
-        return tuple(ids)
+            lo, hi = p.getAABB(body, physicsClientId=cid)
+            union = (*boxes[list(rows), :2].min(axis=0), *boxes[list(rows), 2:].max(axis=0))
+            if not np.allclose((*lo[:2], *hi[:2]), union, atol=1e-9):
+                raise RuntimeError(f"the wall body of boxes {list(rows)} does not span them")
+        centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
+        for start in range(0, len(boxes), _RAY_BATCH):
+            batch = centres[start:start + _RAY_BATCH]
+            hits = p.rayTestBatch([(x, y, height_m + 1.0) for x, y in batch], [(x, y, -1.0) for x, y in batch],
+                                  collisionFilterMask=WALL_COLLISION_GROUP, physicsClientId=cid)
+            for k, (x, y), hit in zip(range(start, len(boxes)), batch, hits):
+                # the box's own body, or (overlapping boxes) that of another box around its centre
+                around = (boxes[:, 0] < x) & (x < boxes[:, 2]) & (boxes[:, 1] < y) & (y < boxes[:, 3])
+                if hit[0] not in owner[around] or abs(hit[3][2] - height_m) > 1e-9:
+                    raise RuntimeError(f"wall box {k} {boxes[k].tolist()} cannot be hit by a ray")
 
     def _make_gate(self) -> None:
         """A translucent marker of the exit gate (visual only: the gate is tested on the pose)."""
@@ -365,7 +424,7 @@ class PyBulletSim:
             n = normal.get(link, 0.0)
             if n <= 0.0:
                 continue
-            (px, py, pz), (qx, qy, qz, qw), (vx, vy, _), (wx, wy, wz) = state[0], state[1], state[6], state[7]
+            (px, py, pz), (qx, qy, qz, qw), (vx, vy, _), (wx, wy, _) = state[0], state[1], state[6], state[7]
             # the wheel's axle (its y axis) on the floor, and forward = axle turned by -90 degrees
             ax, ay = 2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz)
             norm = math.hypot(ax, ay)
@@ -386,6 +445,33 @@ class PyBulletSim:
         qx, qy, qz, qw = q
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         return cx - ox, cy - oy, yaw
+
+
+def wall_tiles(boxes: np.ndarray, *, max_boxes: int = MAX_BOXES_PER_WALL_BODY) -> list[tuple[int, ...]]:
+    """The rows of ``boxes`` (N, 4: x0, y0, x1, y1) in spatially local groups of at most max_boxes.
+
+    A k-d split of the box centres: a group with too many boxes is cut across its wider side
+    into two parts sized in whole multiples of max_boxes where possible, so there are exactly
+    ceil(N / max_boxes) groups, each with its centres in a compact rectangle of the maze. Deterministic (ties break
+    on the other coordinate, then the row); each group lists its rows ascending.
+    """
+    if max_boxes < 1:
+        raise ValueError(f"max_boxes={max_boxes} must be >= 1")
+    centres = (np.asarray(boxes[:, :2], dtype=np.float64) + boxes[:, 2:]) / 2.0
+    tiles: list[tuple[int, ...]] = []
+    todo = [np.arange(len(centres))] if len(centres) else []
+    while todo:
+        rows = todo.pop()
+        if len(rows) <= max_boxes:
+            tiles.append(tuple(int(k) for k in np.sort(rows)))
+            continue
+        groups = -(-len(rows) // max_boxes)
+        n_first = -(-len(rows) * (groups // 2) // groups)  # ceil: both parts fit their groups
+        pts = centres[rows]
+        axis = 0 if np.ptp(pts[:, 0]) >= np.ptp(pts[:, 1]) else 1
+        ordered = rows[np.lexsort((rows, pts[:, 1 - axis], pts[:, axis]))]
+        todo += [ordered[n_first:], ordered[:n_first]]  # the first part is split (and listed) first
+    return tiles
 
 
 def _rotate(q: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, float]:

@@ -98,9 +98,7 @@ class ControllerActor(Actor):
             return
         if ctl.finished:
             return
-        if refused and not isinstance(ctl, Controller):
-            return  # the cell-map controllers do not check frames (yet): never feed them an impossible one
-        left, right = ctl.step(frame)  # an impossible frame: the tree controller counts it, never acts on it
+        left, right = ctl.step(frame)  # an impossible frame: every controller counts it, never acts on it
         if refused and not ctl.finished:
             return
         self._last = WheelCommand(seq=frame.seq, left_rad_s=left, right_rad_s=right)

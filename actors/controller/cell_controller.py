@@ -10,6 +10,10 @@ otherwise it stops at the centre and turns. The run ends at the exit gate once t
 says the gate counts (flood fill: on its speed run). Decisions, the tree (``visit_tree``: the
 report's format) and the result are the same messages as the tree strategy's; the map goes out
 as a CellMapSnapshot whenever it changed and ends in the result's ``cell_map``.
+
+Frames go through the tree Controller's guard (actors.controller.guard): an impossible frame is
+counted and answered with the wheels off without reaching the odometry or the algorithm, and
+MAX_BAD_FRAMES of them in a row, or a stuck sensor, end the run with the reason.
 """
 
 from __future__ import annotations
@@ -20,8 +24,10 @@ from collections.abc import Generator
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
 from actors.controller.cellmap import CellMap, Side, neighbour
-from actors.controller.core import Performed, check_config
+from actors.controller.core import MAX_BAD_FRAMES, Performed, check_config
 from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
+from actors.controller.guard import ImpossibleFrames, SensorGuard
+from actors.controller.latency import LatencyPredictor
 from actors.controller.localisation import DeadReckoning
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.strategies import Strategy, make_strategy
@@ -69,6 +75,9 @@ class CellController:
         self._published_content: tuple[object, ...] | None = None
         self._t0_s: float | None = None
         self._gate_ignored = False
+        self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m)
+        self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
+        self.latency = LatencyPredictor(model=model)
 
     # --- the interface the actor calls -------------------------------------------------
 
@@ -93,10 +102,41 @@ class CellController:
         events, self._events = self._events, []
         return events
 
+    @property
+    def bad_frames(self) -> int:
+        """Impossible frames in a row (frame_fault), answered with the wheels off."""
+        return self.impossible.in_a_row
+
     def step(self, frame: Frame) -> Wheels:
-        """One control tick: the wheel speeds (left, right rad/s) answering this frame."""
+        """One control tick: the wheel speeds (left, right rad/s) answering this frame.
+
+        The odometry and the algorithm see the frame predicted for when the answer starts to act
+        (actors.controller.latency). An impossible frame never reaches them: it is answered with
+        the wheels off, and MAX_BAD_FRAMES of them in a row end the run as a sensor fault.
+        """
+        wheels = self._answer(frame)
+        self.latency.answered(wheels)
+        return wheels
+
+    def _answer(self, frame: Frame) -> Wheels:
         if self.result is not None:
             return STOP
+        try:
+            fault = self.impossible.refuse(frame)
+        except ControllerFailure as exc:
+            return self._fail(str(exc), self.impossible.end_frame(frame))
+        if fault is not None:
+            log.debug("frame %d refused: %s", frame.seq, fault)
+            return STOP
+        try:
+            checked = self.guard.check(frame)  # the sensors against the motion acting on them
+        except ControllerFailure as exc:
+            return self._fail(str(exc), frame)
+        wheels = self._step(self.latency.predict(checked))
+        self.guard.commanded(self.latency.acting)
+        return wheels
+
+    def _step(self, frame: Frame) -> Wheels:
         if self._t0_s is None:
             self._t0_s = frame.t_s
         self.odometry.advance(frame.t_s, frame.yaw_deg)

@@ -11,8 +11,6 @@ from __future__ import annotations
 import logging
 from collections.abc import Generator
 
-import msgspec
-
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
@@ -20,7 +18,8 @@ from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
-from actors.controller.guard import SensorGuard, frame_fault
+from actors.controller.guard import ImpossibleFrames, SensorGuard
+from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.tree import Tree
@@ -101,10 +100,9 @@ class Controller:
         self.rotations = 0
         self.balance_events = 0
         self.performed = Performed()
-        self.guard = SensorGuard(model=model)
-        self.bad_frames = 0
-        """Impossible frames in a row (frame_fault), answered with the wheels off."""
-        self._good: Frame | None = None
+        self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m)
+        self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
+        self.latency = LatencyPredictor(model=model)
 
     # --- the interface the actor calls -------------------------------------------------
 
@@ -121,6 +119,11 @@ class Controller:
         """The next step stops the wheels and ends the run as a failure with this reason."""
         self._abort_reason = reason
 
+    @property
+    def bad_frames(self) -> int:
+        """Impossible frames in a row (frame_fault), answered with the wheels off."""
+        return self.impossible.in_a_row
+
     def drain_events(self) -> list[Decision | TreeSnapshot]:
         """The decisions and tree snapshots to publish since the last call."""
         events, self._events = self._events, []
@@ -129,23 +132,31 @@ class Controller:
     def step(self, frame: Frame) -> Wheels:
         """One control tick: the wheel speeds (left, right rad/s) answering this frame.
 
-        An impossible frame (``frame_fault``) never reaches the algorithm: it is answered with
-        the wheels off, and MAX_BAD_FRAMES of them in a row end the run as a sensor fault.
+        The algorithm sees the frame predicted for when the answer starts to act (one period of
+        actuation latency, actors.controller.latency). An impossible frame (``frame_fault``)
+        never reaches it: it is answered with the wheels off, and MAX_BAD_FRAMES of them in a
+        row end the run as a sensor fault.
         """
+        wheels = self._answer(frame)
+        self.latency.answered(wheels)
+        return wheels
+
+    def _answer(self, frame: Frame) -> Wheels:
         if self.result is not None:
             return STOP
-        fault = frame_fault(frame)
+        try:
+            fault = self.impossible.refuse(frame)
+        except ControllerFailure as exc:
+            return self._fail(str(exc), self.impossible.end_frame(frame))
         if fault is not None:
-            self.bad_frames += 1
             log.debug("frame %d refused: %s", frame.seq, fault)
-            if self.bad_frames >= MAX_BAD_FRAMES:
-                last = self._good or msgspec.structs.replace(frame, t_s=0.0)
-                return self._fail(f"sensor fault: {fault} ({self.bad_frames} frames in a row)", last)
             return STOP
-        self.bad_frames = 0
-        self._good = frame
-        wheels = self._step(frame)
-        self.guard.commanded(wheels)
+        try:
+            checked = self.guard.check(frame)  # the sensors against the motion acting on them
+        except ControllerFailure as exc:
+            return self._fail(str(exc), frame)
+        wheels = self._step(self.latency.predict(checked))
+        self.guard.commanded(self.latency.acting)
         return wheels
 
     def _step(self, frame: Frame) -> Wheels:
@@ -159,7 +170,6 @@ class Controller:
             return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
         self.loops.advance(frame.t_s, frame.yaw_deg)
         try:
-            frame = self.guard.check(frame)
             if self._algorithm_gen is None:
                 self._motion = Motion(model=self.model, config=self.config, frame=frame)
                 self._algorithm_gen = self.algorithm()

@@ -11,8 +11,18 @@ the wheels off and never acts on it); ``SensorGuard`` keeps the front sensor hon
 - a distance must follow the robot's motion: the front one while it drives; while it turns,
   every one, when another sensor shows the turn. A distance unchanged over ``STUCK_WINDOW_S`` of
   motion is a stuck sensor (or a robot blocked by a wall) and ends the run, so that a contact
-  never lasts more than a touch (a blocked spin is Motion.rotate_to's). A sensor stuck at None
-  (no reading) cannot be told from an opening.
+  never lasts more than a touch (a blocked spin is Motion.rotate_to's);
+- a front sensor that reads nothing (None) cannot be told from an opening at any one moment, but
+  a wall ahead cannot stay hidden for long: the sensor reads every distance of its window
+  [sensor_min_m, sensor_max_m], so a robot driving toward a wall sees it before touching it. A
+  front reading None all along a straight drive (the heading within RECKON_MAX_TURN_DEG) says the
+  maze is open that far ahead; once the commanded distance exceeds the longest straight line a
+  maze can hold (``MAX_SIDE`` cells of the pitch, with a margin for wheel slip and the heading's
+  wobble) the sensor is stuck at no reading, or the robot is blocked, and the run ends. That
+  bound holds for any maze the loader accepts, so the robot may push a wall for up to
+  BLIND_MARGIN x MAX_SIDE pitches of commanded driving first (docs/security.md, "Sensor faults").
+
+``ImpossibleFrames`` keeps impossible frames from a controller's algorithm and counts them.
 """
 
 from __future__ import annotations
@@ -25,6 +35,7 @@ import msgspec
 from actors.body.robot_model import RobotModel
 from actors.controller.enums import ControllerFailure, angle_diff_deg
 from bridge.messages import Frame
+from world.maze_file import MAX_SIDE
 
 MAX_DISTANCE_M = 10.0
 """No proximity sensor of a body reads farther: a larger distance is a fault."""
@@ -38,6 +49,10 @@ MIN_TURN_DEG = 5.0
 """Over the window, a turn of this much changes every distance to a straight wall."""
 RECKON_MAX_TURN_DEG = 10.0
 """A wall kept by reckoning is dropped once the heading turned this far from where it was seen."""
+BLIND_MARGIN = 1.25
+"""Commanded distance per metre of the longest straight line of a maze before a front reading
+nothing all along is a fault: covers wheel slip (a body covering less than commanded) and the
+heading's wobble within RECKON_MAX_TURN_DEG (cos 10 deg = 0.985)."""
 
 
 def frame_fault(frame: Frame) -> str | None:
@@ -55,11 +70,45 @@ def frame_fault(frame: Frame) -> str | None:
     return None
 
 
+class ImpossibleFrames:
+    """Impossible frames (``frame_fault``) kept from a controller's algorithm: each is counted and
+    answered with the wheels off; ``limit`` of them in a row are a sensor fault."""
+
+    def __init__(self, *, limit: int) -> None:
+        self.limit = limit
+        self.in_a_row = 0
+        self.total = 0
+        self.last_good: Frame | None = None
+        """The newest frame that was not refused (where a run ended by a fault ends)."""
+
+    def refuse(self, frame: Frame) -> str | None:
+        """Why frame must not reach the algorithm, or None (it may, and the streak ends);
+        ControllerFailure when it is the ``limit``-th impossible one in a row."""
+        fault = frame_fault(frame)
+        if fault is None:
+            self.in_a_row = 0
+            self.last_good = frame
+            return None
+        self.in_a_row += 1
+        self.total += 1
+        if self.in_a_row >= self.limit:
+            raise ControllerFailure(f"sensor fault: {fault} ({self.in_a_row} frames in a row)")
+        return fault
+
+    def end_frame(self, frame: Frame) -> Frame:
+        """The frame a run ended on frame (refused) is recorded at: the last good one."""
+        return self.last_good or msgspec.structs.replace(frame, t_s=0.0)
+
+
 class SensorGuard:
     """Reckons a wall the front sensor lost and detects a front sensor stuck while driving."""
 
-    def __init__(self, *, model: RobotModel) -> None:
+    def __init__(self, *, model: RobotModel, pitch_m: float) -> None:
         self._model = model
+        self.blind_limit_m = BLIND_MARGIN * MAX_SIDE * pitch_m
+        """Commanded straight driving with the front reading nothing that ends the run."""
+        self._blind: tuple[float, float] | None = None
+        """(distance_m commanded, yaw_deg of the line) since the front last read a distance."""
         self._wall: tuple[float, float] | None = None
         """(distance_m, yaw_deg) of the wall ahead, reckoned since the front last read it."""
         window = max(2, round(STUCK_WINDOW_S / model.control_period_s) + 1)
@@ -69,6 +118,7 @@ class SensorGuard:
     def check(self, frame: Frame) -> Frame:
         """The frame the algorithm acts on; ControllerFailure if the front sensor is stuck."""
         self._check_stuck(frame)
+        self._check_blind(frame)
         front = frame.front_m
         if front is not None:
             self._wall = (front, frame.yaw_deg)
@@ -88,6 +138,22 @@ class SensorGuard:
             self._recent[-1] = (self._recent[-1][0], speed_m_s)
         if self._wall is not None:
             self._wall = (self._wall[0] - speed_m_s * self._model.control_period_s, self._wall[1])
+        if self._blind is not None:
+            self._blind = (self._blind[0] + speed_m_s * self._model.control_period_s, self._blind[1])
+
+    def _check_blind(self, frame: Frame) -> None:
+        """ControllerFailure once the front read nothing over more straight driving than any maze holds."""
+        if frame.front_m is not None:
+            self._blind = None
+            return
+        if self._blind is None or abs(angle_diff_deg(frame.yaw_deg, self._blind[1])) > RECKON_MAX_TURN_DEG:
+            self._blind = (0.0, frame.yaw_deg)
+            return
+        if self._blind[0] > self.blind_limit_m:
+            raise ControllerFailure(
+                f"front sensor reads no wall over {self._blind[0]:.1f} m of straight driving, more than any "
+                f"maze holds ({MAX_SIDE} cells of {self.blind_limit_m / BLIND_MARGIN / MAX_SIDE:.2f} m): stuck at "
+                "no reading (a sensor fault, or the robot is blocked)")
 
     def _check_stuck(self, frame: Frame) -> None:
         self._recent.append((frame, 0.0))

@@ -112,3 +112,30 @@ def test_lockstep_runs_are_bit_for_bit_repeatable(spawn, hub, keys, kind: str) -
     a = drive(spawn, hub, keys, kind, script, limit=80)
     b = drive(spawn, hub, keys, kind, script, limit=80)
     assert [m.encode(f) for f in a.frames] == [m.encode(f) for f in b.frames]
+
+
+@pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
+def test_the_answer_to_frame_k_acts_from_period_k_plus_1_as_in_process(spawn, hub, keys, kind: str) -> None:
+    # One period of actuation latency (actors.body.lockstep): a drive answering frame 0 only
+    # moves the robot between frames 1 and 2; and the run over Zenoh is the in-process run.
+    from actors.body.lockstep import DelayedWheels, frame_of
+    from world.geometry import build_world
+    from world.maze_file import load_maze
+
+    def script(f: m.Frame) -> tuple[float, float]:
+        return (6.0, 6.0) if f.seq in (0, 10) else (0.0, 0.0)
+
+    driver = drive(spawn, hub, keys, kind, script, limit=20)
+    ys = {t.seq: t.y_m for t in driver.truths}
+    assert ys[1] == ys[0] and ys[2] > ys[1] + 0.005
+    assert ys[11] == pytest.approx(ys[10], abs=1e-4) and ys[12] > ys[11] + 0.005
+
+    core = get_body(kind).make(world=build_world(load_maze(MAZE_1)), noise_sigma_m=0.0, seed=0)
+    try:
+        wheels, frames = DelayedWheels(core=core), []
+        for seq in range(len(driver.frames)):
+            frames.append(frame_of(core, seq))
+            wheels.step(script(frames[-1]))
+    finally:
+        core.close()
+    assert [m.encode(f) for f in frames] == [m.encode(f) for f in driver.frames]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import pytest
 
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.lockstep import frame_of
+from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.pybullet_sim import PyBulletSim
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, Decision
@@ -99,15 +99,16 @@ def explore(job: tuple[Case, str]) -> tuple[str, str, Run]:
                           seed=case.seed)
     ctl = Controller(config=case.config())
     sensing: list[tuple] = []
+    delayed = DelayedWheels(core=sim)
     try:
         for seq in range(MAX_PERIODS):
             wheels = ctl.step(frame_of(sim, seq))
             cell = world.cell_at(*sim.truth()[:2])
             sensing += [(e.t_s, cell, e.mode, e.position, e.candidates, e.chosen, e.node)
                         for e in ctl.drain_events() if isinstance(e, Decision) and e.state == "SENSING"]
+            delayed.step(wheels)
             if ctl.finished:
                 break
-            sim.apply(*wheels)
         contacts = sim.truth()[4]
     finally:
         sim.close()

@@ -1,4 +1,4 @@
-"""The PyBullet body core on Maze_1: walls, URDF geometry, sensors, drive, contacts, gate, determinism."""
+"""The PyBullet body core on Maze_1: wall tiles, URDF geometry, sensors, drive, contacts, gate, determinism."""
 
 from __future__ import annotations
 
@@ -11,8 +11,16 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from actors.body.pybullet_sim import URDF_PATH, PyBulletSim
+from actors.body import pybullet_sim
+from actors.body.pybullet_sim import (
+    MAX_BOXES_PER_WALL_BODY,
+    URDF_PATH,
+    WALL_COLLISION_GROUP,
+    PyBulletSim,
+    wall_tiles,
+)
 from actors.body.robot_model import FREENOVE_4WD
+from world.generator import generate_maze
 from world.geometry import World, build_world
 from world.maze_file import load_maze
 from world.raycast import cast_rays
@@ -66,26 +74,110 @@ def _rotate_to(sim: PyBulletSim, target_deg: float, rot_rad_s: float = 2.0) -> i
     raise AssertionError("rotation did not converge")
 
 
-def test_one_wall_body_per_box_at_its_place(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
-    sim = make_sim()
-    ids = sim.wall_body_ids
-    assert len(ids) == len(world.wall_boxes) == len(set(ids))
-    cid = sim.client_id
-    for box, body in zip(world.wall_boxes, ids):
-        pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=cid)
-        np.testing.assert_allclose(pos[:2], (box[:2] + box[2:]) / 2.0, atol=1e-9)
+def _assert_walls_are_the_boxes(sim: PyBulletSim, boxes: np.ndarray, height_m: float = 0.2) -> None:
+    """Every box is in exactly one wall body, once, at its place and size, and a ray finds it there."""
+    cid, ids, rows = sim.client_id, sim.wall_body_ids, sim.wall_body_rows
+    assert len(ids) == len(rows) == len(set(ids)) == math.ceil(len(boxes) / MAX_BOXES_PER_WALL_BODY)
+    assert sorted(k for group in rows for k in group) == list(range(len(boxes)))
+    owner = {}
+    for body, group in zip(ids, rows):
+        assert 1 <= len(group) <= MAX_BOXES_PER_WALL_BODY and list(group) == sorted(group)
+        visuals = p.getVisualShapeData(body, physicsClientId=cid)
+        assert len(visuals) == len(group)
+        for k, shape in zip(group, visuals):
+            (sx, sy, _), (x, y, _) = shape[3], shape[5]
+            np.testing.assert_allclose((x - sx / 2, y - sy / 2, x + sx / 2, y + sy / 2), boxes[k], atol=1e-9)
+            owner[k] = body
         lo, hi = p.getAABB(body, physicsClientId=cid)  # a static rigid body: no collision shape data
-        np.testing.assert_allclose((*lo[:2], *hi[:2]), box, atol=1e-9)
+        np.testing.assert_allclose((*lo, *hi), (*boxes[list(group), :2].min(axis=0), 0.0,
+                                                *boxes[list(group), 2:].max(axis=0), height_m), atol=1e-9)
+    # the collision shapes: a ray down onto every box's centre hits that box's body on top (or,
+    # where a crossing wall's box covers the centre too, that box's body)
+    centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
+    hits = p.rayTestBatch([(x, y, height_m + 1.0) for x, y in centres], [(x, y, -1.0) for x, y in centres],
+                          collisionFilterMask=WALL_COLLISION_GROUP, physicsClientId=cid)
+    for (x, y), hit in zip(centres, hits):
+        around = np.nonzero((boxes[:, 0] < x) & (x < boxes[:, 2]) & (boxes[:, 1] < y) & (y < boxes[:, 3]))[0]
+        assert hit[0] in {owner[int(k)] for k in around} and hit[3][2] == pytest.approx(height_m, abs=1e-9)
     assert p.getNumBodies(physicsClientId=cid) == len(ids) + 3  # + floor, gate marker, robot
 
 
-def test_more_walls_than_pybullet_compound_and_link_limits(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
-    """300 boxes of one size in one batch: all 300 exist (compounds stop at 16, links at 127)."""
+def test_walls_are_few_compound_bodies_holding_every_box_once(
+    world: World, make_sim: Callable[..., PyBulletSim]
+) -> None:
+    sim = make_sim()
+    _assert_walls_are_the_boxes(sim, np.asarray(world.wall_boxes))
+    assert len(sim.wall_body_ids) == 2  # Maze_1's 29 boxes
+
+
+def test_more_walls_than_the_pybullet_compound_limit(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    """300 boxes of one size: all 300 exist (PyBullet drops compound children beyond 16)."""
     boxes = np.array([[0.6 * i, -3.0, 0.6 * i + 0.1, -2.5] for i in range(300)])
-    many = dataclasses.replace(world, wall_boxes=boxes)
-    sim = make_sim(world=many)
-    assert len(sim.wall_body_ids) == 300
-    assert p.getNumBodies(physicsClientId=sim.client_id) == 303
+    sim = make_sim(world=dataclasses.replace(world, wall_boxes=boxes))
+    _assert_walls_are_the_boxes(sim, boxes)
+    assert len(sim.wall_body_ids) == 19
+    # horizontal rays from 0.2 m south of each box's middle reach its south face, no other box
+    origins = np.column_stack(((boxes[:, 0] + boxes[:, 2]) / 2.0, boxes[:, 1] - 0.2))
+    hits = p.rayTestBatch([(x, y, 0.05) for x, y in origins], [(x, y + 1.0, 0.05) for x, y in origins],
+                          physicsClientId=sim.client_id)
+    owner = {k: body for body, group in zip(sim.wall_body_ids, sim.wall_body_rows) for k in group}
+    assert [h[0] for h in hits] == [owner[k] for k in range(300)]
+    np.testing.assert_allclose([h[2] for h in hits], 0.2, atol=1e-9)
+
+
+def test_wall_bodies_of_a_large_maze_are_local_tiles(make_sim: Callable[..., PyBulletSim]) -> None:
+    big = build_world(generate_maze(width=32, height=32, seed=1))
+    boxes = np.asarray(big.wall_boxes)
+    sim = make_sim(world=big)
+    _assert_walls_are_the_boxes(sim, boxes)
+    # a body's box centres span less than twice a square tile's side (maze side / sqrt(bodies))
+    side_m = boxes[:, 2].max() - boxes[:, 0].min()
+    for group in sim.wall_body_rows:
+        centres = (boxes[list(group), :2] + boxes[list(group), 2:]) / 2.0
+        assert np.ptp(centres, axis=0).max() < 2.0 * side_m / math.sqrt(len(sim.wall_body_ids))
+
+
+def test_a_wall_body_beyond_the_compound_limit_is_refused(
+    world: World, make_sim: Callable[..., PyBulletSim], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Maze_1's 29 boxes in one compound: PyBullet would keep 16 or crash; the sim refuses first."""
+    monkeypatch.setattr(pybullet_sim, "wall_tiles", lambda boxes: wall_tiles(boxes, max_boxes=len(boxes)))
+    with pytest.raises(RuntimeError, match="a wall body of 29 boxes is beyond PyBullet's 16") as err:
+        make_sim()
+    assert "\n" not in str(err.value)
+
+
+def test_wall_tiles_cut_a_grid_into_square_tiles() -> None:
+    cells = [(i, j) for i in range(32) for j in range(32)]
+    boxes = np.array([[i, j, i + 0.5, j + 0.5] for i, j in cells], dtype=np.float64)
+    tiles = wall_tiles(boxes)
+    assert len(tiles) == 64 and sorted(k for t in tiles for k in t) == list(range(1024))
+    for tile in tiles:
+        corners = boxes[list(tile), :2]
+        assert len(tile) == 16 and np.ptp(corners, axis=0).tolist() == [3.0, 3.0]  # 4 x 4 boxes
+    assert wall_tiles(boxes) == tiles  # deterministic
+    assert [len(t) for t in wall_tiles(boxes[:17])] == [9, 8] and wall_tiles(boxes[:0]) == []
+    with pytest.raises(ValueError, match="max_boxes"):
+        wall_tiles(boxes, max_boxes=0)
+
+
+def test_rays_reach_the_walls_at_the_geometric_distance(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
+    """Rays in 24 directions from every cell centre of Maze_1 (the robot's too: wall rays pass
+    through it) end on the maze geometry, within 1 cm."""
+    sim = make_sim()
+    cells = [(i, j) for i in range(world.maze.width) for j in range(world.maze.height)]
+    origins = np.repeat([world.cell_center(c) for c in cells], 24, axis=0)
+    angles = np.tile(np.linspace(0.0, math.tau, 24, endpoint=False) + 0.1, len(cells))
+    geometric = cast_rays(world.wall_boxes, origins, angles, 10.0)
+    assert np.isfinite(geometric).mean() > 0.9
+    z = 0.05
+    ends = origins + 10.0 * np.column_stack((np.cos(angles), np.sin(angles)))
+    hits = p.rayTestBatch([(x, y, z) for x, y in origins], [(x, y, z) for x, y in ends],
+                          collisionFilterMask=WALL_COLLISION_GROUP, physicsClientId=sim.client_id)
+    walls = set(sim.wall_body_ids)
+    for (body, _, fraction, *_), geo in zip(hits, geometric):
+        if np.isfinite(geo):
+            assert body in walls and fraction * 10.0 == pytest.approx(geo, abs=0.01)
 
 
 def test_urdf_matches_the_robot_model() -> None:

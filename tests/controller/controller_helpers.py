@@ -11,6 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.lockstep import run_lockstep
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
@@ -42,18 +43,9 @@ def run_kinematic_sim(maze_path: Path | str | Maze, config: ControllerConfig, *,
     maze = maze_path if isinstance(maze_path, Maze) else load_maze(maze_path)
     sim = KinematicSim(world=world or build_world(maze), model=FREENOVE_4WD)
     ctl = Controller(config=config, model=FREENOVE_4WD)
-    seq = 0
-    while not ctl.finished:
-        front, left, right, yaw, gate = sim.sense()
-        frame = Frame(seq=seq, t_s=sim.time_s, front_m=front, left_m=left, right_m=right,
-                      yaw_deg=yaw, gate=gate)
-        sim.apply(*ctl.step(frame))
-        drained = ctl.drain_events()
-        if events is not None:
-            events.extend(drained)
-        seq += 1
-    assert ctl.result is not None
-    return ctl.result, sim
+    result = run_lockstep(sim, ctl, on_events=events.extend if events is not None else None)
+    assert result is not None
+    return result, sim
 
 
 Readings = Callable[["FakeBody"], tuple[float | None, float | None, float | None]]

@@ -20,6 +20,7 @@ import zenoh
 
 from actors.agent.config import apply_overrides, load_config
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.lockstep import run_lockstep
 from actors.controller.core import Controller
 from bridge import messages as m
 from bridge.keys import Keys
@@ -39,15 +40,9 @@ def solo_result(maze_file: Path, priority: str) -> m.RunResult:
     sim = KinematicSim(world=build_world(load_maze(maze_file), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m),
                        seed=cfg.robot.seed)
     ctl = Controller(config=cfg.robot)
-    seq = 0
-    while not ctl.finished:
-        front, left, right, yaw, gate = sim.sense()
-        wheels = ctl.step(m.Frame(seq=seq, t_s=sim.time_s, front_m=front, left_m=left, right_m=right, yaw_deg=yaw, gate=gate))
-        if not ctl.finished:
-            sim.apply(*wheels)
-        seq += 1
-    assert ctl.result is not None
-    return ctl.result
+    result = run_lockstep(sim, ctl)
+    assert result is not None
+    return result
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.lockstep import DelayedWheels
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, Decision, Frame, RunResult
 from world.geometry import World, build_world
@@ -45,6 +46,7 @@ def trace_run(maze: Maze, config: ControllerConfig, *, max_steps: int = 200_000)
     node_cells: dict[str, list[Cell | None]] = {}
     walk: list[Cell] = []
     current = "root"
+    delayed = DelayedWheels(core=sim)
     for seq in range(max_steps):
         front, left, right, yaw, gate = sim.sense()
         x, y = sim.truth()[:2]
@@ -58,9 +60,9 @@ def trace_run(maze: Maze, config: ControllerConfig, *, max_steps: int = 200_000)
                 if event.state == "SENSING":
                     node_cells.setdefault(current, []).append(cell)
                 current = event.node
+        delayed.step(wheels)
         if ctl.finished:
             break
-        sim.apply(*wheels)
     else:
         raise AssertionError(f"{maze.name}: the controller did not finish in {max_steps} steps")
     assert ctl.result is not None

@@ -26,7 +26,7 @@ import pytest
 
 from actors.agent.drawing import draw_tree, tree_graph
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.lockstep import frame_of
+from actors.body.lockstep import DelayedWheels, frame_of
 from actors.controller.cell_controller import CellController
 from actors.controller.cellmap import CellMap
 from actors.controller.core import Controller
@@ -76,6 +76,7 @@ def explore(maze: Maze, strategy: str) -> Run:
     cell, entered_again, stops, mode_before = maze.start, False, 0, "EXPLORING"
     revisits: list[int] = []
     speed_run_from_m: float | None = None
+    delayed = DelayedWheels(core=sim)
     for seq in range(MAX_STEPS):
         wheels = ctl.step(frame_of(sim, seq))
         for event in ctl.drain_events():
@@ -88,9 +89,9 @@ def explore(maze: Maze, strategy: str) -> Run:
                     revisits.append(stops)
                 stops, entered_again = stops + 1, False
             mode_before = event.mode
+        delayed.step(wheels)
         if ctl.finished:
             break
-        sim.apply(*wheels)
         now = world.cell_at(*sim.truth()[:2])
         if now != cell:
             entered_again = entered_again or now in visited
@@ -176,11 +177,12 @@ def test_floodfill_on_the_pybullet_body_solves_and_maps_a_maze_with_loops() -> N
     ctl = CellController(config=ControllerConfig(strategy="floodfill", speed=10.0, rot_speed=4.0,
                                                  start_cell=maze.start, goal_cells=sorted(maze.goal_cells)))
     try:
+        delayed = DelayedWheels(core=sim)
         for seq in range(MAX_STEPS):
             wheels = ctl.step(frame_of(sim, seq))
+            delayed.step(wheels)
             if ctl.finished:
                 break
-            sim.apply(*wheels)
         contacts = sim.truth()[4]
     finally:
         sim.close()

@@ -1,10 +1,13 @@
 """Sensor faults on the kinematic body (actors.body.faults): stuck, dropping out, noisy.
 
 The wrapper itself: the text form, each kind of fault, determinism. Then Maze_1 in process (the
-controller fed by a faulty kinematic body, as in tests/controller): with a sensor stuck at a
-value, a second of dropout, or noise of sigma 0.01 m the robot still finishes, or fails cleanly
-with a reason; it never pushes a wall for more than a touch and never runs past the robot-time
-budget of the maze. Last, ``launch.py --fault`` end to end.
+controller fed by a faulty kinematic body, as in tests/controller), with the tree strategy and
+the cell-map ones: with a sensor stuck at a value, a second of dropout, or noise of sigma 0.01 m
+the robot still finishes, or fails cleanly with a reason; it never pushes a wall for more than a
+touch and never runs past the robot-time budget of the maze. A front sensor stuck at no reading
+is the exception: it ends the run once the robot drove farther than any maze is long, having
+pushed a wall until then (the guarantee, and its limit, are in docs/security.md). The cell-map
+controllers refuse impossible frames as the tree one does. Last, ``launch.py --fault`` end to end.
 """
 
 from __future__ import annotations
@@ -13,20 +16,35 @@ import json
 import math
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+import msgspec
+
 from actors.agent.budget import robot_time_budget_s
+from actors.agent.config import for_maze
 from actors.body.faults import Fault, FaultyBody, parse_fault
 from actors.body.kinematic_sim import KinematicSim
-from actors.controller.core import Controller
-from bridge.messages import ControllerConfig, Frame
-from bridge.session import free_loopback_endpoint
+from actors.body.lockstep import DelayedWheels, frame_of
+from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.actor import ControllerActor
+from actors.controller.cell_controller import CellController
+from actors.controller.core import MAX_BAD_FRAMES, Controller
+from actors.controller.enums import ControllerFailure
+from actors.controller.guard import BLIND_MARGIN, SensorGuard
+from bridge.actor import Rejected
+from bridge.keys import Keys
+from bridge.messages import (
+    CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
+)
+from bridge.session import Endpoints, free_loopback_endpoint
 from tests.conftest import MAZE_1, ROOT
 from world.geometry import World, build_world
-from world.maze_file import load_maze
+from world.loops import generate_loop_maze
+from world.maze_file import MAX_SIDE, load_maze
 
 TOUCH_S = 0.6
 """The longest contact with a wall that is still "a touch" (the controller's stall checks look
@@ -145,19 +163,19 @@ class Outcome:
     longest_contact_s: float
 
 
-def run_faulty(world: World, faults: list[str], *, seed: int = 0) -> Outcome:
-    """The controller on a faulty kinematic body until the run ends (or, a bug, well past the budget)."""
-    config = ControllerConfig(priority_list=["NORTH", "WEST", "EAST", "SOUTH"])
+def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: str = "tree") -> Outcome:
+    """The controller of a strategy on a faulty kinematic body until the run ends (or, a bug, well
+    past the budget); configured for the maze as launch does it."""
+    config = for_maze(ControllerConfig(priority_list=["NORTH", "WEST", "EAST", "SOUTH"], strategy=strategy), world)  # type: ignore[arg-type]
     budget_s = robot_time_budget_s(world=world, config=config)
-    config = ControllerConfig(priority_list=config.priority_list, time_budget_s=budget_s)
+    config = msgspec.structs.replace(config, time_budget_s=budget_s)
     sim = KinematicSim(world=world)
     body = FaultyBody(core=sim, faults=[parse_fault(text) for text in faults], seed=seed)
-    ctl = Controller(config=config)
+    ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
     streak = longest = 0
+    wheels = DelayedWheels(core=body)
     for seq in range(int(budget_s / sim.dt_s) + 100):
-        front, left, right, yaw, gate = body.sense()
-        body.apply(*ctl.step(Frame(seq=seq, t_s=body.time_s, front_m=front, left_m=left, right_m=right,
-                                   yaw_deg=yaw, gate=gate)))
+        wheels.step(ctl.step(frame_of(body, seq)))
         if ctl.finished:
             break
         streak = streak + 1 if sim.truth()[5] else 0
@@ -172,6 +190,18 @@ def run_faulty(world: World, faults: list[str], *, seed: int = 0) -> Outcome:
 @pytest.fixture(scope="module")
 def maze_1() -> World:
     return build_world(load_maze(MAZE_1))
+
+
+@pytest.fixture(scope="module")
+def goal_maze() -> World:
+    """A micromouse maze with loops and G cells (flood fill needs its goal)."""
+    return build_world(generate_loop_maze(width=8, height=8, loops=8, seed=5))
+
+
+@pytest.fixture
+def world_of(maze_1: World, goal_maze: World) -> Callable[[str], World]:
+    """The maze a strategy runs here: Maze_1, or the micromouse maze for flood fill."""
+    return lambda strategy: goal_maze if strategy == "floodfill" else maze_1
 
 
 FAULTS = [
@@ -207,12 +237,172 @@ def test_maze_1_with_a_faulty_sensor_finishes_or_fails_cleanly_never_pushing_a_w
     assert outcome.longest_contact_s <= TOUCH_S, f"pushed a wall for {outcome.longest_contact_s:.2f} s"
 
 
-@pytest.mark.xfail(strict=True, reason="a front sensor stuck at None reads as an open corridor: without odometry "
-                   "or a bumper the controller cannot tell it pushes a wall, and only the budget ends the run")
-def test_a_front_sensor_stuck_at_no_reading_pushes_a_wall_until_the_budget(maze_1: World) -> None:
-    outcome = run_faulty(maze_1, ["stuck:front@100"])  # at t = 100 s the front reads None (open)
-    assert outcome.failure is not None and "budget" in outcome.failure
-    assert outcome.longest_contact_s <= TOUCH_S
+CELL_FAULTS = [
+    ["noise:all=0.01"],
+    ["dropout:all@20+1"],
+    ["dropout:front@30+1"],
+    ["stuck:front=0.30@20"],
+    ["stuck:front@30"],
+    ["stuck:left@20"],
+    ["stuck:right=0.20@40"],
+]
+
+
+@pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
+@pytest.mark.parametrize("faults", CELL_FAULTS, ids=lambda f: "+".join(f))
+def test_a_cell_strategy_with_a_faulty_sensor_finishes_or_fails_cleanly_never_pushing_a_wall(
+        world_of: Callable[[str], World], faults: list[str], strategy: str) -> None:
+    outcome = run_faulty(world_of(strategy), faults, strategy=strategy)
+    print(f"\n{strategy} {'+'.join(faults)}: {'SOLVED' if outcome.solved else 'FAILED: ' + str(outcome.failure)} "
+          f"at {outcome.t_s:.1f} s, {outcome.contacts} contacts, longest {outcome.longest_contact_s:.2f} s")
+    assert outcome.solved or outcome.failure, "a failed run must say why"
+    assert outcome.t_s <= outcome.budget_s + 0.1
+    assert outcome.longest_contact_s <= TOUCH_S, f"pushed a wall for {outcome.longest_contact_s:.2f} s"
+
+
+@pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
+def test_a_cell_strategy_ends_the_run_on_a_front_sensor_stuck_at_a_distance(
+        world_of: Callable[[str], World], strategy: str) -> None:
+    outcome = run_faulty(world_of(strategy), ["stuck:front=0.30@20"], strategy=strategy)
+    assert not outcome.solved and outcome.failure is not None
+    assert outcome.failure.startswith("front sensor stuck at 0.300 m"), outcome.failure
+    assert 20.0 <= outcome.t_s <= 21.0 and outcome.contacts == 0
+
+
+@pytest.mark.parametrize("strategy", ["tree", "tremaux"])
+@pytest.mark.parametrize("onset_s", [0.0, 5.0, 100.0])
+def test_a_front_sensor_stuck_at_no_reading_ends_the_run_after_the_longest_straight_a_maze_holds(
+        maze_1: World, strategy: str, onset_s: float) -> None:
+    """A front stuck at None (a dropout that never ends) reads as an open corridor: the robot
+    drives into the next wall and pushes it. No reading over more straight driving than any maze
+    is long ends the run, with the reason, long before the budget; the push lasts up to that drive
+    (a touch cannot be promised: docs/security.md, "Sensor faults")."""
+    outcome = run_faulty(maze_1, [f"dropout:front@{onset_s:g}"], strategy=strategy)
+    limit_m = BLIND_MARGIN * MAX_SIDE * maze_1.pitch_m
+    limit_s = limit_m / FREENOVE_4WD.linear_speed_m_s(ControllerConfig().speed)
+    print(f"\n{strategy} front None from {onset_s:g} s: FAILED: {outcome.failure} at {outcome.t_s:.1f} s "
+          f"(budget {outcome.budget_s:.0f} s, limit {limit_m:.1f} m = {limit_s:.0f} s), {outcome.contacts} contacts, "
+          f"longest {outcome.longest_contact_s:.2f} s")
+    assert not outcome.solved and outcome.failure is not None
+    assert outcome.failure.startswith("front sensor reads no wall over") and "stuck at no reading" in outcome.failure
+    assert outcome.t_s <= onset_s + 2 * limit_s < outcome.budget_s / 2
+    assert outcome.contacts >= 1 and outcome.longest_contact_s <= limit_s + 1.0
+
+
+@pytest.mark.parametrize("onset_s", [0.0, 30.0])
+def test_flood_fill_with_a_front_sensor_stuck_at_no_reading_still_ends_in_bounded_time(
+        goal_maze: World, onset_s: float) -> None:
+    """Flood fill turns at every cell whose front it believes open toward a wall, so its blind drives
+    stay short; it ends anyway: solved (the speed run needs no front reading), or with a reason."""
+    outcome = run_faulty(goal_maze, [f"dropout:front@{onset_s:g}"], strategy="floodfill")
+    print(f"\nfloodfill front None from {onset_s:g} s: {'SOLVED' if outcome.solved else 'FAILED: ' + str(outcome.failure)} "
+          f"at {outcome.t_s:.1f} s (budget {outcome.budget_s:.0f} s), {outcome.contacts} contacts, "
+          f"longest {outcome.longest_contact_s:.2f} s")
+    assert outcome.solved or outcome.failure
+    assert outcome.t_s <= outcome.budget_s / 2
+
+
+def _guarded(guard: SensorGuard, frames: list[Frame], speed_m_s: float) -> None:
+    wheels = FREENOVE_4WD.wheels_for_twist(speed_m_s, 0.0)
+    for frame in frames:
+        guard.check(frame)
+        guard.commanded(wheels)
+
+
+def test_the_blind_drive_limit_counts_straight_driving_with_no_front_reading_only() -> None:
+    """Up to the limit nothing happens; a front reading or a turn past RECKON_MAX_TURN_DEG starts
+    the count again; standing still counts nothing; past the limit the run ends."""
+    period_s, speed_m_s = FREENOVE_4WD.control_period_s, 0.25
+    guard = SensorGuard(model=FREENOVE_4WD, pitch_m=0.57)
+    assert guard.blind_limit_m == pytest.approx(BLIND_MARGIN * MAX_SIDE * 0.57)
+    ticks = int(guard.blind_limit_m / (speed_m_s * period_s))
+
+    def blind(start: int, count: int, yaw_deg: float = 90.0, **side: float | None) -> list[Frame]:
+        return [Frame(seq=k, t_s=k * period_s, front_m=None, left_m=side.get("left"), right_m=side.get("right"),
+                      yaw_deg=yaw_deg) for k in range(start, start + count)]
+
+    _guarded(guard, blind(0, ticks - 5), speed_m_s)
+    _guarded(guard, [Frame(seq=ticks, t_s=ticks * period_s, front_m=0.35, left_m=None, right_m=None, yaw_deg=90.0)],
+             speed_m_s)  # a wall seen: the count starts again
+    _guarded(guard, blind(ticks + 1, ticks - 5), speed_m_s)
+    _guarded(guard, blind(2 * ticks, ticks - 5, yaw_deg=180.0), speed_m_s)  # turned: another line
+    _guarded(guard, blind(3 * ticks, 3 * ticks, yaw_deg=180.0), 0.0)  # standing still
+    with pytest.raises(ControllerFailure, match=r"front sensor reads no wall over \d+\.\d m of straight driving"):
+        _guarded(guard, blind(6 * ticks, 10, yaw_deg=180.0), speed_m_s)
+
+
+def _cell_config(strategy: str) -> ControllerConfig:
+    maze = generate_loop_maze(width=8, height=8, loops=8, seed=5) if strategy == "floodfill" else load_maze(MAZE_1)
+    return ControllerConfig(strategy=strategy, start_cell=maze.start, goal_cells=sorted(maze.goal_cells))  # type: ignore[arg-type]
+
+
+IMPOSSIBLE = [("front_m", -0.1), ("front_m", 12.0), ("left_m", math.nan), ("right_m", -math.inf),
+              ("yaw_deg", math.nan), ("yaw_deg", 400.0), ("t_s", math.inf), ("t_s", -1.0)]
+
+
+@pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
+@pytest.mark.parametrize(("field", "value"), IMPOSSIBLE, ids=lambda v: str(v))
+def test_an_impossible_frame_never_reaches_a_cell_controller(strategy: str, field: str, value: float) -> None:
+    """Answered with the wheels off, not acted on (no cycle, move or odometry), counted; one good
+    frame resets the count; MAX_BAD_FRAMES in a row end the run as a sensor fault at the last good
+    frame's time."""
+    ctl = CellController(config=_cell_config(strategy))
+    good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
+    for seq in range(30):
+        ctl.step(msgspec.structs.replace(good, seq=seq, t_s=seq * 0.05))
+    before = (ctl.cycles, list(ctl.performed.com_actions), ctl.odometry.x_m, ctl.odometry.y_m, ctl.odometry.distance_m)
+    bad = msgspec.structs.replace(good, **({"seq": 30, "t_s": 1.5} | {field: value}))
+    for k in range(MAX_BAD_FRAMES - 1):
+        assert ctl.step(msgspec.structs.replace(bad, seq=30 + k)) == (0.0, 0.0)
+        assert ctl.bad_frames == k + 1
+    after = (ctl.cycles, list(ctl.performed.com_actions), ctl.odometry.x_m, ctl.odometry.y_m, ctl.odometry.distance_m)
+    assert after == before and not ctl.finished
+    ctl.step(msgspec.structs.replace(good, seq=100, t_s=1.5))
+    assert ctl.bad_frames == 0
+    for k in range(MAX_BAD_FRAMES):
+        assert ctl.step(msgspec.structs.replace(bad, seq=200 + k)) == (0.0, 0.0)
+    assert ctl.finished and ctl.result is not None and not ctl.result.solved
+    assert ctl.result.failure.startswith(f"sensor fault: out of range {field}"), ctl.result.failure
+    assert f"({MAX_BAD_FRAMES} frames in a row)" in ctl.result.failure
+    assert ctl.result.t_s == 1.5
+
+
+class Recorder:
+    """A publisher that keeps what it was given."""
+
+    def __init__(self) -> None:
+        self.sent: list[object] = []
+
+    def put(self, msg: object) -> None:
+        self.sent.append(msg)
+
+
+@pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
+def test_the_controller_actor_feeds_impossible_frames_to_a_cell_controller_and_never_answers_them(
+        strategy: str) -> None:
+    """The actor's frame handler with a cell-map run: an impossible frame is rejected (counted by
+    the runtime), never answered; MAX_BAD_FRAMES in a row end the run with its result."""
+    actor = ControllerActor(keys=Keys(robot="cellguard"), endpoints=Endpoints())
+    wheels, results, events = Recorder(), Recorder(), Recorder()
+    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]
+    actor._publishers = {kind: events for kind in (Decision, TreeSnapshot, CellMapSnapshot)}  # type: ignore[assignment]
+    actor._control(Start(config=_cell_config(strategy), run_id="r1"))
+    assert isinstance(actor.controller, CellController)
+    good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
+    for seq in range(10):
+        actor._on_frame(msgspec.structs.replace(good, seq=seq, t_s=seq * 0.05))
+    answered = len(wheels.sent)
+    assert answered == 10
+    for k in range(MAX_BAD_FRAMES):
+        with pytest.raises(Rejected, match="out of range front_m"):
+            actor._on_frame(msgspec.structs.replace(good, seq=10 + k, t_s=0.5, front_m=-1.0))
+        if k < MAX_BAD_FRAMES - 1:
+            assert len(wheels.sent) == answered and not results.sent
+    assert actor.controller.finished
+    final = wheels.sent[-1]
+    assert isinstance(final, WheelCommand) and (final.left_rad_s, final.right_rad_s) == (0.0, 0.0)
+    assert len(results.sent) == 1 and isinstance(results.sent[0], RunResult)
+    assert results.sent[0].failure.startswith("sensor fault: out of range front_m")
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
