@@ -144,6 +144,7 @@ class AgentActor(Actor):
                 run_id = f"{self.out.name}-{int(time.time())}"
                 self.log.info("starting run %s: maze %s, priority %s, intelligence %s", run_id,
                               self.world.maze.name, ", ".join(self.config.robot.priority_list), self.config.robot.intelligence)
+                wall_start = time.monotonic()  # the run's wall time: from Start to its result
                 await self._follow(control, Start(config=self._robot(self.config), run_id=run_id))
         finally:
             if self.result is None and self.failure is None:

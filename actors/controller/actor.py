@@ -32,6 +32,8 @@ class ControllerActor(Actor):
         self.controller: Controller | CellController | None = None
         self.run_id: str | None = None
         self._last: WheelCommand | None = None
+        self._unanswered: Frame | None = None
+        """The newest frame seen before a run started: Start answers it at once."""
         self._lock = threading.Lock()
 
     def info(self) -> dict[str, Any]:
@@ -70,6 +72,9 @@ class ControllerActor(Actor):
             self.run_id = cmd.run_id
             self._last = None
             self.log.info("run %s started", cmd.run_id)
+            waiting, self._unanswered = self._unanswered, None
+            if waiting is not None:  # the body is waiting on it: no need to wait for its re-publication
+                self._frame(waiting, refused=frame_fault(waiting) is not None)
         elif self.controller is None:
             self.log.warning("%s ignored: no run started", type(cmd).__name__)
         elif isinstance(cmd, Configure):
@@ -92,6 +97,7 @@ class ControllerActor(Actor):
     def _frame(self, frame: Frame, *, refused: bool = False) -> None:
         ctl = self.controller
         if ctl is None:
+            self._unanswered = frame
             return
         if self._last is not None and frame.seq == self._last.seq:
             self._wheels.put(self._last)

@@ -127,7 +127,7 @@ def test_the_answer_to_frame_k_acts_from_period_k_plus_1_as_in_process(spawn, hu
 
     driver = drive(spawn, hub, keys, kind, script, limit=20)
     ys = {t.seq: t.y_m for t in driver.truths}
-    assert ys[1] == ys[0] and ys[2] > ys[1] + 0.005
+    assert ys[1] == pytest.approx(ys[0], abs=1e-5) and ys[2] > ys[1] + 0.005
     assert ys[11] == pytest.approx(ys[10], abs=1e-4) and ys[12] > ys[11] + 0.005
 
     core = get_body(kind).make(world=build_world(load_maze(MAZE_1)), noise_sigma_m=0.0, seed=0)

@@ -28,6 +28,7 @@ from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import for_maze
 from actors.body.faults import Fault, FaultyBody, parse_fault
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.registry import body_kinds, get_body
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.actor import ControllerActor
@@ -47,6 +48,7 @@ from world.loops import generate_loop_maze
 from world.maze_file import MAX_SIDE, load_maze
 
 TOUCH_S = 0.6
+LOCKSTEP_KINDS = [kind for kind in body_kinds() if get_body(kind).lockstep]
 """The longest contact with a wall that is still "a touch" (the controller's stall checks look
 at 0.5 s of motion)."""
 
@@ -425,13 +427,27 @@ def test_the_robot_time_budget_grows_with_the_maze_and_stays_far_above_an_honest
 # --- end to end ------------------------------------------------------------------------------
 
 
-def test_launch_injects_a_fault_into_the_simulated_body(tmp_path: Path) -> None:
-    done = subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", "kinematic",
+@pytest.mark.parametrize("body", LOCKSTEP_KINDS)
+def test_launch_injects_a_fault_into_the_simulated_body(tmp_path: Path, body: str) -> None:
+    done = subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", body,
                            "--maze", str(MAZE_1), "--out", str(tmp_path), "--fault", "stuck:front=0.30@20"],
                           cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 1, done.stderr
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["solved"] is False and record["failure"].startswith("front sensor stuck at 0.300 m")
+    assert record["collisions"] == 0
+
+
+@pytest.mark.parametrize("faults", [["dropout:all@50+1"], ["noise:all=0.01"]], ids=lambda f: "+".join(f))
+def test_the_pybullet_body_with_a_faulty_sensor_still_solves_maze_1_without_a_contact(
+        tmp_path: Path, faults: list[str]) -> None:
+    argv = [sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", "pybullet",
+            "--maze", str(MAZE_1), "--out", str(tmp_path)]
+    for fault in faults:
+        argv += ["--fault", fault]
+    done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=180)
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert (done.returncode, record["solved"], record["failure"]) == (0, True, None), done.stderr
     assert record["collisions"] == 0
 
 
