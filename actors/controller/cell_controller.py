@@ -24,12 +24,11 @@ from collections.abc import Generator
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
 from actors.controller.cellmap import CellMap, Side, neighbour
-from actors.controller.core import MAX_BAD_FRAMES, Performed, check_config
+from actors.controller.core import Performed, check_config
 from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
-from actors.controller.guard import ImpossibleFrames, SensorGuard
-from actors.controller.latency import LatencyPredictor
 from actors.controller.localisation import DeadReckoning
 from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.screening import FrameScreen
 from actors.controller.strategies import Strategy, make_strategy
 from actors.controller.strategies.visit_tree import VisitTree
 from world.maze_file import Cell
@@ -47,12 +46,13 @@ RUN_FIXED = ("strategy", "start_cell", "goal_cells", "cell_pitch_m")
 """Configuration fields a hot reload cannot change during a run."""
 
 
-class CellController:
+class CellController(FrameScreen):
     """Trémaux or flood fill on the cell map, fed one frame per tick (the Controller interface)."""
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
-        self.config = config
         self.priority, _ = check_config(config)
+        super().__init__(model=model, pitch_m=config.cell_pitch_m)
+        self.config = config
         self.strategy: Strategy = make_strategy(config, self.priority)
         self.model = model
         self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))
@@ -61,7 +61,6 @@ class CellController:
         self.visits = VisitTree(start=self.start, cmap=self.cell_map)
         self.tree = self.visits.tree
         self.performed = Performed()
-        self.result: RunResult | None = None
         self.cycles = 0
         self.rotations = 0
         self.balance_events = 0
@@ -75,15 +74,8 @@ class CellController:
         self._published_content: tuple[object, ...] | None = None
         self._t0_s: float | None = None
         self._gate_ignored = False
-        self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m)
-        self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
-        self.latency = LatencyPredictor(model=model)
 
     # --- the interface the actor calls -------------------------------------------------
-
-    @property
-    def finished(self) -> bool:
-        return self.result is not None
 
     def configure(self, config: ControllerConfig) -> None:
         """Hot reload from the next cell on; the strategy, start, goal and pitch stay the run's."""
@@ -101,40 +93,6 @@ class CellController:
         """The decisions, tree snapshots and cell maps to publish since the last call."""
         events, self._events = self._events, []
         return events
-
-    @property
-    def bad_frames(self) -> int:
-        """Impossible frames in a row (frame_fault), answered with the wheels off."""
-        return self.impossible.in_a_row
-
-    def step(self, frame: Frame) -> Wheels:
-        """One control tick: the wheel speeds (left, right rad/s) answering this frame.
-
-        The odometry and the algorithm see the frame predicted for when the answer starts to act
-        (actors.controller.latency). An impossible frame never reaches them: it is answered with
-        the wheels off, and MAX_BAD_FRAMES of them in a row end the run as a sensor fault.
-        """
-        wheels = self._answer(frame)
-        self.latency.answered(wheels)
-        return wheels
-
-    def _answer(self, frame: Frame) -> Wheels:
-        if self.result is not None:
-            return STOP
-        try:
-            fault = self.impossible.refuse(frame)
-        except ControllerFailure as exc:
-            return self._fail(str(exc), self.impossible.end_frame(frame))
-        if fault is not None:
-            log.debug("frame %d refused: %s", frame.seq, fault)
-            return STOP
-        try:
-            checked = self.guard.check(frame)  # the sensors against the motion acting on them
-        except ControllerFailure as exc:
-            return self._fail(str(exc), frame)
-        wheels = self._step(self.latency.predict(checked))
-        self.guard.commanded(self.latency.acting)
-        return wheels
 
     def _step(self, frame: Frame) -> Wheels:
         if self._t0_s is None:

@@ -18,16 +18,12 @@ from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
-from actors.controller.guard import ImpossibleFrames, SensorGuard
-from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
+from actors.controller.screening import FrameScreen
 from actors.controller.tree import Tree
 
 log = logging.getLogger("controller")
-
-MAX_BAD_FRAMES = 20
-"""Impossible frames in a row (1 s of them) that end the run as a sensor fault."""
 
 SNAPSHOT_EVERY = 16
 """Tree snapshots are published after tree.number_of_nodes / SNAPSHOT_EVERY changes (at least one)."""
@@ -72,12 +68,13 @@ class Performed:
         return True
 
 
-class Controller:
+class Controller(FrameScreen):
     """The Sense-Think-Act controller of one run (SPEC §5–§6), fed one frame per tick."""
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
-        self.config = config
         self.priority, route = check_config(config)
+        super().__init__(model=model, pitch_m=config.cell_pitch_m)
+        self.config = config
         self.route = Route(actions=route if config.intelligence == "high" else [])
         """Intelligence high's known way to the exit, taken at Start (a reload keeps it)."""
         self.model = model
@@ -95,20 +92,12 @@ class Controller:
         self._published_content: tuple[object, ...] | None = None
         self._gate_seen = False
         self._t0_s: float | None = None
-        self.result: RunResult | None = None
         self.cycles = 0
         self.rotations = 0
         self.balance_events = 0
         self.performed = Performed()
-        self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m)
-        self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
-        self.latency = LatencyPredictor(model=model)
 
     # --- the interface the actor calls -------------------------------------------------
-
-    @property
-    def finished(self) -> bool:
-        return self.result is not None
 
     def configure(self, config: ControllerConfig) -> None:
         """Hot reload: the new configuration applies from the next cycle."""
@@ -119,45 +108,10 @@ class Controller:
         """The next step stops the wheels and ends the run as a failure with this reason."""
         self._abort_reason = reason
 
-    @property
-    def bad_frames(self) -> int:
-        """Impossible frames in a row (frame_fault), answered with the wheels off."""
-        return self.impossible.in_a_row
-
     def drain_events(self) -> list[Decision | TreeSnapshot]:
         """The decisions and tree snapshots to publish since the last call."""
         events, self._events = self._events, []
         return events
-
-    def step(self, frame: Frame) -> Wheels:
-        """One control tick: the wheel speeds (left, right rad/s) answering this frame.
-
-        The algorithm sees the frame predicted for when the answer starts to act (one period of
-        actuation latency, actors.controller.latency). An impossible frame (``frame_fault``)
-        never reaches it: it is answered with the wheels off, and MAX_BAD_FRAMES of them in a
-        row end the run as a sensor fault.
-        """
-        wheels = self._answer(frame)
-        self.latency.answered(wheels)
-        return wheels
-
-    def _answer(self, frame: Frame) -> Wheels:
-        if self.result is not None:
-            return STOP
-        try:
-            fault = self.impossible.refuse(frame)
-        except ControllerFailure as exc:
-            return self._fail(str(exc), self.impossible.end_frame(frame))
-        if fault is not None:
-            log.debug("frame %d refused: %s", frame.seq, fault)
-            return STOP
-        try:
-            checked = self.guard.check(frame)  # the sensors against the motion acting on them
-        except ControllerFailure as exc:
-            return self._fail(str(exc), frame)
-        wheels = self._step(self.latency.predict(checked))
-        self.guard.commanded(self.latency.acting)
-        return wheels
 
     def _step(self, frame: Frame) -> Wheels:
         if self._t0_s is None:

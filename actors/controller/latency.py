@@ -15,9 +15,8 @@ import math
 import msgspec
 
 from actors.body.robot_model import RobotModel
+from actors.controller.motion import Wheels
 from bridge.messages import Frame
-
-Wheels = tuple[float, float]
 
 
 class LatencyPredictor:
