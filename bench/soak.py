@@ -2,16 +2,18 @@
 
 ``python -m bench.soak [--runs 30] [--maze mazes/maze_1.txt] [--body kinematic]`` runs launch
 ``--runs`` times in a row and samples every 20 ms the resident memory (RSS) and the open file
-descriptors (sockets apart) of launch and of each actor process. It prints one line per run
-(status, wall time, peak RSS, fds and sockets per process) and, per process, the trend: the
-median of the last five runs over the median of the first five; exit status 1 if a run failed, a
-process was left behind, or the trend of RSS or of the other fds exceeds --limit (the number of
-sockets follows how many peer links Zenoh's gossip opened, and is shown, not judged).
+descriptors (sockets and Zenoh's per-link shared-memory segments apart) of launch and of each
+actor process. It prints one line per run (status, wall time, peak RSS, fds and sockets per
+process) and, per process, the trend: the median of the last five runs over the median of the
+first five; exit status 1 if a run failed, a process was left behind, Zenoh segments were left in
+/dev/shm, or the trend of RSS or of the other fds exceeds --limit (the number of sockets and
+segments follows how many peer links Zenoh's gossip opened, and is shown, not judged).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -34,9 +36,9 @@ class RunFigures:
     wall_s: float
     rss_mb: dict[str, float] = field(default_factory=dict)
     fds: dict[str, int] = field(default_factory=dict)
-    """Open descriptors that are not sockets (files, pipes, event fds)."""
+    """Open descriptors that are neither sockets nor Zenoh link segments (files, pipes, event fds)."""
     sockets: dict[str, int] = field(default_factory=dict)
-    """Sockets: how many peer links Zenoh's gossip opens varies by a few from run to run."""
+    """Sockets and Zenoh link segments: how many peer links gossip opens varies from run to run."""
     left_behind: int = 0
     error: str = ""
 
@@ -50,6 +52,32 @@ def _name(proc: psutil.Process) -> str | None:
         if arg == "-m" and argv[k + 1].startswith("actors."):
             return argv[k + 1].split(".", 1)[1]
     return None
+
+
+def _descriptors(pid: int) -> tuple[int, int, int]:
+    """(sockets, Zenoh link segments, other descriptors) open in process pid (Linux /proc).
+
+    Zenoh maps one or two /dev/shm/*.zenoh segments per peer link; like the sockets, their number
+    follows how many links gossip opened, so both are counted apart from the other descriptors."""
+    sockets = links = other = 0
+    folder = Path(f"/proc/{pid}/fd")
+    for fd in folder.iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue  # closed meanwhile
+        if target.startswith("socket:"):
+            sockets += 1
+        elif target.startswith("/dev/shm/") and target.endswith(".zenoh"):
+            links += 1
+        else:
+            other += 1
+    return sockets, links, other
+
+
+def zenoh_segments() -> int:
+    """Zenoh shared-memory segments in /dev/shm: a process that leaves its own behind leaks them."""
+    return sum(1 for _ in Path("/dev/shm").glob("*.zenoh")) if Path("/dev/shm").is_dir() else 0
 
 
 def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunFigures:
@@ -73,14 +101,12 @@ def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunF
                 if name is not None:
                     procs[name] = child
             for name, p in procs.items():
-                with p.oneshot():
-                    rss = p.memory_info().rss / 2**20
-                    sockets = len(p.net_connections(kind="all"))
-                    fds = p.num_fds() - sockets
+                rss = p.memory_info().rss / 2**20
+                sockets, links, fds = _descriptors(p.pid)
                 figures.rss_mb[name] = max(figures.rss_mb.get(name, 0.0), rss)
                 figures.fds[name] = max(figures.fds.get(name, 0), fds)
-                figures.sockets[name] = max(figures.sockets.get(name, 0), sockets)
-        except (psutil.NoSuchProcess, psutil.ZombieProcess):
+                figures.sockets[name] = max(figures.sockets.get(name, 0), sockets + links)
+        except (psutil.NoSuchProcess, psutil.ZombieProcess, FileNotFoundError):
             pass
         time.sleep(period_s)
     figures.status = proc.returncode
@@ -116,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=float, default=0.10, help="largest growth allowed (default %(default)s)")
     args = parser.parse_args(argv)
     runs: list[RunFigures] = []
+    segments_before = zenoh_segments()
     with tempfile.TemporaryDirectory(prefix="mp-soak-") as tmp:
         for k in range(args.runs):
             fig = one_run(maze=args.maze, body=args.body, out=Path(tmp) / f"run{k}")
@@ -136,9 +163,10 @@ def main(argv: list[str] | None = None) -> int:
               f"(largest run {sockets_max:+6.1%})")
     failed = [k + 1 for k, r in enumerate(runs) if r.status != 0]
     behind = sum(r.left_behind for r in runs)
-    ok = not failed and not behind and worst <= args.limit
+    segments_left = zenoh_segments() - segments_before
+    ok = not failed and not behind and segments_left <= 0 and worst <= args.limit
     print(f"{'PASS' if ok else 'FAIL'}: failed runs {failed or 'none'}, processes left behind {behind}, "
-          f"largest trend {worst:+.1%} (limit {args.limit:.0%})")
+          f"Zenoh segments left in /dev/shm {max(segments_left, 0)}, largest trend {worst:+.1%} (limit {args.limit:.0%})")
     return 0 if ok else 1
 
 

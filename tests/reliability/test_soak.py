@@ -2,15 +2,16 @@
 
 Each launch is a fresh set of processes, sampled every 20 ms by bench.soak (the benchmark prints
 the same figures): a leak in start-up or shutdown, or in what launch leaves on disk and reads
-back (the run store), shows as a drift of the peaks from the first runs to the last.
+back (the run store), shows as a drift of the peaks from the first runs to the last; what a run
+could leave on the machine (processes, Zenoh's shared-memory segments) is counted after them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from bench.soak import NAMES, growth, one_run
-from tests.conftest import MAZE_1
+from bench.soak import NAMES, growth, one_run, zenoh_segments
+from tests.conftest import MAZE_1, wait_for
 
 RUNS = 30
 LIMIT = 0.10
@@ -18,9 +19,11 @@ LIMIT = 0.10
 
 
 def test_thirty_consecutive_maze_1_runs_grow_neither_memory_nor_descriptors(tmp_path: Path) -> None:
+    segments = zenoh_segments()
     runs = [one_run(maze=MAZE_1, body="kinematic", out=tmp_path / f"run{k}") for k in range(RUNS)]
     assert [(r.status, r.error) for r in runs] == [(0, "")] * RUNS
     assert sum(r.left_behind for r in runs) == 0
+    assert wait_for(lambda: zenoh_segments() <= segments, timeout_s=5), "Zenoh segments left in /dev/shm"
     for name in NAMES:
         assert all(name in r.rss_mb for r in runs), f"{name} was not seen in every run"
         for metric in ("rss_mb", "fds"):
