@@ -20,15 +20,16 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Generator
+from typing import Any
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
-from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
+from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, TreeSnapshot
 from actors.controller.cellmap import CellMap, Side, neighbour
-from actors.controller.core import Performed, check_config
+from actors.controller.core import check_config
 from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
 from actors.controller.localisation import DeadReckoning
 from actors.controller.motion import STOP, Motion, Wheels
-from actors.controller.screening import FrameScreen
+from actors.controller.base import ControllerBase
 from actors.controller.strategies import Strategy, make_strategy
 from actors.controller.strategies.visit_tree import VisitTree
 from world.maze_file import Cell
@@ -46,7 +47,7 @@ RUN_FIXED = ("strategy", "start_cell", "goal_cells", "cell_pitch_m")
 """Configuration fields a hot reload cannot change during a run."""
 
 
-class CellController(FrameScreen):
+class CellController(ControllerBase):
     """Trémaux or flood fill on the cell map, fed one frame per tick (the Controller interface)."""
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
@@ -54,25 +55,14 @@ class CellController(FrameScreen):
         super().__init__(model=model, pitch_m=config.cell_pitch_m)
         self.config = config
         self.strategy: Strategy = make_strategy(config, self.priority)
-        self.model = model
         self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))
         self.cell_map = CellMap()
         self.odometry = DeadReckoning(cell=self.start, pitch_m=config.cell_pitch_m, model=model)
         self.visits = VisitTree(start=self.start, cmap=self.cell_map)
         self.tree = self.visits.tree
-        self.performed = Performed()
-        self.cycles = 0
-        self.rotations = 0
-        self.balance_events = 0
-        self._motion: Motion | None = None
-        self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
-        self._pending: ControllerConfig | None = None
-        self._abort_reason: str | None = None
-        self._events: list[Decision | TreeSnapshot | CellMapSnapshot] = []
         self._published_version = -1
         self._published_map = -1
         self._published_content: tuple[object, ...] | None = None
-        self._t0_s: float | None = None
         self._gate_ignored = False
 
     # --- the interface the actor calls -------------------------------------------------
@@ -84,15 +74,6 @@ class CellController(FrameScreen):
         if changed:
             raise ValueError(f"{', '.join(changed)} cannot change during a run (they apply to the next one)")
         self._pending = config
-
-    def abort(self, reason: str) -> None:
-        """The next step stops the wheels and ends the run as a failure with this reason."""
-        self._abort_reason = reason
-
-    def drain_events(self) -> list[Decision | TreeSnapshot | CellMapSnapshot]:
-        """The decisions, tree snapshots and cell maps to publish since the last call."""
-        events, self._events = self._events, []
-        return events
 
     def _step(self, frame: Frame) -> Wheels:
         if self._t0_s is None:
@@ -306,19 +287,5 @@ class CellController(FrameScreen):
         self._finish(solved=True, failure=None, frame=frame)
         return STOP
 
-    def _fail(self, reason: str, frame: Frame) -> Wheels:
-        log.error("FAILURE: %s", reason)
-        if self._algorithm_gen is not None:
-            self._algorithm_gen.close()
-        self._finish(solved=False, failure=reason, frame=frame)
-        return STOP
-
-    def _finish(self, *, solved: bool, failure: str | None, frame: Frame) -> None:
-        tree = self.tree
-        self.result = RunResult(
-            solved=solved, failure=failure, t_s=frame.t_s, number_of_nodes=tree.number_of_nodes,
-            number_of_dead_end=tree.number_of_dead_end, tree_dict=tree.build_tree_dict(),
-            trajectory=list(self.performed.trajectory),
-            performed_com_actions=list(self.performed.com_actions),
-            rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles,
-            cell_map=self.cell_map.to_dict())
+    def _result_extras(self) -> dict[str, Any]:
+        return {"cell_map": self.cell_map.to_dict()}

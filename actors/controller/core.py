@@ -13,14 +13,14 @@ from collections.abc import Generator
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.logs import TRACE
-from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
+from bridge.messages import ControllerConfig, Decision, Frame, TreeSnapshot
 from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
-from actors.controller.screening import FrameScreen
+from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree
 
 log = logging.getLogger("controller")
@@ -43,32 +43,7 @@ def check_config(config: ControllerConfig) -> tuple[list[Compass], list[Compass]
     return priority, route
 
 
-class Performed:
-    """What a run performed: every [command, action] and the trajectory (SPEC §6).
-
-    ``com_actions`` keeps every performed pair by names, consecutive duplicates dropped;
-    ``trajectory`` keeps the compass action of every pair that is not a ROTATE and has one,
-    consecutive duplicates dropped.
-    """
-
-    def __init__(self) -> None:
-        self.com_actions: list[tuple[str, str | None]] = []
-        self.trajectory: list[str] = []
-
-    def record(self, pair: Pair) -> bool:
-        """Add a performed pair; True if it differs from the previous one."""
-        names = pair_names(pair)
-        command, action = pair
-        if command is not Command.ROTATE and action is not None:
-            if not self.trajectory or self.trajectory[-1] != action.name:
-                self.trajectory.append(action.name)
-        if self.com_actions and self.com_actions[-1] == names:
-            return False
-        self.com_actions.append(names)
-        return True
-
-
-class Controller(FrameScreen):
+class Controller(ControllerBase):
     """The Sense-Think-Act controller of one run (SPEC §5–§6), fed one frame per tick."""
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
@@ -77,25 +52,14 @@ class Controller(FrameScreen):
         self.config = config
         self.route = Route(actions=route if config.intelligence == "high" else [])
         """Intelligence high's known way to the exit, taken at Start (a reload keeps it)."""
-        self.model = model
         self.tree = Tree()
         self.status = Status()
         self.loops = LoopDetector(pitch_m=config.cell_pitch_m, model=model)
         """Dead reckoning on the cell grid, to end cleanly on a maze with loops."""
         self._decider = DecisionMaker(seed=config.seed)
-        self._motion: Motion | None = None
-        self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
-        self._pending: ControllerConfig | None = None
-        self._abort_reason: str | None = None
-        self._events: list[Decision | TreeSnapshot] = []
         self._published_version = -1
         self._published_content: tuple[object, ...] | None = None
         self._gate_seen = False
-        self._t0_s: float | None = None
-        self.cycles = 0
-        self.rotations = 0
-        self.balance_events = 0
-        self.performed = Performed()
 
     # --- the interface the actor calls -------------------------------------------------
 
@@ -103,15 +67,6 @@ class Controller(FrameScreen):
         """Hot reload: the new configuration applies from the next cycle."""
         check_config(config)
         self._pending = config
-
-    def abort(self, reason: str) -> None:
-        """The next step stops the wheels and ends the run as a failure with this reason."""
-        self._abort_reason = reason
-
-    def drain_events(self) -> list[Decision | TreeSnapshot]:
-        """The decisions and tree snapshots to publish since the last call."""
-        events, self._events = self._events, []
-        return events
 
     def _step(self, frame: Frame) -> Wheels:
         if self._t0_s is None:
@@ -315,19 +270,3 @@ class Controller(FrameScreen):
             number_of_nodes=tree.number_of_nodes, number_of_dead_end=tree.number_of_dead_end,
             current=tree.current.name))
         log.log(TRACE, "tree %s", tree_dict)
-
-    def _fail(self, reason: str, frame: Frame) -> Wheels:
-        log.error("FAILURE: %s", reason)
-        if self._algorithm_gen is not None:
-            self._algorithm_gen.close()
-        self._finish(solved=False, failure=reason, frame=frame)
-        return STOP
-
-    def _finish(self, *, solved: bool, failure: str | None, frame: Frame) -> None:
-        tree = self.tree
-        self.result = RunResult(
-            solved=solved, failure=failure, t_s=frame.t_s, number_of_nodes=tree.number_of_nodes,
-            number_of_dead_end=tree.number_of_dead_end, tree_dict=tree.build_tree_dict(),
-            trajectory=list(self.performed.trajectory),
-            performed_com_actions=list(self.performed.com_actions),
-            rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles)

@@ -9,7 +9,8 @@ import msgspec
 import numpy as np
 import pytest
 
-from actors.controller.core import Controller, Performed
+from actors.controller.base import Performed
+from actors.controller.core import Controller
 from actors.controller.enums import Command, Compass, Mode, NodeType, Position, State
 from actors.controller.policy import Status
 from bridge.messages import ControllerConfig, Decision, TreeSnapshot

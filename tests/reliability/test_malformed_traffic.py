@@ -274,7 +274,7 @@ IMPOSSIBLE = {
 def test_an_impossible_frame_never_reaches_the_wheel_computation(case: tuple[str, float]) -> None:
     """A running controller answers an impossible frame with the wheels off and does not advance
     its algorithm; MAX_BAD_FRAMES of them in a row end the run as a sensor fault."""
-    from actors.controller.screening import MAX_BAD_FRAMES
+    from actors.controller.base import MAX_BAD_FRAMES
 
     field, value = case
     ctl = Controller(config=m.ControllerConfig(), model=FREENOVE_4WD)

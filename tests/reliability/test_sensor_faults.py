@@ -34,7 +34,7 @@ from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.actor import ControllerActor
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
-from actors.controller.screening import MAX_BAD_FRAMES
+from actors.controller.base import MAX_BAD_FRAMES
 from actors.controller.enums import ControllerFailure
 from actors.controller.guard import BLIND_MARGIN, SensorGuard
 from bridge.actor import Rejected

@@ -1,0 +1,151 @@
+"""What every controller kind shares: the run's bookkeeping and what stands between a frame and
+the algorithm.
+
+``ControllerBase.step`` is the controller interface's tick: an impossible frame is refused
+(``ImpossibleFrames``), the sensors are checked against the motion acting on them
+(``SensorGuard``), and the algorithm gets the frame predicted for when its answer starts to act
+(``LatencyPredictor``). The tree Controller and the CellController inherit it and implement
+``_step``, the algorithm's tick; ``_fail`` and ``_finish`` end a run into its RunResult.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Generator
+from typing import Any
+
+from actors.body.robot_model import RobotModel
+from actors.controller.enums import Command, ControllerFailure, Pair, pair_names
+from actors.controller.guard import ImpossibleFrames, SensorGuard
+from actors.controller.latency import LatencyPredictor
+from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.tree import Tree
+from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
+
+log = logging.getLogger("controller")
+
+MAX_BAD_FRAMES = 20
+"""Impossible frames in a row that end a run as a sensor fault (one second at 20 Hz)."""
+
+
+class Performed:
+    """What a run performed: every [command, action] and the trajectory (SPEC §6).
+
+    ``com_actions`` keeps every performed pair by names, consecutive duplicates dropped;
+    ``trajectory`` keeps the compass action of every pair that is not a ROTATE and has one,
+    consecutive duplicates dropped.
+    """
+
+    def __init__(self) -> None:
+        self.com_actions: list[tuple[str, str | None]] = []
+        self.trajectory: list[str] = []
+
+    def record(self, pair: Pair) -> bool:
+        """Add a performed pair; True if it differs from the previous one."""
+        names = pair_names(pair)
+        command, action = pair
+        if command is not Command.ROTATE and action is not None:
+            if not self.trajectory or self.trajectory[-1] != action.name:
+                self.trajectory.append(action.name)
+        if self.com_actions and self.com_actions[-1] == names:
+            return False
+        self.com_actions.append(names)
+        return True
+
+
+class ControllerBase:
+    """One run of a controller, fed one frame per tick (a base class)."""
+
+    config: ControllerConfig
+    tree: Tree
+
+    def __init__(self, *, model: RobotModel, pitch_m: float) -> None:
+        self.model = model
+        self.result: RunResult | None = None
+        self.guard = SensorGuard(model=model, pitch_m=pitch_m)
+        self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
+        self.latency = LatencyPredictor(model=model)
+        self.performed = Performed()
+        self.cycles = 0
+        self.rotations = 0
+        self.balance_events = 0
+        self._motion: Motion | None = None
+        self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
+        self._pending: ControllerConfig | None = None
+        self._abort_reason: str | None = None
+        self._events: list[Decision | TreeSnapshot | CellMapSnapshot] = []
+        self._t0_s: float | None = None
+
+    @property
+    def finished(self) -> bool:
+        return self.result is not None
+
+    @property
+    def bad_frames(self) -> int:
+        """Impossible frames in a row (frame_fault), answered with the wheels off."""
+        return self.impossible.in_a_row
+
+    def abort(self, reason: str) -> None:
+        """The next step stops the wheels and ends the run as a failure with this reason."""
+        self._abort_reason = reason
+
+    def drain_events(self) -> list[Decision | TreeSnapshot | CellMapSnapshot]:
+        """The decisions, tree snapshots (and cell maps) to publish since the last call."""
+        events, self._events = self._events, []
+        return events
+
+    def step(self, frame: Frame) -> Wheels:
+        """One control tick: the wheel speeds (left, right rad/s) answering this frame.
+
+        The algorithm sees the frame predicted for when the answer starts to act (one period of
+        actuation latency, actors.controller.latency). An impossible frame never reaches it: it
+        is answered with the wheels off, and MAX_BAD_FRAMES of them in a row end the run as a
+        sensor fault.
+        """
+        wheels = self._answer(frame)
+        self.latency.answered(wheels)
+        return wheels
+
+    def _answer(self, frame: Frame) -> Wheels:
+        if self.result is not None:
+            return STOP
+        try:
+            fault = self.impossible.refuse(frame)
+        except ControllerFailure as exc:
+            return self._fail(str(exc), self.impossible.end_frame(frame))
+        if fault is not None:
+            log.debug("frame %d refused: %s", frame.seq, fault)
+            return STOP
+        try:
+            checked = self.guard.check(frame)  # the sensors against the motion acting on them
+        except ControllerFailure as exc:
+            return self._fail(str(exc), frame)
+        wheels = self._step(self.latency.predict(checked))
+        self.guard.commanded(self.latency.acting)
+        return wheels
+
+    def _step(self, frame: Frame) -> Wheels:
+        """The algorithm's tick on a screened, predicted frame."""
+        raise NotImplementedError
+
+    def _fail(self, reason: str, frame: Frame) -> Wheels:
+        """End the run as a failure with this reason, at this frame; the wheels off."""
+        log.error("FAILURE: %s", reason)
+        if self._algorithm_gen is not None:
+            self._algorithm_gen.close()
+        self._finish(solved=False, failure=reason, frame=frame)
+        return STOP
+
+    def _finish(self, *, solved: bool, failure: str | None, frame: Frame) -> None:
+        tree = self.tree
+        self.result = RunResult(
+            solved=solved, failure=failure, t_s=frame.t_s, number_of_nodes=tree.number_of_nodes,
+            number_of_dead_end=tree.number_of_dead_end, tree_dict=tree.build_tree_dict(),
+            trajectory=list(self.performed.trajectory),
+            performed_com_actions=list(self.performed.com_actions),
+            rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles,
+            **self._result_extras())
+
+    def _result_extras(self) -> dict[str, Any]:
+        """RunResult fields a controller kind adds (the cell map)."""
+        return {}
