@@ -255,11 +255,11 @@ class Actor:
         """Subscribe to one of the robot's named topics with its message type."""
         self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
 
-    def poll_topic(self, topic: str, handler: Handler) -> Callable[[], int]:
+    def poll_topic(self, topic: str, handler: Handler) -> Callable[[], None]:
         """Subscribe to a named topic through a Zenoh ring channel; returns ``drain()``.
 
         ``drain()`` runs handler(msg) on the calling thread for every sample queued since the
-        last call (validated and counted as for ``subscribe``) and returns how many it took.
+        last call (validated and counted as for ``subscribe``).
         Zenoh queues samples without taking the GIL, so a thread busy with the physics gets its
         answer without a thread switch: the lockstep body uses it for its wheel commands.
         """
@@ -268,13 +268,10 @@ class Actor:
         sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(POLL_CAPACITY))
         self._undeclare.append(sub.undeclare)
 
-        def drain() -> int:
-            taken = 0
+        def drain() -> None:
             with self._dispatching:
                 while not self._closing and (sample := sub.try_recv()) is not None:
                     self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
-                    taken += 1
-            return taken
 
         return drain
 

@@ -4,8 +4,9 @@ Lockstep (simulated bodies, default; the protocol of actors.body.lockstep): publ
 advance one control period with the answer to frame k - 1 while the controller computes its
 answer to frame k, wait for that answer, publish frame k + 1 — deterministic, and the exchange
 over Zenoh hides behind the physics. Until the answer comes, frame k is re-published every
-``REPUBLISH_S`` (so a controller that starts later still gets it). Real time: advance at the wall-clock rate with the latest command,
-and stop the wheels when no command arrived for ``COMMAND_TIMEOUT_S``.
+``REPUBLISH_S`` (so a controller that starts later still gets it). Real time: advance at the
+wall-clock rate with the latest command, and stop the wheels when no command arrived for
+``COMMAND_TIMEOUT_S``.
 """
 
 from __future__ import annotations
@@ -100,7 +101,7 @@ class BodyActor(Actor):
             await self._realtime(frames, truths)
         return 0
 
-    def _lockstep(self, frames: Any, truths: Any, commands: Callable[[], int]) -> None:
+    def _lockstep(self, frames: Any, truths: Any, commands: Callable[[], None]) -> None:
         """Frame k out, the physics of period k, then the answer to frame k (drained, not called
         back: it has usually arrived during the physics, and taking it costs no thread switch)."""
         assert self.core is not None
@@ -111,9 +112,7 @@ class BodyActor(Actor):
             truth = self._truth(seq)
             self._waiting_seq = seq
             self._answered.clear()
-            frames.put(frame)
-            if truth is not None:
-                truths.put(truth)
+            self._publish(frames, frame, truths, truth)
             wheels.advance()  # the physics of period seq, while the controller thinks
             pause_s, republish_at = POLL_FIRST_S, time.monotonic() + REPUBLISH_S
             while True:
@@ -125,13 +124,17 @@ class BodyActor(Actor):
                 pause_s = min(2.0 * pause_s, POLL_MAX_S)
                 if time.monotonic() >= republish_at:
                     republish_at += REPUBLISH_S
-                    frames.put(frame)
-                    if truth is not None:
-                        truths.put(truth)
+                    self._publish(frames, frame, truths, truth)
             cmd = self._command
             assert cmd is not None
             wheels.answer((cmd.left_rad_s, cmd.right_rad_s))
             seq += 1
+
+    @staticmethod
+    def _publish(frames: Any, frame: Frame, truths: Any, truth: Truth | None) -> None:
+        frames.put(frame)
+        if truth is not None:
+            truths.put(truth)
 
     async def _realtime(self, frames: Any, truths: Any) -> None:
         assert self.core is not None
@@ -139,10 +142,7 @@ class BodyActor(Actor):
         seq = 0
         next_tick = time.monotonic()
         while not self.stop_requested.is_set():
-            frames.put(self._frame(seq))
-            truth = self._truth(seq)
-            if truth is not None:
-                truths.put(truth)
+            self._publish(frames, self._frame(seq), truths, self._truth(seq))
             cmd = self._command
             fresh = cmd is not None and time.monotonic() - self._command_at <= COMMAND_TIMEOUT_S
             if cmd is not None and not fresh:
