@@ -32,6 +32,10 @@ Handler = Callable[[Any], None]
 
 POLL_CAPACITY = 256
 """Samples a polled subscription keeps; when full, the oldest is dropped (Zenoh's thread never waits)."""
+BATCH_PERIOD_S = 0.05
+"""How often a batched subscription is drained on the event loop."""
+BATCH_CAPACITY = 4096
+"""Samples a batched subscription keeps between drains: over a second of a lockstep run's frames."""
 STOP_GRACE_S = 1.5
 """How long main() may take to finish after a stop request before it is cancelled."""
 
@@ -235,7 +239,7 @@ class Actor:
         """Call handler(msg) for every valid msg_type sample on key.
 
         By default the handler runs on the event loop (the sample is handed over with
-        call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's callback thread instead:
+        call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's network thread instead:
         the lockstep hot path uses it to save the two loop wake-ups of every round trip; such
         a handler must be short and thread-safe.
         """
@@ -248,14 +252,17 @@ class Actor:
             with self._dispatching:
                 self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
-        sub = self.session.declare_subscriber(key, on_sample_here if in_thread else on_sample)
+        # indirect=False: Zenoh's network thread calls in directly; the default hands each sample
+        # to a Python thread of zenoh-python's first, one more thread wake-up per sample.
+        callback = on_sample_here if in_thread else on_sample
+        sub = self.session.declare_subscriber(key, zenoh.handlers.Callback(callback, indirect=False))
         self._undeclare.append(sub.undeclare)
 
     def subscribe_topic(self, topic: str, handler: Handler, *, in_thread: bool = False) -> None:
         """Subscribe to one of the robot's named topics with its message type."""
         self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
 
-    def poll_topic(self, topic: str, handler: Handler) -> Callable[[], None]:
+    def poll_topic(self, topic: str, handler: Handler, *, capacity: int = POLL_CAPACITY) -> Callable[[], None]:
         """Subscribe to a named topic through a Zenoh ring channel; returns ``drain()``.
 
         ``drain()`` runs handler(msg) on the calling thread for every sample queued since the
@@ -265,7 +272,7 @@ class Actor:
         """
         assert self.session is not None
         key, msg_type = self.keys.topic(topic), TOPICS[topic][1]
-        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(POLL_CAPACITY))
+        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
         self._undeclare.append(sub.undeclare)
 
         def drain() -> None:
@@ -273,6 +280,24 @@ class Actor:
                 while not self._closing and (sample := sub.try_recv()) is not None:
                     self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
+        return drain
+
+    def batch_topic(self, topic: str, handler: Handler) -> Callable[[], None]:
+        """Subscribe to a named topic drained on the event loop every BATCH_PERIOD_S; returns ``drain()``.
+
+        For a topic that comes every control period (truth, decisions) but is needed in bulk:
+        the loop wakes 20 times a second instead of once a sample (a lockstep run sends a
+        thousand a second). Handlers run in arrival order, as for ``subscribe``; call ``drain()``
+        to take what is queued at once (before using the results, say).
+        """
+        drain = self.poll_topic(topic, handler, capacity=BATCH_CAPACITY)
+
+        async def drain_every() -> None:
+            while True:
+                drain()
+                await asyncio.sleep(BATCH_PERIOD_S)
+
+        self.spawn(drain_every())
         return drain
 
     def _to_loop(self, callback: Callable[..., None], *args: Any) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,8 @@ START_REPEAT_S = 0.5
 PEER_TIMEOUT_S = 30.0
 HEARTBEAT_TIMEOUT_S = 1.0
 WATCHED = ("body", "controller")
+RECENT_TRUTHS = 4096
+"""Poses kept by frame seq: a whole batch of them (bridge.actor.BATCH_CAPACITY)."""
 
 
 class AgentActor(Actor):
@@ -72,6 +75,8 @@ class AgentActor(Actor):
         self.node_xy: dict[str, tuple[float, float]] = {}
         """Where each node was sensed (ground truth), for trajectory.png."""
         self._recent: dict[int, Truth] = {}
+        """The newest RECENT_TRUTHS poses by frame seq, for the decisions of the same frames."""
+        self._drains: tuple[Callable[[], None], ...] = ()
         self._node_before = "root"
 
     # --- what the agent hears ------------------------------------------------------------
@@ -110,7 +115,7 @@ class AgentActor(Actor):
         self.truth = truth
         self.poses.append((truth.t_s, truth.x_m, truth.y_m))
         self._recent[truth.seq] = truth
-        self._recent.pop(truth.seq - 16, None)
+        self._recent.pop(truth.seq - RECENT_TRUTHS, None)
 
     def _on_decision(self, decision: Decision) -> None:
         self.decisions += 1
@@ -120,7 +125,8 @@ class AgentActor(Actor):
             if truth is not None:
                 self.node_xy.setdefault(self._node_before, (truth.x_m, truth.y_m))
         self._node_before = decision.node
-        self._changed.set()
+        if self.decisions == 1:  # the controller answers: Start is no longer repeated
+            self._changed.set()
 
     # --- the run -------------------------------------------------------------------------
 
@@ -130,8 +136,9 @@ class AgentActor(Actor):
         self.subscribe_topic("result", self._on_result)
         self.subscribe_topic("tree", self._on_tree)
         self.subscribe_topic("map", self._on_map)
-        self.subscribe_topic("truth", self._on_truth)
-        self.subscribe_topic("decision", self._on_decision)
+        # A lockstep run sends both a thousand times a second: taken in batches (truth first,
+        # so that a decision finds the pose of its frame).
+        self._drains = (self.batch_topic("truth", self._on_truth), self.batch_topic("decision", self._on_decision))
         self.subscribe_topic("stop", self._on_stop_request)
         control = self.topic_publisher("control", block=True)
         if self.hot_reload:
@@ -151,6 +158,8 @@ class AgentActor(Actor):
                 self.failure = "interrupted"
             if self.failure is not None and "controller" in self.alive:
                 control.put(Abort(reason=self.failure))
+            for drain in self._drains:  # the poses and decisions up to the result
+                drain()
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
             self.record = await asyncio.to_thread(self._write_results, wall_time_s=time.monotonic() - wall_start)
         return 0 if self.record["solved"] else 1
@@ -232,7 +241,7 @@ class AgentActor(Actor):
 
         path = self.config.source
         file_cfg = load_config(path)
-        async for _ in awatch(path.parent, watch_filter=lambda _c, p: Path(p) == path, debounce=50, step=10,
+        async for _ in awatch(path.parent, watch_filter=lambda _c, p: Path(p) == path, debounce=50, step=50,
                               stop_event=self.stop_requested, recursive=False):
             try:
                 new_file = load_config(path)

@@ -32,16 +32,20 @@ class LiveStatus:
         self._tree: m.TreeSnapshot | None = None
         self._first_wall: float | None = None
         self._subs: list[Any] = []
+        self._newest: list[tuple[Any, type[m.Message]]] = []
         self._live: Any = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def attach(self, session: zenoh.Session) -> None:
         """Start listening on session and rendering."""
-        self._subs = [
-            session.declare_subscriber(self.keys.topic("decision"), self._on_decision),
-            session.declare_subscriber(self.keys.topic("tree"), self._on_tree),
+        # Only the newest of each is shown: ring channels of one, read when the line is drawn
+        # (a lockstep run publishes a thousand decisions a second; no Python runs for them).
+        self._newest = [
+            (session.declare_subscriber(self.keys.topic("decision"), zenoh.handlers.RingChannel(1)), m.Decision),
+            (session.declare_subscriber(self.keys.topic("tree"), zenoh.handlers.RingChannel(1)), m.TreeSnapshot),
         ]
+        self._subs = [sub for sub, _ in self._newest]
         if self.tty:
             from rich.console import Console
             from rich.live import Live
@@ -62,23 +66,21 @@ class LiveStatus:
         if self._live is not None:
             self._live.stop()
 
-    def _on_decision(self, sample: zenoh.Sample) -> None:
-        try:
-            decision = m.decode(sample.payload.to_bytes(), m.Decision)
-        except m.SchemaError:
-            return
-        with self._lock:
-            if self._first_wall is None:
-                self._first_wall = time.monotonic()
-            self._decision = decision  # type: ignore[assignment]
-
-    def _on_tree(self, sample: zenoh.Sample) -> None:
-        try:
-            tree = m.decode(sample.payload.to_bytes(), m.TreeSnapshot)
-        except m.SchemaError:
-            return
-        with self._lock:
-            self._tree = tree  # type: ignore[assignment]
+    def _take_newest(self) -> None:
+        """The newest decision and tree that came since the last call, if any."""
+        for sub, kind in self._newest:
+            try:
+                sample = sub.try_recv()
+                msg = None if sample is None else m.decode(sample.payload.to_bytes(), kind)
+            except (m.SchemaError, zenoh.ZError):
+                continue
+            with self._lock:
+                if isinstance(msg, m.Decision):
+                    if self._first_wall is None:
+                        self._first_wall = time.monotonic()
+                    self._decision = msg
+                elif isinstance(msg, m.TreeSnapshot):
+                    self._tree = msg
 
     def _on_log(self, sample: zenoh.Sample) -> None:
         try:
@@ -104,6 +106,7 @@ class LiveStatus:
     def _render(self) -> None:
         next_plain = time.monotonic() + PLAIN_PERIOD_S
         while not self._stop.wait(0.25):
+            self._take_newest()
             if self._live is not None:
                 self._live.update(self.line())
             elif time.monotonic() >= next_plain and self._decision is not None:
