@@ -25,7 +25,7 @@ import zenoh
 
 from bridge import messages as m
 from bridge.keys import Keys, TOPICS, actor_of
-from bridge.logs import threshold
+from bridge.logs import OwnRecordsOnly, threshold
 from bridge.session import Endpoints, open_session
 
 Handler = Callable[[Any], None]
@@ -109,6 +109,7 @@ class ZenohLogHandler(logging.Handler):
 
     def __init__(self, *, session: zenoh.Session, keys: Keys, component: str) -> None:
         super().__init__(level=logging.NOTSET)
+        self.addFilter(OwnRecordsOnly())
         self._component = component
         self._pub = session.declare_publisher(
             keys.log(component),

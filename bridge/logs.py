@@ -27,3 +27,15 @@ def threshold(severity: str) -> int:
 def passes(severity: str, level: int) -> bool:
     """Whether a record at level is kept under severity."""
     return level >= threshold(severity)
+
+
+OWN_LOGGERS = frozenset({"agent", "body", "controller", "logger", "launch", "foxglove", "zenoh-session"})
+"""Top-level names of MetalPhoenix's loggers: they follow the severity; every other library's
+records (matplotlib's font search, watchfiles' polling...) are kept from WARNING only."""
+
+
+class OwnRecordsOnly(logging.Filter):
+    """Lets a third-party library's record through only at WARNING or above."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno >= logging.WARNING or record.name.split(".", 1)[0] in OWN_LOGGERS

@@ -48,6 +48,8 @@ def test_kinematic_body_reproduces_the_published_maze_1_runs(tmp_path: Path, run
     assert f"[{run}]" in analysis and "<Compass." not in analysis
     for component in ("agent", "body", "controller"):
         assert (tmp_path / "logs" / f"{component}.log").stat().st_size > 0
+    # Libraries' own DEBUG records (matplotlib's font search, imported for the drawings) stay out.
+    assert "matplotlib" not in (tmp_path / "logs" / "agent.log").read_text()
 
 
 def test_help_documents_every_option() -> None:

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import configparser
 import json
-import logging
 import re
 import sys
 from collections.abc import Mapping
@@ -31,8 +30,6 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from world.geometry import World
-
-logging.getLogger("matplotlib").setLevel(logging.WARNING)  # its font search would fill agent.log at mid
 
 ROOT = "root"
 TYPE_NAMES: dict[str, str] = {

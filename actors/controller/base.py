@@ -26,6 +26,15 @@ log = logging.getLogger("controller")
 
 MAX_BAD_FRAMES = 20
 """Impossible frames in a row that end a run as a sensor fault (one second at 20 Hz)."""
+SNAPSHOT_EVERY = 16
+"""A tree or cell-map snapshot waits for size / SNAPSHOT_EVERY changes (at least one)."""
+
+
+def snapshot_due(*, changes: int, size: int, final: bool = False) -> bool:
+    """Whether to publish a snapshot of something of ``size`` elements changed ``changes`` times
+    since the last one: a snapshot is O(size), so one per change would make a run's publishing
+    O(size^2); one per 1/SNAPSHOT_EVERY of the size keeps it linear. The final one always goes."""
+    return changes > 0 and (final or changes >= size // SNAPSHOT_EVERY)
 
 
 class Performed:

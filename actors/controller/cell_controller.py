@@ -29,7 +29,7 @@ from actors.controller.core import check_config
 from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
 from actors.controller.localisation import DeadReckoning
 from actors.controller.motion import STOP, Motion, Wheels
-from actors.controller.base import ControllerBase
+from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.strategies import Strategy, make_strategy
 from actors.controller.strategies.visit_tree import VisitTree
 from world.maze_file import Cell
@@ -255,9 +255,10 @@ class CellController(ControllerBase):
         log.info("configuration reloaded: speed %g, rot_speed %g, priority %s",
                  config.speed, config.rot_speed, ", ".join(c.name for c in self.priority))
 
-    def _publish_tree(self, frame: Frame) -> None:
+    def _publish_tree(self, frame: Frame, *, final: bool = False) -> None:
+        """Queue a tree snapshot when one is due (``snapshot_due``: linear over a run)."""
         tree = self.tree
-        if tree.version == self._published_version:
+        if not snapshot_due(changes=tree.version - self._published_version, size=tree.number_of_nodes, final=final):
             return
         self._published_version = tree.version
         tree_dict = tree.build_tree_dict()
@@ -269,8 +270,10 @@ class CellController(ControllerBase):
             seq=frame.seq, t_s=frame.t_s, tree_dict=tree_dict, number_of_nodes=tree.number_of_nodes,
             number_of_dead_end=tree.number_of_dead_end, current=tree.current.name))
 
-    def _publish_map(self, frame: Frame, cell: Cell, heading: Compass) -> None:
-        if self.cell_map.version == self._published_map:
+    def _publish_map(self, frame: Frame, cell: Cell, heading: Compass, *, final: bool = False) -> None:
+        """Queue a cell-map snapshot when one is due (its size: the cells visited)."""
+        changes = self.cell_map.version - self._published_map
+        if not snapshot_due(changes=changes, size=len(self.cell_map.visited), final=final):
             return
         self._published_map = self.cell_map.version
         self._events.append(CellMapSnapshot(seq=frame.seq, t_s=frame.t_s, cell=cell, heading=heading.name,
@@ -278,7 +281,7 @@ class CellController(ControllerBase):
 
     def _goal(self, frame: Frame) -> Wheels:
         self.visits.finalize()
-        self._publish_tree(frame)
+        self._publish_tree(frame, final=True)
         log.info("GOAL REACHED at t=%.2f s (%s): %d nodes, %d dead ends, %d cells visited", frame.t_s,
                  self.strategy.mode, self.tree.number_of_nodes, self.tree.number_of_dead_end,
                  len(self.cell_map.visited))

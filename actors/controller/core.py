@@ -20,13 +20,11 @@ from actors.controller.enums import (
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
-from actors.controller.base import ControllerBase
+from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.tree import Tree
 
 log = logging.getLogger("controller")
 
-SNAPSHOT_EVERY = 16
-"""Tree snapshots are published after tree.number_of_nodes / SNAPSHOT_EVERY changes (at least one)."""
 
 
 def check_config(config: ControllerConfig) -> tuple[list[Compass], list[Compass]]:
@@ -252,12 +250,9 @@ class Controller(ControllerBase):
                     frame.left_m, frame.right_m, frame.yaw_deg)
 
     def _publish_tree(self, frame: Frame, *, final: bool = False) -> None:
-        """Queue a snapshot once the tree changed by 1/SNAPSHOT_EVERY of its nodes (always the
-        first and the final one): a snapshot is O(nodes), so one per change would make a run's
-        publishing O(nodes^2); this keeps it linear."""
+        """Queue a snapshot when one is due (``snapshot_due``; always the first and the final one)."""
         tree = self.tree
-        changes = tree.version - self._published_version
-        if changes == 0 or (not final and changes < tree.number_of_nodes // SNAPSHOT_EVERY):
+        if not snapshot_due(changes=tree.version - self._published_version, size=tree.number_of_nodes, final=final):
             return
         self._published_version = tree.version
         tree_dict = tree.build_tree_dict()

@@ -13,7 +13,7 @@ from actors.body.lockstep import frame_of, run_lockstep
 from actors.controller.cell_controller import CellController
 from actors.controller.cellmap import neighbour
 from actors.controller.enums import Compass
-from bridge.messages import ControllerConfig, Decision, RunResult, TreeSnapshot
+from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, RunResult, TreeSnapshot
 from controller_helpers import MAZE_1, FakeBody, drive, oracle_run
 from world.generator import generate_maze
 from world.geometry import World, build_world
@@ -82,6 +82,19 @@ def test_sensing_decisions_are_at_node_cells_and_running_ones_in_corridors() -> 
         assert decision.chosen[0] in ("RUN", "ROTATE") and list(decision.chosen) in [list(c) for c in decision.candidates]
     trees = [e for e, _ in events if isinstance(e, TreeSnapshot)]
     assert trees[-1].tree_dict == result.tree_dict and trees[-1].current == "FINAL"
+
+
+def test_snapshots_stay_linear_in_the_size_of_what_they_show() -> None:
+    """A snapshot is O(size): one per change of the tree or the map would make a run quadratic."""
+    maze = generate_loop_maze(width=16, height=16, loops=16, seed=7)
+    result, _, ctl, events = run_cell(maze, _config(maze, "tremaux"))
+    trees = [e for e, _ in events if isinstance(e, TreeSnapshot)]
+    maps = [e for e, _ in events if isinstance(e, CellMapSnapshot)]
+    assert result.solved and trees[-1].tree_dict == result.tree_dict and trees[-1].current == "FINAL"
+    assert len(trees) < ctl.tree.version / 3 and len(maps) < ctl.cell_map.version / 3
+    # One snapshot per change would publish about half a version's worth of each (over 100x the size).
+    assert sum(t.number_of_nodes for t in trees) <= 40 * result.number_of_nodes
+    assert sum(len(m.visited) for m in maps) <= 40 * len(ctl.cell_map.visited)
 
 
 def test_floodfill_passes_the_gate_searching_and_ends_at_it_on_the_speed_run() -> None:
