@@ -156,21 +156,30 @@ class SensorGuard:
                 "no reading (a sensor fault, or the robot is blocked)")
 
     def _check_stuck(self, frame: Frame) -> None:
+        """ControllerFailure if a sensor held still over the window while it should have changed:
+        the front while driving, any sensor while turning and another one moved. Every frame
+        goes through here, so the costlier tests run only when some sensor held still."""
         self._recent.append((frame, 0.0))
         if len(self._recent) < self._recent.maxlen:  # type: ignore[operator]
             return
         frames = [f for f, _ in self._recent]
-        driving = all(abs(speed) >= MIN_DRIVE_M_S for _, speed in list(self._recent)[:-1])
-        turned = max(abs(angle_diff_deg(f.yaw_deg, frames[0].yaw_deg)) for f in frames) >= MIN_TURN_DEG
         series = {name: [getattr(f, name) for f in frames] for name in ("front_m", "left_m", "right_m")}
         still = {name: None not in values and max(values) - min(values) < STUCK_SPREAD_M  # type: ignore[type-var, operator]
                  for name, values in series.items()}
+        if not any(still.values()):
+            return
+        if still["front_m"] and all(abs(speed) >= MIN_DRIVE_M_S for _, speed in list(self._recent)[:-1]):
+            raise self._stuck("front_m", series["front_m"][-1], "driving")
+        first_yaw = frames[0].yaw_deg
+        if max(abs(angle_diff_deg(f.yaw_deg, first_yaw)) for f in frames) < MIN_TURN_DEG:
+            return
         moved = {name: len(set(values)) > 1 and not still[name] for name, values in series.items()}
         for name, values in series.items():
-            if not still[name]:
-                continue
-            if (driving and name == "front_m") or (turned and any(moved[o] for o in series if o != name)):
-                raise ControllerFailure(
-                    f"{name.removesuffix('_m')} sensor stuck at {values[-1]:.3f} m: unchanged over "
-                    f"{STUCK_WINDOW_S:g} s of {'driving' if driving and name == 'front_m' else 'turning'} "
-                    "(a sensor fault, or the robot is blocked)")
+            if still[name] and any(moved[other] for other in series if other != name):
+                raise self._stuck(name, values[-1], "turning")
+
+    @staticmethod
+    def _stuck(name: str, value_m: float, doing: str) -> ControllerFailure:
+        return ControllerFailure(
+            f"{name.removesuffix('_m')} sensor stuck at {value_m:.3f} m: unchanged over {STUCK_WINDOW_S:g} s of "
+            f"{doing} (a sensor fault, or the robot is blocked)")
