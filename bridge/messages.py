@@ -162,6 +162,9 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """The start cell in maze coordinates (column, row from the south-west)."""
     goal_cells: list[tuple[int, int]] = msgspec.field(default_factory=list)
     """Micromouse goal cells (floodfill knows them, as contest rules allow); empty: unknown."""
+    maze_cells: tuple[int, int] = (0, 0)
+    """The maze's (width, height) in cells, which bounds how far the robot can drive straight;
+    (0, 0): unknown (the largest maze a file may hold is assumed)."""
 
 
 class Start(Message, frozen=True):

@@ -267,11 +267,11 @@ def apply_overrides(
 
 
 def for_maze(robot: ControllerConfig, world: World) -> ControllerConfig:
-    """The controller's configuration with what the maze file says: start cell, goal (G) cells and
-    cell pitch (the cell-map strategies localise on that grid)."""
+    """The controller's configuration with what the maze file says: start cell, goal (G) cells,
+    cell pitch (the cell-map strategies localise on that grid) and size (the longest straight)."""
     maze = world.maze
     return msgspec.structs.replace(robot, start_cell=maze.start, goal_cells=sorted(maze.goal_cells),
-                                   cell_pitch_m=world.pitch_m)
+                                   cell_pitch_m=world.pitch_m, maze_cells=(maze.width, maze.height))
 
 
 def config_digest(path: Path) -> str:

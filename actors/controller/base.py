@@ -21,6 +21,7 @@ from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.tree import Tree
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
+from world.maze_file import MAX_SIDE
 
 log = logging.getLogger("controller")
 
@@ -68,10 +69,10 @@ class ControllerBase:
     config: ControllerConfig
     tree: Tree
 
-    def __init__(self, *, model: RobotModel, pitch_m: float) -> None:
+    def __init__(self, *, model: RobotModel, config: ControllerConfig) -> None:
         self.model = model
         self.result: RunResult | None = None
-        self.guard = SensorGuard(model=model, pitch_m=pitch_m)
+        self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m, side_cells=max(config.maze_cells) or MAX_SIDE)
         self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
         self.latency = LatencyPredictor(model=model)
         self.performed = Performed()

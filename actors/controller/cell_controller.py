@@ -52,7 +52,7 @@ class CellController(ControllerBase):
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, _ = check_config(config)
-        super().__init__(model=model, pitch_m=config.cell_pitch_m)
+        super().__init__(model=model, config=config)
         self.config = config
         self.strategy: Strategy = make_strategy(config, self.priority)
         self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))

@@ -22,6 +22,7 @@ from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.tree import Tree
+from world.maze_file import MAX_SIDE
 
 log = logging.getLogger("controller")
 
@@ -38,6 +39,8 @@ def check_config(config: ControllerConfig) -> tuple[list[Compass], list[Compass]
         route = [Compass.parse(name) for name in config.route]
     except ValueError as exc:
         raise ValueError(f"route: {exc}") from None
+    if not all(0 <= side <= MAX_SIDE for side in config.maze_cells):
+        raise ValueError(f"maze_cells {list(config.maze_cells)} must each be 0 (unknown) to {MAX_SIDE}")
     return priority, route
 
 
@@ -46,7 +49,7 @@ class Controller(ControllerBase):
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, route = check_config(config)
-        super().__init__(model=model, pitch_m=config.cell_pitch_m)
+        super().__init__(model=model, config=config)
         self.config = config
         self.route = Route(actions=route if config.intelligence == "high" else [])
         """Intelligence high's known way to the exit, taken at Start (a reload keeps it)."""

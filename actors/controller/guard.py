@@ -16,11 +16,11 @@ the wheels off and never acts on it); ``SensorGuard`` keeps the front sensor hon
   a wall ahead cannot stay hidden for long: the sensor reads every distance of its window
   [sensor_min_m, sensor_max_m], so a robot driving toward a wall sees it before touching it. A
   front reading None all along a straight drive (the heading within RECKON_MAX_TURN_DEG) says the
-  maze is open that far ahead; once the commanded distance exceeds the longest straight line a
-  maze can hold (``MAX_SIDE`` cells of the pitch, with a margin for wheel slip and the heading's
-  wobble) the sensor is stuck at no reading, or the robot is blocked, and the run ends. That
-  bound holds for any maze the loader accepts, so the robot may push a wall for up to
-  BLIND_MARGIN x MAX_SIDE pitches of commanded driving first (docs/security.md, "Sensor faults").
+  maze is open that far ahead; once the commanded distance exceeds the longest straight line the
+  maze can hold (its longer side in cells of the pitch, ``MAX_SIDE`` when the size is unknown,
+  with a margin for wheel slip and the heading's wobble) the sensor is stuck at no reading, or
+  the robot is blocked, and the run ends. So the robot may push a wall for up to BLIND_MARGIN x
+  side pitches of commanded driving first (docs/security.md, "Sensor faults").
 
 ``ImpossibleFrames`` keeps impossible frames from a controller's algorithm and counts them.
 """
@@ -103,9 +103,11 @@ class ImpossibleFrames:
 class SensorGuard:
     """Reckons a wall the front sensor lost and detects a front sensor stuck while driving."""
 
-    def __init__(self, *, model: RobotModel, pitch_m: float) -> None:
+    def __init__(self, *, model: RobotModel, pitch_m: float, side_cells: int = MAX_SIDE) -> None:
         self._model = model
-        self.blind_limit_m = BLIND_MARGIN * MAX_SIDE * pitch_m
+        self.side_cells = side_cells
+        """The longest straight line of the maze, in cells."""
+        self.blind_limit_m = BLIND_MARGIN * side_cells * pitch_m
         """Commanded straight driving with the front reading nothing that ends the run."""
         self._blind: tuple[float, float] | None = None
         """(distance_m commanded, yaw_deg of the line) since the front last read a distance."""
@@ -142,7 +144,7 @@ class SensorGuard:
             self._blind = (self._blind[0] + speed_m_s * self._model.control_period_s, self._blind[1])
 
     def _check_blind(self, frame: Frame) -> None:
-        """ControllerFailure once the front read nothing over more straight driving than any maze holds."""
+        """ControllerFailure once the front read nothing over more straight driving than the maze holds."""
         if frame.front_m is not None:
             self._blind = None
             return
@@ -151,8 +153,8 @@ class SensorGuard:
             return
         if self._blind[0] > self.blind_limit_m:
             raise ControllerFailure(
-                f"front sensor reads no wall over {self._blind[0]:.1f} m of straight driving, more than any "
-                f"maze holds ({MAX_SIDE} cells of {self.blind_limit_m / BLIND_MARGIN / MAX_SIDE:.2f} m): stuck at "
+                f"front sensor reads no wall over {self._blind[0]:.1f} m of straight driving, more than the "
+                f"maze holds ({self.side_cells} cells of {self.blind_limit_m / BLIND_MARGIN / self.side_cells:.2f} m): stuck at "
                 "no reading (a sensor fault, or the robot is blocked)")
 
     def _check_stuck(self, frame: Frame) -> None:

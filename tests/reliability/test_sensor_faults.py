@@ -277,11 +277,11 @@ def test_a_cell_strategy_ends_the_run_on_a_front_sensor_stuck_at_a_distance(
 def test_a_front_sensor_stuck_at_no_reading_ends_the_run_after_the_longest_straight_a_maze_holds(
         maze_1: World, strategy: str, onset_s: float) -> None:
     """A front stuck at None (a dropout that never ends) reads as an open corridor: the robot
-    drives into the next wall and pushes it. No reading over more straight driving than any maze
-    is long ends the run, with the reason, long before the budget; the push lasts up to that drive
-    (a touch cannot be promised: docs/security.md, "Sensor faults")."""
+    drives into the next wall and pushes it. No reading over more straight driving than this maze
+    is long (its longer side) ends the run, with the reason, long before the budget; the push lasts
+    up to that drive (a touch cannot be promised: docs/security.md, "Sensor faults")."""
     outcome = run_faulty(maze_1, [f"dropout:front@{onset_s:g}"], strategy=strategy)
-    limit_m = BLIND_MARGIN * MAX_SIDE * maze_1.pitch_m
+    limit_m = BLIND_MARGIN * max(maze_1.maze.width, maze_1.maze.height) * maze_1.pitch_m
     limit_s = limit_m / FREENOVE_4WD.linear_speed_m_s(ControllerConfig().speed)
     print(f"\n{strategy} front None from {onset_s:g} s: FAILED: {outcome.failure} at {outcome.t_s:.1f} s "
           f"(budget {outcome.budget_s:.0f} s, limit {limit_m:.1f} m = {limit_s:.0f} s), {outcome.contacts} contacts, "
@@ -310,6 +310,17 @@ def _guarded(guard: SensorGuard, frames: list[Frame], speed_m_s: float) -> None:
     for frame in frames:
         guard.check(frame)
         guard.commanded(wheels)
+
+
+def test_the_blind_drive_limit_is_the_mazes_longer_side_or_the_largest_maze_when_unknown(maze_1: World) -> None:
+    for kind, strategy in ((Controller, "tree"), (CellController, "tremaux")):
+        unknown = ControllerConfig(strategy=strategy)  # type: ignore[arg-type]
+        config = for_maze(unknown, maze_1)
+        assert config.maze_cells == (8, 8)
+        assert kind(config=config).guard.blind_limit_m == pytest.approx(BLIND_MARGIN * 8 * maze_1.pitch_m)
+        assert kind(config=unknown).guard.blind_limit_m == pytest.approx(BLIND_MARGIN * MAX_SIDE * 0.57)
+    with pytest.raises(ValueError, match=r"maze_cells \[8, 65\] must each be 0 \(unknown\) to 64"):
+        Controller(config=msgspec.structs.replace(config, maze_cells=(8, 65)))
 
 
 def test_the_blind_drive_limit_counts_straight_driving_with_no_front_reading_only() -> None:
