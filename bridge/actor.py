@@ -240,7 +240,7 @@ class Actor:
         """Call handler(msg) for every valid msg_type sample on key.
 
         By default the handler runs on the event loop (the sample is handed over with
-        call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's network thread instead:
+        call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's callback thread instead:
         the lockstep hot path uses it to save the two loop wake-ups of every round trip; such
         a handler must be short and thread-safe.
         """
@@ -253,10 +253,11 @@ class Actor:
             with self._dispatching:
                 self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
-        # indirect=False: Zenoh's network thread calls in directly; the default hands each sample
-        # to a Python thread of zenoh-python's first, one more thread wake-up per sample.
-        callback = on_sample_here if in_thread else on_sample
-        sub = self.session.declare_subscriber(key, zenoh.handlers.Callback(callback, indirect=False))
+        # zenoh-python hands each sample to a Python thread of its own (Callback(indirect=True),
+        # the default), so Zenoh's network threads never wait for the GIL or a slow handler.
+        # Calling in from the network thread (indirect=False) measured no faster (Maze_1 whole /
+        # bare 1.145 against 1.141), so the default stays.
+        sub = self.session.declare_subscriber(key, on_sample_here if in_thread else on_sample)
         self._undeclare.append(sub.undeclare)
 
     def subscribe_topic(self, topic: str, handler: Handler, *, in_thread: bool = False) -> None:

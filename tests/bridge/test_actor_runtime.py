@@ -73,3 +73,27 @@ def test_sigterm_and_sigint_stop_an_actor_cleanly_within_2s(spawn, hub, keys: Ke
         assert time.monotonic() - t0 < 2.0
         assert proc.returncode == 0
         assert wait_for(lambda: "sleeper" not in alive_tokens(hub, keys), timeout_s=2)
+
+
+def test_a_batched_topic_hands_every_sample_in_order_to_the_loop_in_few_wakeups(spawn, hub, keys: Keys) -> None:
+    """1000 truths at about 1 kHz reach the handler, in order, on the event loop, in batches (the
+    loop wakes every 50 ms, not once a sample); drain() takes what is queued at once."""
+    batcher = spawn(TOY, "batcher", "--no-logger")
+    truth_pub = hub.declare_publisher(keys.topic("truth"))
+    stop_pub = hub.declare_publisher(keys.topic("stop"))
+    assert batcher.stdout is not None and batcher.stdout.readline().strip() == "batcher: ready"
+    time.sleep(0.3)  # its subscription's declaration reaches the hub
+    count = 1000
+    started = time.perf_counter()
+    for seq in range(count):
+        truth_pub.put(m.encode(m.Truth(seq=seq, t_s=seq * 0.05, x_m=0.0, y_m=0.0, yaw_deg=90.0,
+                                       distance_m=0.0, contacts=0, in_contact=False)))
+        while time.perf_counter() < started + (seq + 1) / 1000:
+            pass
+    stop_pub.put(m.encode(m.Abort(reason="done")))
+    out, err = batcher.communicate(timeout=10)
+    assert batcher.returncode == 0, err
+    line = next(l for l in out.splitlines() if " samples, " in l)
+    assert f"batcher: {count} samples, in order True, on the loop thread True" in line
+    batches = int(line.split(", ")[-1].split()[0])
+    assert 5 <= batches <= count // 10, line

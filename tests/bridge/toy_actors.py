@@ -5,6 +5,8 @@
 - ponger: answers every Frame with a WheelCommand of the same seq (left = seq);
 - chatter: logs N records at each of TRACE/DEBUG/INFO/WARNING, then waits to be stopped;
 - sleeper: does nothing until stopped; with --freeze-after S it blocks its event loop.
+- batcher: takes Truth samples in batches (``batch_topic``); on an Abort it drains at once and
+  prints what it got: how many, whether in order, on which thread, in how many batches.
 """
 
 from __future__ import annotations
@@ -13,12 +15,13 @@ import argparse
 import asyncio
 import logging
 import sys
+import threading
 import time
 
 from bridge.actor import Actor, run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.logs import TRACE
-from bridge.messages import Frame, WheelCommand
+from bridge.messages import Frame, Truth, WheelCommand
 
 
 class Pinger(Actor):
@@ -88,9 +91,36 @@ class Sleeper(Actor):
         return 0
 
 
+class Batcher(Actor):
+    async def main(self) -> int:
+        seqs: list[int] = []
+        threads: set[int] = set()
+        batches = [0, 0.0]  # batches seen, time of the last sample
+
+        def on_truth(truth: Truth) -> None:
+            seqs.append(truth.seq)
+            threads.add(threading.get_ident())
+            now = time.monotonic()
+            if now - batches[1] > 0.005:  # drains are 50 ms apart; one drain's samples, microseconds
+                batches[0] += 1
+            batches[1] = now
+
+        drain = self.batch_topic("truth", on_truth)
+        done = asyncio.Event()
+        self.subscribe_topic("stop", lambda _abort: done.set())
+        print("batcher: ready", flush=True)
+        await done.wait()
+        drain()  # everything queued before the stop request, at once
+        in_order = seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+        on_loop = threads == {threading.get_ident()}
+        print(f"batcher: {len(seqs)} samples, in order {in_order}, on the loop thread {on_loop}, "
+              f"{batches[0]} batches", flush=True)
+        return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper"))
+    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher"))
     parser.add_argument("--name", default=None)
     parser.add_argument("--count", type=int, default=10)
     parser.add_argument("--freeze-after", type=float, default=None)
@@ -107,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
         actor = Ponger(**kw)
     elif args.role == "chatter":
         actor = Chatter(count=args.count, **kw)
+    elif args.role == "batcher":
+        actor = Batcher(**kw)
     else:
         actor = Sleeper(freeze_after_s=args.freeze_after, exit_after_s=args.exit_after, **kw)
     return run_actor(actor)

@@ -194,8 +194,8 @@ def test_a_launched_run_with_credentials_admits_no_unauthenticated_peer(tmp_path
                              "--users", str(secrets["users"])],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     intruder = open_session(Endpoints(listen=(), connect=(hub,)))
-    member = open_session(Endpoints(listen=(), connect=(hub,), security=Security(credentials=secrets["laptop"],
-                                                                                 users=secrets["users"])))
+    member = open_session(Endpoints(connect=(hub,), security=Security(credentials=secrets["laptop"],
+                                                                      users=secrets["users"])))
     seen: list[bytes] = []
     seen_by_member: list[bytes] = []
     try:
