@@ -18,7 +18,7 @@ from typing import Any
 
 import msgspec
 
-from bridge.actor import Actor
+from bridge.actor import BATCH_CAPACITY, Actor
 from bridge.supervisor import is_hung
 from bridge.messages import (
     Abort, ControllerConfig, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth,
@@ -33,8 +33,6 @@ START_REPEAT_S = 0.5
 PEER_TIMEOUT_S = 30.0
 HEARTBEAT_TIMEOUT_S = 1.0
 WATCHED = ("body", "controller")
-RECENT_TRUTHS = 4096
-"""Poses kept by frame seq: a whole batch of them (bridge.actor.BATCH_CAPACITY)."""
 
 
 class AgentActor(Actor):
@@ -75,7 +73,7 @@ class AgentActor(Actor):
         self.node_xy: dict[str, tuple[float, float]] = {}
         """Where each node was sensed (ground truth), for trajectory.png."""
         self._recent: dict[int, Truth] = {}
-        """The newest RECENT_TRUTHS poses by frame seq, for the decisions of the same frames."""
+        """The poses of the newest frames by seq (as many as a batch holds), for their decisions."""
         self._drains: tuple[Callable[[], None], ...] = ()
         self._node_before = "root"
 
@@ -115,7 +113,7 @@ class AgentActor(Actor):
         self.truth = truth
         self.poses.append((truth.t_s, truth.x_m, truth.y_m))
         self._recent[truth.seq] = truth
-        self._recent.pop(truth.seq - RECENT_TRUTHS, None)
+        self._recent.pop(truth.seq - BATCH_CAPACITY, None)
 
     def _on_decision(self, decision: Decision) -> None:
         self.decisions += 1
