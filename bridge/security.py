@@ -204,7 +204,8 @@ def check_tls_files(security: Security | None) -> None:
 
 
 def apply_security(cfg: zenoh.Config, security: Security) -> None:
-    """Insert the TLS and user/password settings of security into a Zenoh config."""
+    """Insert the TLS and user/password settings of security into a Zenoh config (with
+    user/password, also how authenticating peers dial each other)."""
     tls = {
         "root_ca_certificate": security.tls_ca,
         "listen_certificate": security.tls_certificate,
@@ -217,6 +218,11 @@ def apply_security(cfg: zenoh.Config, security: Security) -> None:
         user, password = read_credentials(security.credentials)
         cfg.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
         cfg.insert_json5("transport/auth/usrpwd/password", json.dumps(password))
+        # Two authenticating peers that learn of each other by gossip dial each other at once,
+        # and now and then that pair ends with no working link (eclipse-zenoh/zenoh#2577; 1
+        # launch in 8 to 14 here): only the peer of the greater id dials the other.
+        cfg.insert_json5("scouting/gossip/autoconnect_strategy",
+                         json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
     if security.users is not None:
         cfg.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(Path(security.users).resolve())))
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import socket
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import zenoh
 
@@ -61,12 +61,6 @@ def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
     cfg.insert_json5("connect/exit_on_failure", "false")
     if endpoints.security is not None:
         apply_security(cfg, endpoints.security)
-        if endpoints.security.credentials is not None:
-            # Two authenticating peers that learn of each other by gossip dial each other at once,
-            # and now and then that pair ends with no working link (eclipse-zenoh/zenoh#2577;
-            # 1 launch in 8 to 14 here): only the peer of the greater id dials the other.
-            cfg.insert_json5("scouting/gossip/autoconnect_strategy",
-                             json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
     return cfg
 
 
