@@ -66,11 +66,11 @@ class Performed:
 class ControllerBase:
     """One run of a controller, fed one frame per tick (a base class)."""
 
-    config: ControllerConfig
     tree: Tree
 
     def __init__(self, *, model: RobotModel, config: ControllerConfig) -> None:
         self.model = model
+        self.config = config
         self.result: RunResult | None = None
         self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m, side_cells=max(config.maze_cells) or MAX_SIDE)
         self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)

@@ -53,7 +53,6 @@ class CellController(ControllerBase):
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, _ = check_config(config)
         super().__init__(model=model, config=config)
-        self.config = config
         self.strategy: Strategy = make_strategy(config, self.priority)
         self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))
         self.cell_map = CellMap()

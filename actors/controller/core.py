@@ -50,7 +50,6 @@ class Controller(ControllerBase):
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, route = check_config(config)
         super().__init__(model=model, config=config)
-        self.config = config
         self.route = Route(actions=route if config.intelligence == "high" else [])
         """Intelligence high's known way to the exit, taken at Start (a reload keeps it)."""
         self.tree = Tree()
