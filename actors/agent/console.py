@@ -32,7 +32,8 @@ class LiveStatus:
         self._tree: m.TreeSnapshot | None = None
         self._first_wall: float | None = None
         self._subs: list[Any] = []
-        self._newest: list[tuple[Any, type[m.Message]]] = []
+        self._decisions: Any = None
+        self._trees: Any = None
         self._live: Any = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -41,11 +42,9 @@ class LiveStatus:
         """Start listening on session and rendering."""
         # Only the newest of each is shown: ring channels of one, read when the line is drawn
         # (a lockstep run publishes a thousand decisions a second; no Python runs for them).
-        self._newest = [
-            (session.declare_subscriber(self.keys.topic("decision"), zenoh.handlers.RingChannel(1)), m.Decision),
-            (session.declare_subscriber(self.keys.topic("tree"), zenoh.handlers.RingChannel(1)), m.TreeSnapshot),
-        ]
-        self._subs = [sub for sub, _ in self._newest]
+        self._decisions = session.declare_subscriber(self.keys.topic("decision"), zenoh.handlers.RingChannel(1))
+        self._trees = session.declare_subscriber(self.keys.topic("tree"), zenoh.handlers.RingChannel(1))
+        self._subs = [self._decisions, self._trees]
         if self.tty:
             from rich.console import Console
             from rich.live import Live
@@ -68,19 +67,14 @@ class LiveStatus:
 
     def _take_newest(self) -> None:
         """The newest decision and tree that came since the last call, if any."""
-        for sub, kind in self._newest:
-            try:
-                sample = sub.try_recv()
-                msg = None if sample is None else m.decode(sample.payload.to_bytes(), kind)
-            except (m.SchemaError, zenoh.ZError):
-                continue
-            with self._lock:
-                if isinstance(msg, m.Decision):
-                    if self._first_wall is None:
-                        self._first_wall = time.monotonic()
-                    self._decision = msg
-                elif isinstance(msg, m.TreeSnapshot):
-                    self._tree = msg
+        decision, tree = _newest(self._decisions, m.Decision), _newest(self._trees, m.TreeSnapshot)
+        with self._lock:
+            if decision is not None:
+                if self._first_wall is None:
+                    self._first_wall = time.monotonic()
+                self._decision = decision  # type: ignore[assignment]
+            if tree is not None:
+                self._tree = tree  # type: ignore[assignment]
 
     def _on_log(self, sample: zenoh.Sample) -> None:
         try:
@@ -112,3 +106,12 @@ class LiveStatus:
             elif time.monotonic() >= next_plain and self._decision is not None:
                 print(self.line(), file=sys.stderr, flush=True)
                 next_plain += PLAIN_PERIOD_S
+
+
+def _newest(sub: Any, kind: type[m.Message]) -> m.Message | None:
+    """What a ring channel of one holds, decoded; None if nothing came or it is malformed."""
+    try:
+        sample = sub.try_recv()
+        return None if sample is None else m.decode(sample.payload.to_bytes(), kind)
+    except (m.SchemaError, zenoh.ZError):
+        return None
