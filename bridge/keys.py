@@ -18,7 +18,7 @@ _NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
 
 TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
     "frame": ("body/frame", m.Frame),
-    "truth": ("body/truth", m.Truth),
+    "truth": ("body/truth", m.TruthBatch),
     "wheels": ("controller/wheels", m.WheelCommand),
     "decision": ("controller/decision", m.Decision),
     "tree": ("controller/tree", m.TreeSnapshot),

@@ -67,6 +67,17 @@ class Truth(Message, frozen=True):
     in_contact: bool
 
 
+class TruthBatch(Message, frozen=True):
+    """The ground truth of consecutive frames, oldest first, as the body publishes it.
+
+    A lockstep body runs a thousand frames a second: it sends their truths together, at most
+    every ``TRUTH_BATCH_S`` of wall time and at once when the controller stops answering; a
+    real-time body sends each frame's truth as it comes (a batch of one).
+    """
+
+    truths: list[Truth]
+
+
 # --- controller -> world -----------------------------------------------------------------
 
 CommandPair: TypeAlias = tuple[str, str | None]
@@ -74,7 +85,12 @@ CommandPair: TypeAlias = tuple[str, str | None]
 
 
 class Decision(Message, frozen=True):
-    """One Sense-Think-Act cycle's decision, published every cycle."""
+    """One Sense-Think-Act cycle's decision, published when it changes.
+
+    A controller decides every cycle, but most cycles repeat the last decision: the controller
+    actor publishes a decision only when a field other than ``seq`` and ``t_s`` differs from
+    the last one it published, so ``seq`` is the cycle from which it holds.
+    """
 
     seq: int
     t_s: float
@@ -223,6 +239,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Frame,
     WheelCommand,
     Truth,
+    TruthBatch,
     Decision,
     TreeSnapshot,
     RunResult,

@@ -18,12 +18,14 @@ from typing import Any
 
 import msgspec
 
-from bridge.actor import BATCH_CAPACITY, Actor
+from bridge.actor import BATCH_PERIOD_S, Actor
 from bridge.supervisor import is_hung
 from bridge.messages import (
-    Abort, ControllerConfig, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot, Truth,
+    Abort, ControllerConfig, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot,
+    TruthBatch,
 )
 from actors.agent.budget import robot_time_budget_s
+from actors.agent.poses import PoseLog
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
 from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
@@ -32,6 +34,8 @@ from world.geometry import World
 START_REPEAT_S = 0.5
 PEER_TIMEOUT_S = 30.0
 HEARTBEAT_TIMEOUT_S = 1.0
+TRUTH_WAIT_S = 1.0
+"""After the result, how long the agent waits for the body's ground truth to reach it."""
 WATCHED = ("body", "controller")
 
 
@@ -62,20 +66,15 @@ class AgentActor(Actor):
         self.tree: TreeSnapshot | None = None
         self.cell_map: CellMapSnapshot | None = None
         """The last cell map of a cell-map strategy, for a run the controller did not finish."""
-        self.truth: Truth | None = None
-        self.decisions = 0
+        self.truths = PoseLog()
+        """The body's ground truth: the run's poses and where each node was sensed."""
+        self.last_decision: Decision | None = None
+        self._result_at: float | None = None
         self.last_beat: dict[str, float] = {}
         self.failure: str | None = None
         self._changed = asyncio.Event()
         self.record: dict[str, Any] | None = None
-        self.poses: list[tuple[float, float, float]] = []
-        """Ground-truth (t_s, x_m, y_m) of simulated bodies, for trajectory.png."""
-        self.node_xy: dict[str, tuple[float, float]] = {}
-        """Where each node was sensed (ground truth), for trajectory.png."""
-        self._recent: dict[int, Truth] = {}
-        """The poses of the newest frames by seq (as many as a batch holds), for their decisions."""
         self._drains: tuple[Callable[[], None], ...] = ()
-        self._node_before = "root"
 
     # --- what the agent hears ------------------------------------------------------------
 
@@ -101,6 +100,7 @@ class AgentActor(Actor):
     def _on_result(self, result: RunResult) -> None:
         if self.result is None:
             self.result = result
+            self._result_at = time.monotonic()
             self._changed.set()
 
     def _on_tree(self, tree: TreeSnapshot) -> None:
@@ -109,22 +109,24 @@ class AgentActor(Actor):
     def _on_map(self, snapshot: CellMapSnapshot) -> None:
         self.cell_map = snapshot
 
-    def _on_truth(self, truth: Truth) -> None:
-        self.truth = truth
-        self.poses.append((truth.t_s, truth.x_m, truth.y_m))
-        self._recent[truth.seq] = truth
-        self._recent.pop(truth.seq - BATCH_CAPACITY, None)
+    def _on_truth(self, batch: TruthBatch) -> None:
+        self.truths.add_truths(batch.truths)
 
     def _on_decision(self, decision: Decision) -> None:
-        self.decisions += 1
-        if decision.state == "SENSING":
-            # The node sensed here is the one current before this cycle's tree update.
-            truth = self._recent.get(decision.seq, self.truth)
-            if truth is not None:
-                self.node_xy.setdefault(self._node_before, (truth.x_m, truth.y_m))
-        self._node_before = decision.node
-        if self.decisions == 1:  # the controller answers: Start is no longer repeated
+        if self.last_decision is None:  # the controller answers: Start is no longer repeated
             self._changed.set()
+        self.last_decision = decision
+        self.truths.add_decision(decision)
+
+    async def _truth_up_to_result(self) -> None:
+        """Wait (up to TRUTH_WAIT_S) for the truth of the result's frame, if the body sends truths."""
+        deadline = time.monotonic() + TRUTH_WAIT_S
+        while self.result is not None and self.truths.newest is not None and time.monotonic() < deadline:
+            for drain in self._drains:
+                drain()
+            if self.truths.newest.t_s >= self.result.t_s:
+                return
+            await asyncio.sleep(BATCH_PERIOD_S / 5)
 
     # --- the run -------------------------------------------------------------------------
 
@@ -156,10 +158,13 @@ class AgentActor(Actor):
                 self.failure = "interrupted"
             if self.failure is not None and "controller" in self.alive:
                 control.put(Abort(reason=self.failure))
+            wall_end = self._result_at or time.monotonic()
+            await self._truth_up_to_result()
             for drain in self._drains:  # the poses and decisions up to the result
                 drain()
+            self.truths.finish()
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
-            self.record = await asyncio.to_thread(self._write_results, wall_time_s=time.monotonic() - wall_start)
+            self.record = await asyncio.to_thread(self._write_results, wall_time_s=wall_end - wall_start)
         return 0 if self.record["solved"] else 1
 
     def _learn(self) -> None:
@@ -210,7 +215,7 @@ class AgentActor(Actor):
         next_start = 0.0
         while self.result is None and self.failure is None:
             now = time.monotonic()
-            if self.decisions == 0 and now >= next_start:
+            if self.last_decision is None and now >= next_start:
                 control.put(start)
                 next_start = now + START_REPEAT_S
             for actor in WATCHED:
@@ -265,7 +270,7 @@ class AgentActor(Actor):
 
     def _write_results(self, *, wall_time_s: float) -> dict[str, Any]:
         result = self.result or self._partial_result()
-        truth = self.truth
+        truth = self.truths.newest
         record = build_run_record(
             result=result, config=self.config, maze_name=self.world.maze.name, body=self.body,
             wall_time_s=wall_time_s,
@@ -302,7 +307,8 @@ class AgentActor(Actor):
             number_of_nodes=tree.number_of_nodes if tree else 0,
             number_of_dead_end=tree.number_of_dead_end if tree else 0,
             tree_dict=tree.tree_dict if tree else {}, trajectory=[], performed_com_actions=[],
-            rotations=0, balance_events=0, cycles=self.decisions,
+            rotations=0, balance_events=0,
+            cycles=0 if self.last_decision is None else self.last_decision.seq + 1,
             cell_map=None if self.cell_map is None else {
                 "visited": self.cell_map.visited, "walls": self.cell_map.walls, "openings": self.cell_map.openings},
         )
@@ -322,14 +328,15 @@ class AgentActor(Actor):
         title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
         try:
             draw_tree(record["tree_dict"], self.out / "tree.png", title=title)
-            if self.poses:
-                if record["solved"] and self.truth is not None:
-                    self.node_xy["FINAL"] = (self.truth.x_m, self.truth.y_m)
+            truths = self.truths
+            if truths.poses:
+                if record["solved"] and truths.newest is not None:
+                    truths.node_xy["FINAL"] = (truths.newest.x_m, truths.newest.y_m)
                 types = {child: label.strip("()").split(",")[2].strip()
                          for children in record["tree_dict"].values() for child, label in children.items()}
-                nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in self.node_xy.items()
+                nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
                          if name == "root" or name in types]
-                draw_trajectory(world=self.world, poses=self.poses, nodes=nodes,
+                draw_trajectory(world=self.world, poses=truths.poses, nodes=nodes,
                                 path=self.out / "trajectory.png", title=title, cell_map=record["cell_map"])
         except Exception as exc:  # a drawing problem must never lose the results
             self.log.warning("drawing failed: %s", exc)

@@ -41,7 +41,7 @@ class LiveStatus:
     def attach(self, session: zenoh.Session) -> None:
         """Start listening on session and rendering."""
         # Only the newest of each is shown: ring channels of one, read when the line is drawn
-        # (a lockstep run publishes a thousand decisions a second; no Python runs for them).
+        # (a lockstep run can change its decision hundreds of times a second; no Python runs for them).
         self._decisions = session.declare_subscriber(self.keys.topic("decision"), zenoh.handlers.RingChannel(1))
         self._trees = session.declare_subscriber(self.keys.topic("tree"), zenoh.handlers.RingChannel(1))
         self._subs = [self._decisions, self._trees]

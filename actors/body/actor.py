@@ -7,6 +7,10 @@ over Zenoh hides behind the physics. Until the answer comes, frame k is re-publi
 ``REPUBLISH_S`` (so a controller that starts later still gets it). Real time: advance at the
 wall-clock rate with the latest command, and stop the wheels when no command arrived for
 ``COMMAND_TIMEOUT_S``.
+
+Ground truth goes out in batches (``TruthBatch``): in lockstep every ``TRUTH_BATCH_S`` of wall
+time, and at once when the answer is late (the controller has stopped, or is slow), so the
+agent holds every pose up to the result; in real time each frame's truth at once.
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from bridge.actor import Actor, Rejected
-from bridge.messages import Frame, Truth, WheelCommand
+from bridge.actor import Actor, Publisher, Rejected
+from bridge.messages import Frame, Truth, TruthBatch, WheelCommand
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
 
@@ -27,9 +31,35 @@ REPUBLISH_S = 0.1
 POLL_FIRST_S = 0.00005
 POLL_MAX_S = 0.002
 """While the answer is late, the lockstep body polls for it at growing intervals up to this."""
+TRUTH_BATCH_S = 0.05
+"""In lockstep, the truths of the frames of this much wall time go out as one message."""
 COMMAND_TIMEOUT_S = 0.3
 MAX_WHEEL_RAD_S = 30.0
 """A wheel command beyond this (the controller asks at most ~12.5 rad/s) is refused, not applied."""
+
+
+class TruthBatcher:
+    """Collects each frame's truth and publishes what it holds at most every ``period_s``."""
+
+    def __init__(self, *, publisher: Publisher, period_s: float) -> None:
+        self._pub = publisher
+        self._period_s = period_s
+        self._pending: list[Truth] = []
+        self._sent_at = time.monotonic()
+
+    def add(self, truth: Truth | None) -> None:
+        """Keep a frame's truth (None: a body without ground truth); publish if it is time."""
+        if truth is not None:
+            self._pending.append(truth)
+            if time.monotonic() - self._sent_at >= self._period_s:
+                self.flush()
+
+    def flush(self) -> None:
+        """Publish the truths held, if any."""
+        if self._pending:
+            self._pub.put(TruthBatch(truths=self._pending))
+            self._pending = []
+        self._sent_at = time.monotonic()
 
 
 class BodyActor(Actor):
@@ -88,7 +118,8 @@ class BodyActor(Actor):
             # channel itself: no event-loop hop, no thread switch on the hot path. The event
             # loop keeps the heartbeat and the rest.
             commands = self.poll_topic("wheels", self._on_command)
-            worker = threading.Thread(target=self._lockstep, args=(frames, truths, commands), name="lockstep")
+            batcher = TruthBatcher(publisher=truths, period_s=TRUTH_BATCH_S)
+            worker = threading.Thread(target=self._lockstep, args=(frames, batcher, commands), name="lockstep")
             worker.start()
             try:
                 while worker.is_alive() and not self.stop_requested.is_set():
@@ -98,51 +129,51 @@ class BodyActor(Actor):
                 await asyncio.to_thread(worker.join)
         else:
             self.subscribe_topic("wheels", self._on_command, in_thread=True)
-            await self._realtime(frames, truths)
+            await self._realtime(frames, TruthBatcher(publisher=truths, period_s=0.0))
         return 0
 
-    def _lockstep(self, frames: Any, truths: Any, commands: Callable[[], None]) -> None:
+    def _lockstep(self, frames: Publisher, truths: TruthBatcher, commands: Callable[[], None]) -> None:
         """Frame k out, the physics of period k, then the answer to frame k (drained, not called
         back: it has usually arrived during the physics, and taking it costs no thread switch)."""
         assert self.core is not None
         wheels = DelayedWheels(core=self.core)
         seq = 0
-        while not self._halt.is_set():
-            frame = self._frame(seq)
-            truth = self._truth(seq)
-            self._waiting_seq = seq
-            self._answered.clear()
-            self._publish(frames, frame, truths, truth)
-            wheels.advance()  # the physics of period seq, while the controller thinks
-            pause_s, republish_at = POLL_FIRST_S, time.monotonic() + REPUBLISH_S
-            while True:
-                commands()
-                if self._answered.is_set():
-                    break
-                if self._halt.wait(pause_s):
-                    return
-                pause_s = min(2.0 * pause_s, POLL_MAX_S)
-                if time.monotonic() >= republish_at:
-                    republish_at += REPUBLISH_S
-                    self._publish(frames, frame, truths, truth)
-            cmd = self._command
-            assert cmd is not None
-            wheels.answer((cmd.left_rad_s, cmd.right_rad_s))
-            seq += 1
+        try:
+            while not self._halt.is_set():
+                frame = self._frame(seq)
+                self._waiting_seq = seq
+                self._answered.clear()
+                frames.put(frame)
+                truths.add(self._truth(seq))
+                wheels.advance()  # the physics of period seq, while the controller thinks
+                pause_s, republish_at = POLL_FIRST_S, time.monotonic() + REPUBLISH_S
+                while True:
+                    commands()
+                    if self._answered.is_set():
+                        break
+                    if self._halt.wait(pause_s):
+                        return
+                    if pause_s == POLL_MAX_S:  # a late answer: the poses so far go out now
+                        truths.flush()
+                    pause_s = min(2.0 * pause_s, POLL_MAX_S)
+                    if time.monotonic() >= republish_at:
+                        republish_at += REPUBLISH_S
+                        frames.put(frame)
+                cmd = self._command
+                assert cmd is not None
+                wheels.answer((cmd.left_rad_s, cmd.right_rad_s))
+                seq += 1
+        finally:
+            truths.flush()
 
-    @staticmethod
-    def _publish(frames: Any, frame: Frame, truths: Any, truth: Truth | None) -> None:
-        frames.put(frame)
-        if truth is not None:
-            truths.put(truth)
-
-    async def _realtime(self, frames: Any, truths: Any) -> None:
+    async def _realtime(self, frames: Publisher, truths: TruthBatcher) -> None:
         assert self.core is not None
         period = self.core.dt_s
         seq = 0
         next_tick = time.monotonic()
         while not self.stop_requested.is_set():
-            self._publish(frames, self._frame(seq), truths, self._truth(seq))
+            frames.put(self._frame(seq))
+            truths.add(self._truth(seq))
             cmd = self._command
             fresh = cmd is not None and time.monotonic() - self._command_at <= COMMAND_TIMEOUT_S
             if cmd is not None and not fresh:

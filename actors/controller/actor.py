@@ -2,7 +2,7 @@
 
 It waits for the agent's Start (which carries the configuration and names the strategy: the
 report's tree search, or a cell-map strategy), then answers each frame with a wheel command,
-publishing the cycle's Decision, and the tree and the cell map when they change. A frame
+publishing the Decision, the tree and the cell map when they change. A frame
 seen twice (the body re-publishes while waiting) is answered with the same command. When the
 run ends it publishes the RunResult and stops answering. Frames are handled on Zenoh's thread
 (the lockstep hot path); agent commands on the event loop; a lock keeps them apart.
@@ -34,6 +34,8 @@ class ControllerActor(Actor):
         self._last: WheelCommand | None = None
         self._unanswered: Frame | None = None
         """The newest frame seen before a run started: Start answers it at once."""
+        self._decided: tuple[Any, ...] | None = None
+        """What the last published decision said (all but its seq and time)."""
         self._lock = threading.Lock()
 
     def info(self) -> dict[str, Any]:
@@ -71,6 +73,7 @@ class ControllerActor(Actor):
                 return
             self.run_id = cmd.run_id
             self._last = None
+            self._decided = None
             self.log.info("run %s started", cmd.run_id)
             waiting, self._unanswered = self._unanswered, None
             if waiting is not None:  # the body is waiting on it: no need to wait for its re-publication
@@ -110,7 +113,16 @@ class ControllerActor(Actor):
         self._last = WheelCommand(seq=frame.seq, left_rad_s=left, right_rad_s=right)
         self._wheels.put(self._last)
         for event in ctl.drain_events():
-            self._publishers[type(event)].put(event)
+            if not isinstance(event, Decision) or self._is_new(event):
+                self._publishers[type(event)].put(event)
         if ctl.finished and ctl.result is not None:
             self._results.put(ctl.result)
             self.log.info("run %s finished: %s", self.run_id, "solved" if ctl.result.solved else ctl.result.failure)
+
+    def _is_new(self, decision: Decision) -> bool:
+        """Whether a decision differs from the last one published (seq and time aside)."""
+        said = (decision.mode, decision.state, decision.position, decision.candidates, decision.chosen, decision.node)
+        if said == self._decided:
+            return False
+        self._decided = said
+        return True

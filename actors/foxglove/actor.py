@@ -92,8 +92,8 @@ class FoxgloveActor(Actor):
         self._frame = frame
         self._dirty = True
 
-    def _on_truth(self, truth: m.Truth) -> None:
-        self._truth = truth
+    def _on_truth(self, batch: m.TruthBatch) -> None:
+        self._truth = batch.truths[-1] if batch.truths else self._truth
         self._dirty = True
 
     def _draw_robot(self) -> None:

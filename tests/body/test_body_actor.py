@@ -10,7 +10,7 @@ import zenoh
 from actors.body.registry import body_kinds, get_body
 from bridge import messages as m
 from bridge.keys import Keys
-from tests.conftest import MAZE_1
+from tests.conftest import MAZE_1, wait_for
 
 LOCKSTEP_KINDS = [k for k in body_kinds() if get_body(k).lockstep]
 """Bodies that can be driven tick by tick (the real car runs in real time only)."""
@@ -30,7 +30,7 @@ class Driver:
         self._pub = session.declare_publisher(keys.topic("wheels"))
         self._subs = [
             session.declare_subscriber(keys.topic("frame"), self._on_frame),
-            session.declare_subscriber(keys.topic("truth"), lambda s: self.truths.append(m.decode(s.payload.to_bytes(), m.Truth))),
+            session.declare_subscriber(keys.topic("truth"), lambda s: self.truths.extend(m.decode(s.payload.to_bytes(), m.TruthBatch).truths)),
         ]
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
@@ -81,6 +81,28 @@ def test_front_wall_appears_where_the_geometry_says(spawn, hub, keys, kind: str)
     assert driver.frames[first].front_m <= 0.40 + TOLERANCE_M[kind]
     step_m = 5.0 * 0.034 * 0.05
     assert wall_y - sensor_y > 0.40 - step_m - TOLERANCE_M[kind]
+
+
+@pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
+def test_truths_come_in_batches_and_all_of_them_once_the_answers_stop(spawn, hub, keys, kind: str) -> None:
+    # Every frame's truth once and in order, in far fewer messages than frames; when the answers
+    # stop (the run is over), the truth of the frame left waiting follows at once, not a batch later.
+    batches: list[m.TruthBatch] = []
+    sub = hub.declare_subscriber(keys.topic("truth"), lambda s: batches.append(m.decode(s.payload.to_bytes(), m.TruthBatch)))
+    driver = Driver(session=hub, keys=keys, script=lambda f: (5.0, 5.0), limit=300)
+    body = spawn("actors.body", "--kind", kind, "--maze", str(MAZE_1))
+    try:
+        assert driver.done.wait(90), f"{kind}: only {len(driver.frames)} frames"
+        waiting = driver.frames[-1].seq  # never answered
+        assert wait_for(lambda: bool(driver.truths) and driver.truths[-1].seq >= waiting, timeout_s=0.5), \
+            f"the newest truth is of frame {driver.truths[-1].seq if driver.truths else None}, not {waiting}"
+    finally:
+        body.terminate()
+        body.wait(10)
+        driver.close()
+        sub.undeclare()
+    assert [t.seq for t in driver.truths] == list(range(waiting + 1))
+    assert 1 <= len(batches) <= len(driver.truths) // 10
 
 
 @pytest.mark.parametrize("kind", LOCKSTEP_KINDS)

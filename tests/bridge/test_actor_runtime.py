@@ -76,18 +76,18 @@ def test_sigterm_and_sigint_stop_an_actor_cleanly_within_2s(spawn, hub, keys: Ke
 
 
 def test_a_batched_topic_hands_every_sample_in_order_to_the_loop_in_few_wakeups(spawn, hub, keys: Keys) -> None:
-    """1000 truths at about 1 kHz reach the handler, in order, on the event loop, in batches (the
+    """1000 decisions at about 1 kHz reach the handler, in order, on the event loop, in batches (the
     loop wakes every 50 ms, not once a sample); drain() takes what is queued at once."""
     batcher = spawn(TOY, "batcher", "--no-logger")
-    truth_pub = hub.declare_publisher(keys.topic("truth"))
+    decision_pub = hub.declare_publisher(keys.topic("decision"))
     stop_pub = hub.declare_publisher(keys.topic("stop"))
     assert batcher.stdout is not None and batcher.stdout.readline().strip() == "batcher: ready"
     time.sleep(0.3)  # its subscription's declaration reaches the hub
     count = 1000
     started = time.perf_counter()
     for seq in range(count):
-        truth_pub.put(m.encode(m.Truth(seq=seq, t_s=seq * 0.05, x_m=0.0, y_m=0.0, yaw_deg=90.0,
-                                       distance_m=0.0, contacts=0, in_contact=False)))
+        decision_pub.put(m.encode(m.Decision(seq=seq, t_s=seq * 0.05, mode="EXPLORING", state="RUNNING",
+                                             position="CORRIDOR", candidates=[], chosen=("RUN", "NORTH"), node="root")))
         while time.perf_counter() < started + (seq + 1) / 1000:
             pass
     stop_pub.put(m.encode(m.Abort(reason="done")))

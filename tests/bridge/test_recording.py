@@ -12,6 +12,7 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+import msgspec
 import pytest
 import zenoh
 from mcap.reader import make_reader
@@ -22,7 +23,7 @@ from bridge.recording import ENCODING_KEY, McapRecorder, json_schema, read_recor
 from bridge.session import free_loopback_endpoint
 from tests.conftest import MAZE_1, ROOT, wait_for
 
-RUN_TYPES = {"Frame", "WheelCommand", "Truth", "Decision", "TreeSnapshot", "RunResult", "Start", "LogRecord", "Heartbeat"}
+RUN_TYPES = {"Frame", "WheelCommand", "TruthBatch", "Decision", "TreeSnapshot", "RunResult", "Start", "LogRecord", "Heartbeat"}
 """What a launch run publishes."""
 
 
@@ -77,12 +78,36 @@ def test_the_recording_holds_every_message_type_of_the_run_with_its_json_schema(
             m.decode(message.data, m.BY_NAME[schema.name])  # every payload is a valid message of its schema
             counts[schema.name] += 1
     assert summary.statistics.message_count == sum(counts.values())
-    decisions = [m.decode(s.payload, m.Decision) for s in read_recording(maze_1_recording.path) if s.encoding.endswith(";Decision")]
-    results = [m.decode(s.payload, m.RunResult) for s in read_recording(maze_1_recording.path) if s.encoding.endswith(";RunResult")]
-    # Nothing was lost: one Decision per controller cycle, in order, and the run's own result.
+    recorded = list(read_recording(maze_1_recording.path))
+    decisions = [m.decode(s.payload, m.Decision) for s in recorded if s.encoding.endswith(";Decision")]
+    results = [m.decode(s.payload, m.RunResult) for s in recorded if s.encoding.endswith(";RunResult")]
+    starts = [m.decode(s.payload, m.Start) for s in recorded if s.encoding.endswith(";Start")]
+    truths = [t for s in recorded if s.encoding.endswith(";TruthBatch") for t in m.decode(s.payload, m.TruthBatch).truths]
     assert len(results) == 1 and results[0].solved and results[0].number_of_nodes == maze_1_recording.run["number_of_nodes"]
-    assert len(decisions) == results[0].cycles > 1000
-    assert [d.seq for d in decisions] == sorted({d.seq for d in decisions})
+    # Nothing was lost: the decisions are the changes of the same run in process (the lockstep
+    # run is the same run, bit for bit), and the body's truths cover every frame once, in order.
+    assert decisions == decision_changes(starts[0].config) and len(decisions) > 100
+    assert [t.seq for t in truths] == list(range(len(truths))) and len(truths) > results[0].cycles
+
+
+def decision_changes(config: m.ControllerConfig) -> list[m.Decision]:
+    """Every Decision of a kinematic Maze_1 run in process that differs from the one before it
+    in more than its seq and time: what the controller actor publishes."""
+    from actors.body.lockstep import run_lockstep
+    from actors.body.registry import get_body
+    from actors.controller.core import Controller
+    from world.geometry import build_world
+    from world.maze_file import load_maze
+
+    body = get_body("kinematic").make(world=build_world(load_maze(MAZE_1)), noise_sigma_m=0.0, seed=0, gui=False)
+    events: list[m.Message] = []
+    run_lockstep(body, Controller(config=config), on_events=events.extend)
+    changes: list[m.Decision] = []
+    for event in events:
+        if isinstance(event, m.Decision) and (
+                not changes or msgspec.structs.replace(event, seq=0, t_s=0.0) != msgspec.structs.replace(changes[-1], seq=0, t_s=0.0)):
+            changes.append(event)
+    return changes
 
 
 def test_a_fast_replay_onto_a_fresh_hub_reproduces_the_decision_sequence(
@@ -111,7 +136,7 @@ def test_a_fast_replay_onto_a_fresh_hub_reproduces_the_decision_sequence(
         return [m.decode(p, m.Decision) for _, e, p in samples if e == m.encoding_of(m.Decision)]
 
     replayed = decisions(got)
-    assert len(replayed) > 1000 and replayed == decisions([(s.key, s.encoding, s.payload) for s in recorded])  # seq, chosen, node...
+    assert len(replayed) > 100 and replayed == decisions([(s.key, s.encoding, s.payload) for s in recorded])  # seq, chosen, node...
     assert Counter((k, e) for k, e, _ in got) == Counter((s.key, s.encoding) for s in recorded)
     assert f"{len(recorded)} messages" in done.stderr
 

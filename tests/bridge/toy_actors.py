@@ -5,7 +5,7 @@
 - ponger: answers every Frame with a WheelCommand of the same seq (left = seq);
 - chatter: logs N records at each of TRACE/DEBUG/INFO/WARNING, then waits to be stopped;
 - sleeper: does nothing until stopped; with --freeze-after S it blocks its event loop.
-- batcher: takes Truth samples in batches (``batch_topic``); on an Abort it drains at once and
+- batcher: takes Decision samples in batches (``batch_topic``); on an Abort it drains at once and
   prints what it got: how many, whether in order, on which thread, in how many batches.
 """
 
@@ -21,7 +21,7 @@ import time
 from bridge.actor import Actor, run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.logs import TRACE
-from bridge.messages import Frame, Truth, WheelCommand
+from bridge.messages import Decision, Frame, WheelCommand
 
 
 class Pinger(Actor):
@@ -97,15 +97,15 @@ class Batcher(Actor):
         threads: set[int] = set()
         batches = [0, 0.0]  # batches seen, time of the last sample
 
-        def on_truth(truth: Truth) -> None:
-            seqs.append(truth.seq)
+        def on_decision(decision: Decision) -> None:
+            seqs.append(decision.seq)
             threads.add(threading.get_ident())
             now = time.monotonic()
             if now - batches[1] > 0.005:  # drains are 50 ms apart; one drain's samples, microseconds
                 batches[0] += 1
             batches[1] = now
 
-        drain = self.batch_topic("truth", on_truth)
+        drain = self.batch_topic("decision", on_decision)
         done = asyncio.Event()
         self.subscribe_topic("stop", lambda _abort: done.set())
         print("batcher: ready", flush=True)

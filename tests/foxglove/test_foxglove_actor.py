@@ -144,10 +144,10 @@ def test_truth_and_frames_become_the_pose_and_the_robot_rays(
             {"id": 1, "channelId": channels["/pose"]}, {"id": 2, "channelId": channels["/robot"]}]})
         truth = m.Truth(seq=3, t_s=0.15, x_m=1.25, y_m=2.5, yaw_deg=90.0, distance_m=0.1, contacts=0, in_contact=False)
         frame = m.Frame(seq=3, t_s=0.15, front_m=0.21, left_m=None, right_m=0.1, yaw_deg=90.0)
-        truths = hub.declare_publisher(keys.topic("truth"), encoding=zenoh.Encoding(m.encoding_of(m.Truth)))
+        truths = hub.declare_publisher(keys.topic("truth"), encoding=zenoh.Encoding(m.encoding_of(m.TruthBatch)))
         frames = hub.declare_publisher(keys.topic("frame"), encoding=zenoh.Encoding(m.encoding_of(m.Frame)))
         assert wait_for(lambda: truths.matching_status.matching and frames.matching_status.matching, timeout_s=5)
-        truths.put(m.encode(truth))
+        truths.put(m.encode(m.TruthBatch(truths=[truth])))
         frames.put(m.encode(frame))
         # Protobuf stores doubles as 8 little-endian bytes: the pose and the ray ends are in the payloads.
         pose = client.recv_message(1)

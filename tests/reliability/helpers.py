@@ -95,7 +95,8 @@ class WatchedLaunch:
         self.logs.append((time.time(), rec))  # type: ignore[arg-type]
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
-        self.truths.append((time.monotonic(), m.decode(sample.payload.to_bytes(), m.Truth)))  # type: ignore[arg-type]
+        now = time.monotonic()
+        self.truths.extend((now, truth) for truth in m.decode(sample.payload.to_bytes(), m.TruthBatch).truths)  # type: ignore[attr-defined]
 
     def _on_wheels(self, sample: zenoh.Sample) -> None:
         self.wheels.append((time.monotonic(), sample.payload.to_bytes()))

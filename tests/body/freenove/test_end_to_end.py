@@ -83,7 +83,8 @@ class Driver:
             self.answered.append(frame.seq)
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
-        self.truths.append((time.monotonic(), m.decode(sample.payload.to_bytes(), m.Truth)))
+        now = time.monotonic()
+        self.truths.extend((now, truth) for truth in m.decode(sample.payload.to_bytes(), m.TruthBatch).truths)
 
     def close(self) -> None:
         for sub in self._subs:
