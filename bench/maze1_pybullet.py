@@ -7,17 +7,19 @@ the same wheel commands (``apply`` + ``sense`` only) and of the in-process Contr
 loop that recorded them; then the ratios to the bare loop. Each is measured REPEATS times,
 interleaved, and the best is taken: the machine may be shared. Asserts nothing.
 
-    python -m bench.maze1_pybullet
+    python -m bench.maze1_pybullet [--speed 8] [--repeat 3]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from actors.agent.config import apply_overrides, load_config
 from actors.body.lockstep import DelayedWheels, frame_of
@@ -83,46 +85,68 @@ def whole_system(priority: str, speed: float, out: Path) -> tuple[dict, float, i
     return json.loads(run_json.read_text()), wall_s, proc.returncode
 
 
-def main() -> int:
+def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, Any]:
+    """Maze_1 SWEN at the report's settings (or at ``speed``): bare loop, in-process loop and the
+    whole system, interleaved ``repeat`` times; the figures and every sample."""
     ref = json.loads(REFERENCE.read_text())[RUN]
     priority = "".join(name[0] for name in ref["priority_list"])
-    app = apply_overrides(load_config(ROOT / "config.conf"), priority=priority, speed=ref["speed"])
+    app = apply_overrides(load_config(ROOT / "config.conf"), priority=priority, speed=speed or ref["speed"])
     config = app.robot
     world = build_world(load_maze(app.maze_file), corridor_m=app.corridor_m, wall_m=app.wall_m)
-    print(f"{RUN}: {app.maze_file.name}, priority {priority}, speed {config.speed:g} rad/s, rot_speed "
-          f"{config.rot_speed:g} rad/s (the report's: {ref['speed']:g}, {ref['rotation_speed']:g}), "
-          "pybullet body")
-
     commands, _, ctl_solved = in_process(world, config)
     bare, ctl, system, launch = [], [], [], []
     with tempfile.TemporaryDirectory(prefix="maze1_pybullet_") as tmp:
-        for k in range(REPEATS):
+        for k in range(repeat):
             bare_s, bare_gate = bare_loop(world, commands)
             bare.append(bare_s)
             ctl.append(in_process(world, config)[1])
             run, launch_s, status = whole_system(priority, config.speed, Path(tmp) / f"run{k}")
             system.append(run["wall_time_s"])
             launch.append(launch_s)
-    bare_wall_s, ctl_wall_s, wall_s, launch_wall_s = min(bare), min(ctl), min(system), min(launch)
+    return {"ref": ref, "priority": priority, "config": config, "maze": app.maze_file.name, "run": run,
+            "status": status, "steps": len(commands), "ctl_solved": ctl_solved, "bare_gate": bare_gate,
+            "bare": bare, "ctl": ctl, "system": system, "launch": launch,
+            "ratio": min(system) / min(bare)}
 
+
+def report(fig: dict[str, Any]) -> None:
+    """Print what ``measure`` found, against the targets."""
+    ref, config, run = fig["ref"], fig["config"], fig["run"]
+    bare_wall_s, ctl_wall_s, wall_s, launch_wall_s = min(fig["bare"]), min(fig["ctl"]), min(fig["system"]), min(fig["launch"])
     robot_s = run["sim_time_s"]
     periods = round(robot_s / FREENOVE_4WD.control_period_s)
+    print(f"{RUN}: {fig['maze']}, priority {fig['priority']}, speed {config.speed:g} rad/s, rot_speed "
+          f"{config.rot_speed:g} rad/s (the report's: {ref['speed']:g}, {ref['rotation_speed']:g}), "
+          "pybullet body")
     print(f"solved (whole system)            : {run['solved']} "
-          f"(exit status {status}; failure {run['failure']})")
+          f"(exit status {fig['status']}; failure {run['failure']})")
     print(f"robot time to the exit           : {robot_s:.1f} s (original {ref['execution_time_sec']:.1f} s; "
           f"target < {TARGET_ROBOT_S:g} s)")
-    print(f"wall time (run.json)             : {wall_s:.2f} s{_samples(system)}")
+    print(f"wall time (run.json)             : {wall_s:.2f} s{_samples(fig['system'])}")
     print(f"wall time of launch.py           : {launch_wall_s:.2f} s "
-          f"(start-up and results included){_samples(launch)}")
+          f"(start-up and results included){_samples(fig['launch'])}")
     print(f"real-time factor                 : {robot_s / wall_s:.1f}x (target >= {TARGET_RTF:g}x)")
     print(f"balance_events                   : {run['balance_events']} (original 10; target 0)")
     print(f"collisions                       : {run['collisions']} (target 0)")
-    print(f"control periods                  : {periods} whole system, {len(commands)} in process "
-          f"(solved {ctl_solved}; the replay ends in the gate: {bare_gate})")
-    print(f"bare PyBullet loop (sense+apply) : {bare_wall_s:.2f} s{_samples(bare)}")
-    print(f"in-process Controller+PyBullet   : {ctl_wall_s:.2f} s{_samples(ctl)}")
-    print(f"whole system / bare loop         : {wall_s / bare_wall_s:.3f} (target <= {TARGET_RATIO:g})")
+    print(f"control periods                  : {periods} whole system, {fig['steps']} in process "
+          f"(solved {fig['ctl_solved']}; the replay ends in the gate: {fig['bare_gate']})")
+    print(f"bare PyBullet loop (sense+apply) : {bare_wall_s:.2f} s{_samples(fig['bare'])}")
+    print(f"in-process Controller+PyBullet   : {ctl_wall_s:.2f} s{_samples(fig['ctl'])}")
+    print(f"whole system / bare loop         : {fig['ratio']:.3f} (target <= {TARGET_RATIO:g}: "
+          f"{'met' if fig['ratio'] <= TARGET_RATIO else 'NOT met'})")
     print(f"in-process controller / bare loop: {ctl_wall_s / bare_wall_s:.3f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.maze1_pybullet", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--speed", type=float, default=None,
+                        help="wheel speed, rad/s (default: the report's for this run, 10)")
+    parser.add_argument("--repeat", type=int, default=REPEATS, help="runs of each kind (default %(default)s)")
+    args = parser.parse_args(argv)
+    if args.repeat < 1 or (args.speed is not None and args.speed <= 0):
+        parser.error("--repeat must be >= 1 and --speed > 0")
+    report(measure(speed=args.speed, repeat=args.repeat))
     return 0
 
 
