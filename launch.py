@@ -83,11 +83,11 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
         common += ["--connect", endpoint]
     specs = [
         ActorSpec(
-            name="logger", stage=0,
+            name="logger",
             argv=[py, "-m", "actors.logger", "--log-folder", str(out / cfg.log_folder), "--ext", cfg.log_ext,
                   "--no-echo", *common],  # launch's live status prints the key events
         ),
-        ActorSpec(name="controller", stage=1, argv=[py, "-m", "actors.controller", *common]),
+        ActorSpec(name="controller", argv=[py, "-m", "actors.controller", *common]),
     ]
     if args.body != "remote":
         body = [py, "-m", "actors.body", "--kind", args.body, "--maze", str(cfg.maze_file),
@@ -101,9 +101,9 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
             body += ["--fault", fault]
         if args.body == "freenove":
             body += ["--hardware", args.hardware]
-        specs.append(ActorSpec(name="body", stage=1, argv=body))
+        specs.append(ActorSpec(name="body", argv=body))
     if args.foxglove:
-        specs.append(ActorSpec(name="foxglove", stage=1, argv=[
+        specs.append(ActorSpec(name="foxglove", argv=[
             py, "-m", "actors.foxglove", "--maze", str(cfg.maze_file), "--corridor-m", str(cfg.corridor_m),
             "--wall-m", str(cfg.wall_m), *common]))
     agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--maze", str(cfg.maze_file), "--out", str(out),
@@ -112,7 +112,7 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
         value = getattr(args, opt)
         if value is not None:
             agent += [f"--{opt}", str(value)]
-    specs.append(ActorSpec(name="agent", stage=2, argv=agent))
+    specs.append(ActorSpec(name="agent", argv=agent))
     return specs
 
 

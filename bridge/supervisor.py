@@ -1,8 +1,7 @@
-"""The process supervisor behind launch.py: start actors in order, watch them, stop them all.
+"""The process supervisor behind launch.py: start the actors, watch them, stop them all in order.
 
-It holds the hub session (a Zenoh router on loopback that the actors connect to), waits for
-each actor's liveliness token before starting the next stage, and watches processes, tokens
-and heartbeats. The run ends when the ``final`` actor (the agent) exits; any other actor that
+It holds the hub session (a Zenoh router on loopback that the actors connect to), starts every
+actor at once, waits for their liveliness tokens, and watches processes, tokens and heartbeats. The run ends when the ``final`` actor (the agent) exits; any other actor that
 exits, dies or hangs first ends the run with a one-line message naming it. Stopping is
 ordered: the final actor first (so that it records why the run ended), then the others, the
 logger last, so that it writes every record.
@@ -41,8 +40,6 @@ class ActorSpec:
 
     name: str
     argv: list[str]
-    stage: int = 0
-    """Actors of stage k start once every actor of the earlier stages is alive."""
     env: dict[str, str] = field(default_factory=dict)
 
 
@@ -240,7 +237,7 @@ class Supervisor:
             ))
             for watcher in self.watchers:
                 watcher.attach(session)
-            outcome = await self._run_stages()
+            outcome = await self._start_all()
             if outcome.failed_actor is not None and self.final in self.procs:
                 # Tell the final actor (the agent) why the run ends, and let it write its results.
                 session.put(self.keys.topic("stop"), m.encode(m.Abort(reason=outcome.message or "stopped")),
@@ -260,18 +257,14 @@ class Supervisor:
                 sub.undeclare()
             session.close()
 
-    async def _run_stages(self) -> Outcome:
-        stages = sorted({s.stage for s in self.specs})
-        for k, stage in enumerate(stages):
-            batch = [s for s in self.specs if s.stage == stage]
-            for spec in batch:
-                self._start(spec)
-            wanted = {s.name for s in batch}
-            if k == len(stages) - 1:
-                wanted |= set(self.remote)
-            failure = await self._wait_alive(wanted)
-            if failure is not None:
-                return failure
+    async def _start_all(self) -> Outcome:
+        # All at once: an actor waits itself for what it needs (the agent for the body and the
+        # controller, every actor for the logger, its log records held until then).
+        for spec in self.specs:
+            self._start(spec)
+        failure = await self._wait_alive({s.name for s in self.specs} | set(self.remote))
+        if failure is not None:
+            return failure
         return await self._watch()
 
 

@@ -27,13 +27,13 @@ def main() -> int:
     final = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", "agent", *common]
     if args.final_exit_after:
         final += ["--exit-after", args.final_exit_after]
-    specs = [ActorSpec(name="logger", stage=0, argv=[py, "-m", "actors.logger", "--log-folder", args.logdir, "--no-echo", *common])]
+    specs = [ActorSpec(name="logger", argv=[py, "-m", "actors.logger", "--log-folder", args.logdir, "--no-echo", *common])]
     for name in ("body", "controller"):
         argv = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", name, *common]
         if name == args.freeze:
             argv += ["--freeze-after", "1.0"]
-        specs.append(ActorSpec(name=name, stage=1, argv=argv))
-    specs.append(ActorSpec(name="agent", stage=2, argv=final))
+        specs.append(ActorSpec(name=name, argv=argv))
+    specs.append(ActorSpec(name="agent", argv=final))
     sup = Supervisor(specs=specs, keys=Keys(robot=args.robot), hub=Endpoints(mode="router", listen=(args.hub,)), final="agent")
 
     import asyncio
