@@ -40,6 +40,8 @@ class RunFigures:
     sockets: dict[str, int] = field(default_factory=dict)
     """Sockets and Zenoh link segments: how many peer links gossip opens varies from run to run."""
     left_behind: int = 0
+    segments: set[str] = field(default_factory=set)
+    """Every Zenoh shared-memory segment (/dev/shm/*.zenoh) the run's processes had mapped."""
     error: str = ""
 
 
@@ -54,8 +56,9 @@ def _name(proc: psutil.Process) -> str | None:
     return None
 
 
-def _descriptors(pid: int) -> tuple[int, int, int]:
-    """(sockets, Zenoh link segments, other descriptors) open in process pid (Linux /proc).
+def _descriptors(pid: int, segments: set[str]) -> tuple[int, int, int]:
+    """(sockets, Zenoh link segments, other descriptors) open in process pid (Linux /proc); adds
+    the segments' paths to ``segments``.
 
     Zenoh maps one or two /dev/shm/*.zenoh segments per peer link; like the sockets, their number
     follows how many links gossip opened, so both are counted apart from the other descriptors."""
@@ -70,14 +73,16 @@ def _descriptors(pid: int) -> tuple[int, int, int]:
             sockets += 1
         elif target.startswith("/dev/shm/") and target.endswith(".zenoh"):
             links += 1
+            segments.add(target)
         else:
             other += 1
     return sockets, links, other
 
 
-def zenoh_segments() -> int:
-    """Zenoh shared-memory segments in /dev/shm: a process that leaves its own behind leaks them."""
-    return sum(1 for _ in Path("/dev/shm").glob("*.zenoh")) if Path("/dev/shm").is_dir() else 0
+def segments_left(runs: list[RunFigures]) -> list[str]:
+    """The Zenoh segments the runs' processes mapped that are still in /dev/shm: a process that
+    leaves its own behind leaks them (those of processes other tests killed are not counted)."""
+    return sorted(path for r in runs for path in r.segments if os.path.exists(path))
 
 
 def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunFigures:
@@ -102,7 +107,7 @@ def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunF
                     procs[name] = child
             for name, p in procs.items():
                 rss = p.memory_info().rss / 2**20
-                sockets, links, fds = _descriptors(p.pid)
+                sockets, links, fds = _descriptors(p.pid, figures.segments)
                 figures.rss_mb[name] = max(figures.rss_mb.get(name, 0.0), rss)
                 figures.fds[name] = max(figures.fds.get(name, 0), fds)
                 figures.sockets[name] = max(figures.sockets.get(name, 0), sockets + links)
@@ -142,7 +147,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=float, default=0.10, help="largest growth allowed (default %(default)s)")
     args = parser.parse_args(argv)
     runs: list[RunFigures] = []
-    segments_before = zenoh_segments()
     with tempfile.TemporaryDirectory(prefix="mp-soak-") as tmp:
         for k in range(args.runs):
             fig = one_run(maze=args.maze, body=args.body, out=Path(tmp) / f"run{k}")
@@ -163,10 +167,10 @@ def main(argv: list[str] | None = None) -> int:
               f"(largest run {sockets_max:+6.1%})")
     failed = [k + 1 for k, r in enumerate(runs) if r.status != 0]
     behind = sum(r.left_behind for r in runs)
-    segments_left = zenoh_segments() - segments_before
-    ok = not failed and not behind and segments_left <= 0 and worst <= args.limit
+    left = segments_left(runs)
+    ok = not failed and not behind and not left and worst <= args.limit
     print(f"{'PASS' if ok else 'FAIL'}: failed runs {failed or 'none'}, processes left behind {behind}, "
-          f"Zenoh segments left in /dev/shm {max(segments_left, 0)}, largest trend {worst:+.1%} (limit {args.limit:.0%})")
+          f"Zenoh segments of theirs left in /dev/shm {len(left)}, largest trend {worst:+.1%} (limit {args.limit:.0%})")
     return 0 if ok else 1
 
 

@@ -302,6 +302,36 @@ class Actor:
         self.spawn(drain_every())
         return drain
 
+    async def first(self, topic: str, *, timeout_s: float, until: Callable[[], bool] = lambda: False) -> m.Message | None:
+        """The next valid message on a named topic, or None after timeout_s or once until() is
+        true (checked every 50 ms); the subscription ends with the wait."""
+        assert self.session is not None and self.loop is not None
+        got: asyncio.Future[m.Message] = self.loop.create_future()
+        msg_type = TOPICS[topic][1]
+
+        def take(msg: m.Message) -> None:
+            if not got.done():
+                got.set_result(msg)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                msg = m.decode(sample.payload.to_bytes(), msg_type)
+            except m.SchemaError:
+                return  # not the one awaited
+            self._to_loop(take, msg)
+
+        sub = self.session.declare_subscriber(self.keys.topic(topic), on_sample)
+        deadline = time.monotonic() + timeout_s
+        try:
+            while not until() and time.monotonic() < deadline:
+                try:
+                    return await asyncio.wait_for(asyncio.shield(got), min(0.05, max(0.0, deadline - time.monotonic())))
+                except asyncio.TimeoutError:
+                    pass
+            return None
+        finally:
+            sub.undeclare()
+
     def _to_loop(self, callback: Callable[..., None], *args: Any) -> None:
         """From a Zenoh thread: run callback(*args) on the event loop, unless the actor is closing
         (a sample or liveliness change can still arrive while, or after, the loop closes)."""

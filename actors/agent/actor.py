@@ -202,6 +202,8 @@ class AgentActor(Actor):
         return msgspec.structs.replace(cfg.robot, time_budget_s=robot_time_budget_s(world=self.world, config=cfg.robot))
 
     async def _wait_for_peers(self) -> None:
+        """Until the body and the controller are alive and the body senses (a body builds its
+        world, or sets up its hardware, after it comes alive: the run starts with its first frame)."""
         deadline = time.monotonic() + PEER_TIMEOUT_S
         while not set(WATCHED) <= self.alive:
             if time.monotonic() > deadline:
@@ -210,6 +212,11 @@ class AgentActor(Actor):
                 self.log.error(self.failure)
                 return
             await self._wait_change(0.1)
+        frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
+                                 until=lambda: self.failure is not None)
+        if frame is None and self.failure is None:
+            self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
+            self.log.error(self.failure)
 
     async def _follow(self, control: Any, start: Start) -> None:
         next_start = 0.0

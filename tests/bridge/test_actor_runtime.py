@@ -97,3 +97,27 @@ def test_a_batched_topic_hands_every_sample_in_order_to_the_loop_in_few_wakeups(
     assert f"batcher: {count} samples, in order True, on the loop thread True" in line
     batches = int(line.split(", ")[-1].split()[0])
     assert 5 <= batches <= count // 10, line
+
+
+def test_first_takes_the_next_valid_message_and_then_unsubscribes(spawn, hub, keys: Keys) -> None:
+    waiter = spawn(TOY, "waiter", "--no-logger", "--exit-after", "20")
+    frames = hub.declare_publisher(keys.topic("frame"))
+    assert waiter.stdout is not None and waiter.stdout.readline().strip() == "waiter: ready"
+    assert wait_for(lambda: frames.matching_status.matching, timeout_s=5)
+    frames.put(b'{"type": "Frame", "seq": "not a number"}')  # not the one: malformed
+    frames.put(m.encode(m.Frame(seq=7, t_s=0.35, front_m=None, left_m=0.2, right_m=None, yaw_deg=90.0)))
+    assert waiter.stdout.readline().strip() == "waiter: 7"
+    assert wait_for(lambda: not frames.matching_status.matching, timeout_s=5)  # its subscription ended
+    waiter.send_signal(signal.SIGTERM)
+    waiter.communicate(timeout=5)
+    assert waiter.returncode == 0
+
+
+def test_first_gives_up_after_its_timeout(spawn, hub, keys: Keys) -> None:
+    waiter = spawn(TOY, "waiter", "--no-logger", "--exit-after", "0.5")
+    assert waiter.stdout is not None and waiter.stdout.readline().strip() == "waiter: ready"
+    started = time.monotonic()
+    assert waiter.stdout.readline().strip() == "waiter: none"
+    assert time.monotonic() - started < 3
+    waiter.send_signal(signal.SIGTERM)
+    waiter.communicate(timeout=5)

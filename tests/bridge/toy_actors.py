@@ -7,6 +7,8 @@
 - sleeper: does nothing until stopped; with --freeze-after S it blocks its event loop.
 - batcher: takes Decision samples in batches (``batch_topic``); on an Abort it drains at once and
   prints what it got: how many, whether in order, on which thread, in how many batches.
+- waiter: waits (``first``, up to --exit-after s) for one Frame and prints its seq or "none";
+  then waits to be stopped.
 """
 
 from __future__ import annotations
@@ -118,9 +120,22 @@ class Batcher(Actor):
         return 0
 
 
+class Waiter(Actor):
+    def __init__(self, *, timeout_s: float, **kw):
+        super().__init__(**kw)
+        self.timeout_s = timeout_s
+
+    async def main(self) -> int:
+        print("waiter: ready", flush=True)
+        frame = await self.first("frame", timeout_s=self.timeout_s)
+        print(f"waiter: {frame.seq if isinstance(frame, Frame) else 'none'}", flush=True)
+        await self.stop_requested.wait()
+        return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher"))
+    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher", "waiter"))
     parser.add_argument("--name", default=None)
     parser.add_argument("--count", type=int, default=10)
     parser.add_argument("--freeze-after", type=float, default=None)
@@ -139,6 +154,8 @@ def main(argv: list[str] | None = None) -> int:
         actor = Chatter(count=args.count, **kw)
     elif args.role == "batcher":
         actor = Batcher(**kw)
+    elif args.role == "waiter":
+        actor = Waiter(timeout_s=args.exit_after or 5.0, **kw)
     else:
         actor = Sleeper(freeze_after_s=args.freeze_after, exit_after_s=args.exit_after, **kw)
     return run_actor(actor)
