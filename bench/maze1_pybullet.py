@@ -32,6 +32,7 @@ from world.geometry import World, build_world
 from world.maze_file import load_maze
 
 ROOT = Path(__file__).resolve().parents[1]
+MAZE_1 = ROOT / "mazes" / "maze_1.txt"
 REFERENCE = ROOT / "tests" / "data" / "maze_1_published_runs.json"
 """The repository's copy of shared/reference/maze_1_published_runs.json."""
 RUN = "Maze_1_SWEN_0"
@@ -73,8 +74,9 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
 
 def whole_system(priority: str, speed: float, out: Path) -> tuple[dict, float, int]:
     """``launch.py --body pybullet`` as a subprocess: run.json, launch wall s, exit status."""
-    argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--priority", priority,
-            "--speed", f"{speed:g}", "--listen", free_loopback_endpoint(), "--out", str(out)]
+    argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--maze", str(MAZE_1), "--priority", priority,
+            "--speed", f"{speed:g}", "--listen", free_loopback_endpoint(), "--out", str(out),
+            "--store", str(out.parent / "store.jsonl")]  # not the user's run store
     t0 = time.perf_counter()
     proc = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                           timeout=1800)
@@ -90,7 +92,7 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
     whole system, interleaved ``repeat`` times; the figures and every sample."""
     ref = json.loads(REFERENCE.read_text())[RUN]
     priority = "".join(name[0] for name in ref["priority_list"])
-    app = apply_overrides(load_config(ROOT / "config.conf"), priority=priority, speed=speed or ref["speed"])
+    app = apply_overrides(load_config(ROOT / "config.conf"), priority=priority, speed=speed or ref["speed"], maze=MAZE_1)
     config = app.robot
     world = build_world(load_maze(app.maze_file), corridor_m=app.corridor_m, wall_m=app.wall_m)
     commands, _, ctl_solved = in_process(world, config)
@@ -101,6 +103,8 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
             bare.append(bare_s)
             ctl.append(in_process(world, config)[1])
             run, launch_s, status = whole_system(priority, config.speed, Path(tmp) / f"run{k}")
+            if not run["solved"]:
+                raise SystemExit(f"the whole-system run {k + 1} failed: {run['failure']}")
             system.append(run["wall_time_s"])
             launch.append(launch_s)
     return {"ref": ref, "priority": priority, "config": config, "maze": app.maze_file.name, "run": run,

@@ -35,7 +35,7 @@ POLL_CAPACITY = 256
 BATCH_PERIOD_S = 0.05
 """How often a batched subscription is drained on the event loop."""
 BATCH_CAPACITY = 4096
-"""Samples a batched subscription keeps between drains: over a second of a lockstep run's frames."""
+"""Samples a batched subscription keeps between drains (50 ms): far more than a run sends in that time."""
 STOP_GRACE_S = 1.5
 """How long main() may take to finish after a stop request before it is cancelled."""
 
@@ -287,9 +287,8 @@ class Actor:
     def batch_topic(self, topic: str, handler: Handler) -> Callable[[], None]:
         """Subscribe to a named topic drained on the event loop every BATCH_PERIOD_S; returns ``drain()``.
 
-        For a topic that comes every control period (truth, decisions) but is needed in bulk:
-        the loop wakes 20 times a second instead of once a sample (a lockstep run sends a
-        thousand a second). Handlers run in arrival order, as for ``subscribe``; call ``drain()``
+        For a topic that can come hundreds of times a second (decisions) but is needed in bulk:
+        the loop wakes 20 times a second instead of once a sample. Handlers run in arrival order, as for ``subscribe``; call ``drain()``
         to take what is queued at once (before using the results, say).
         """
         drain = self.poll_topic(topic, handler, capacity=BATCH_CAPACITY)

@@ -88,8 +88,8 @@ class Decision(Message, frozen=True):
     """One Sense-Think-Act cycle's decision, published when it changes.
 
     A controller decides every cycle, but most cycles repeat the last decision: the controller
-    actor publishes a decision only when a field other than ``seq`` and ``t_s`` differs from
-    the last one it published, so ``seq`` is the cycle from which it holds.
+    actor publishes a decision only when a field other than ``seq``, ``t_s`` and ``cycle``
+    differs from the last one it published, so ``seq`` is the frame from which it holds.
     """
 
     seq: int
@@ -100,6 +100,8 @@ class Decision(Message, frozen=True):
     candidates: list[CommandPair]
     chosen: CommandPair
     node: str
+    cycle: int = 0
+    """The controller's Sense-Think-Act cycles so far (RunResult.cycles at the end)."""
 
 
 class TreeSnapshot(Message, frozen=True):

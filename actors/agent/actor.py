@@ -136,8 +136,8 @@ class AgentActor(Actor):
         self.subscribe_topic("result", self._on_result)
         self.subscribe_topic("tree", self._on_tree)
         self.subscribe_topic("map", self._on_map)
-        # A lockstep run sends both a thousand times a second: taken in batches (truth first,
-        # so that a decision finds the pose of its frame).
+        # A lockstep run sends truth batches 20 times a second and decisions up to hundreds of
+        # times a second: both taken in batches (the pose log takes them in either order).
         self._drains = (self.batch_topic("truth", self._on_truth), self.batch_topic("decision", self._on_decision))
         self.subscribe_topic("stop", self._on_stop_request)
         control = self.topic_publisher("control", block=True)
@@ -158,7 +158,7 @@ class AgentActor(Actor):
                 self.failure = "interrupted"
             if self.failure is not None and "controller" in self.alive:
                 control.put(Abort(reason=self.failure))
-            wall_end = self._result_at or time.monotonic()
+            wall_end = self._result_at if self._result_at is not None else time.monotonic()
             await self._truth_up_to_result()
             for drain in self._drains:  # the poses and decisions up to the result
                 drain()
@@ -213,7 +213,7 @@ class AgentActor(Actor):
                 return
             await self._wait_change(0.1)
         frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
-                                 until=lambda: self.failure is not None)
+                                 until=lambda: self.failure is not None or self.stop_requested.is_set())
         if frame is None and self.failure is None:
             self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
             self.log.error(self.failure)
@@ -315,7 +315,7 @@ class AgentActor(Actor):
             number_of_dead_end=tree.number_of_dead_end if tree else 0,
             tree_dict=tree.tree_dict if tree else {}, trajectory=[], performed_com_actions=[],
             rotations=0, balance_events=0,
-            cycles=0 if self.last_decision is None else self.last_decision.seq + 1,
+            cycles=0 if self.last_decision is None else self.last_decision.cycle,
             cell_map=None if self.cell_map is None else {
                 "visited": self.cell_map.visited, "walls": self.cell_map.walls, "openings": self.cell_map.openings},
         )

@@ -31,9 +31,12 @@ class LiveStatus:
         self._decision: m.Decision | None = None
         self._tree: m.TreeSnapshot | None = None
         self._first_wall: float | None = None
+        self._robot_s = 0.0
+        """The newest robot time heard (decision or ground truth)."""
         self._subs: list[Any] = []
         self._decisions: Any = None
         self._trees: Any = None
+        self._truths: Any = None
         self._live: Any = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -44,7 +47,10 @@ class LiveStatus:
         # (a lockstep run can change its decision hundreds of times a second; no Python runs for them).
         self._decisions = session.declare_subscriber(self.keys.topic("decision"), zenoh.handlers.RingChannel(1))
         self._trees = session.declare_subscriber(self.keys.topic("tree"), zenoh.handlers.RingChannel(1))
-        self._subs = [self._decisions, self._trees]
+        # Decisions change only now and then: the robot time comes from the newest ground truth
+        # too (20 batches a second), where the body sends any.
+        self._truths = session.declare_subscriber(self.keys.topic("truth"), zenoh.handlers.RingChannel(1))
+        self._subs = [self._decisions, self._trees, self._truths]
         if self.tty:
             from rich.console import Console
             from rich.live import Live
@@ -68,11 +74,15 @@ class LiveStatus:
     def _take_newest(self) -> None:
         """The newest decision and tree that came since the last call, if any."""
         decision, tree = _newest(self._decisions, m.Decision), _newest(self._trees, m.TreeSnapshot)
+        truths = _newest(self._truths, m.TruthBatch)
         with self._lock:
+            if isinstance(truths, m.TruthBatch) and truths.truths:
+                self._robot_s = max(self._robot_s, truths.truths[-1].t_s)
             if decision is not None:
                 if self._first_wall is None:
                     self._first_wall = time.monotonic()
                 self._decision = decision  # type: ignore[assignment]
+                self._robot_s = max(self._robot_s, decision.t_s)  # type: ignore[attr-defined]
             if tree is not None:
                 self._tree = tree  # type: ignore[assignment]
 
@@ -87,14 +97,14 @@ class LiveStatus:
     def line(self) -> str:
         """The status line as it stands."""
         with self._lock:
-            d, tree, first = self._decision, self._tree, self._first_wall
+            d, tree, first, robot_s = self._decision, self._tree, self._first_wall, self._robot_s
         if d is None:
             return "waiting for the first decision..."
         wall = time.monotonic() - first if first is not None else 0.0
-        rtf = d.t_s / wall if wall > 0 else 0.0
+        rtf = robot_s / wall if wall > 0 else 0.0
         nodes = tree.number_of_nodes if tree else 1
         dead = tree.number_of_dead_end if tree else 0
-        return (f"robot time {d.t_s:7.1f} s  x{rtf:5.1f} real time  nodes {nodes:3d}  dead ends {dead:2d}  "
+        return (f"robot time {robot_s:7.1f} s  x{rtf:5.1f} real time  nodes {nodes:3d}  dead ends {dead:2d}  "
                 f"{d.mode:<9} {d.state:<9} {d.position:<8} node {d.node}")
 
     def _render(self) -> None:

@@ -32,9 +32,12 @@ class PoseLog:
         self._waiting: deque[tuple[str, int]] = deque()
         """(node, seq) of SENSING decisions whose frame's truth has not come yet, oldest first."""
         self._node_before = "root"
+        self._finished = False
 
     def add_truths(self, truths: Iterable[Truth]) -> None:
-        """Take the truths of consecutive frames, oldest first."""
+        """Take the truths of consecutive frames, oldest first (none after ``finish``)."""
+        if self._finished:
+            return
         for truth in truths:
             self.newest = truth
             self.poses.append((truth.t_s, truth.x_m, truth.y_m))
@@ -45,7 +48,9 @@ class PoseLog:
 
     def add_decision(self, decision: Decision) -> None:
         """Take a decision; a SENSING one places the node current before it (the tree's update
-        in that cycle makes the next one current)."""
+        in that cycle makes the next one current). None after ``finish``."""
+        if self._finished:
+            return
         if decision.state == "SENSING":
             truth = self._recent.get(decision.seq)
             if truth is not None:
@@ -57,7 +62,9 @@ class PoseLog:
         self._node_before = decision.node
 
     def finish(self) -> None:
-        """Place the nodes whose frame's truth never came at the newest pose."""
+        """The run is over: place the nodes whose frame's truth never came at the newest pose,
+        and take nothing more (a real-time body keeps sending while the results are written)."""
+        self._finished = True
         if self.newest is not None:
             while self._waiting:
                 self._place(self._waiting.popleft()[0], self.newest)

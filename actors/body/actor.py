@@ -39,7 +39,7 @@ MAX_WHEEL_RAD_S = 30.0
 
 
 class TruthBatcher:
-    """Collects each frame's truth and publishes what it holds at most every ``period_s``."""
+    """Collects each frame's truth and publishes what it holds every ``period_s`` (or when told)."""
 
     def __init__(self, *, publisher: Publisher, period_s: float) -> None:
         self._pub = publisher
@@ -112,7 +112,7 @@ class BodyActor(Actor):
         self.core = await asyncio.to_thread(self.make_core)
         self.log.info("body %s ready (%s)", self.kind, "lockstep" if self.lockstep else "real time")
         frames = self.topic_publisher("frame")
-        truths = self.topic_publisher("truth")
+        truths = self.topic_publisher("truth", block=True)  # each pose is sent once
         if self.lockstep:
             # The lockstep loop runs on its own thread and takes the wheel commands from a Zenoh
             # channel itself: no event-loop hop, no thread switch on the hot path. The event

@@ -43,7 +43,7 @@ class ControllerActor(Actor):
 
     async def main(self) -> int:
         self._wheels = self.topic_publisher("wheels")
-        self._decisions = self.topic_publisher("decision")
+        self._decisions = self.topic_publisher("decision", block=True)  # a change is sent once
         self._trees = self.topic_publisher("tree", block=True)
         self._maps = self.topic_publisher("map", block=True)
         self._publishers = {Decision: self._decisions, TreeSnapshot: self._trees, CellMapSnapshot: self._maps}
@@ -120,7 +120,7 @@ class ControllerActor(Actor):
             self.log.info("run %s finished: %s", self.run_id, "solved" if ctl.result.solved else ctl.result.failure)
 
     def _is_new(self, decision: Decision) -> bool:
-        """Whether a decision differs from the last one published (seq and time aside)."""
+        """Whether a decision differs from the last one published (seq, time and cycle aside)."""
         said = (decision.mode, decision.state, decision.position, decision.candidates, decision.chosen, decision.node)
         if said == self._decided:
             return False

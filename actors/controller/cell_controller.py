@@ -209,7 +209,7 @@ class CellController(ControllerBase):
             seq=frame.seq, t_s=frame.t_s, mode=self.strategy.mode,
             state="SENSING" if node_cell else "RUNNING", position="JUNCTION" if node_cell else "CORRIDOR",
             candidates=[pair_names(p) for p in candidates], chosen=pair_names(chosen),
-            node=self.tree.current.name))
+            node=self.tree.current.name, cycle=self.cycles))
         log.debug("cell %s facing %s: %s, open %s, chosen %s, node %s", cell, heading.name, self.strategy.mode,
                   [s.name for s in self.cell_map.open_sides(cell)], side.name, self.tree.current.name)
         self._publish_tree(frame)

@@ -243,7 +243,7 @@ class Controller(ControllerBase):
         decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=st.mode.name, state=st.state.name,
                             position=st.position.name,
                             candidates=[pair_names(p) for p in candidates],
-                            chosen=pair_names(chosen), node=self.tree.current.name)
+                            chosen=pair_names(chosen), node=self.tree.current.name, cycle=self.cycles)
         self._events.append(decision)
         if log.isEnabledFor(TRACE):
             log.log(TRACE, "cycle %d t=%.2f %s candidates %s chosen %s node %s front %s left %s "

@@ -61,3 +61,13 @@ def test_a_body_without_ground_truth_places_nothing() -> None:
     log.add_decision(decision(0, state="SENSING", node="M_n1"))
     log.finish()
     assert log.node_xy == {} and log.poses == [] and log.newest is None
+
+
+def test_nothing_is_taken_after_finish() -> None:
+    # A real-time body keeps sending while the results are written: they are of the run as it ended.
+    log = PoseLog()
+    log.add_truths([truth(k) for k in range(10)])
+    log.finish()
+    log.add_truths([truth(k) for k in range(10, 20)])
+    log.add_decision(decision(15, state="SENSING", node="M_n1"))
+    assert log.newest == truth(9) and len(log.poses) == 10 and log.node_xy == {}

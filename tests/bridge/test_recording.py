@@ -105,7 +105,8 @@ def decision_changes(config: m.ControllerConfig) -> list[m.Decision]:
     changes: list[m.Decision] = []
     for event in events:
         if isinstance(event, m.Decision) and (
-                not changes or msgspec.structs.replace(event, seq=0, t_s=0.0) != msgspec.structs.replace(changes[-1], seq=0, t_s=0.0)):
+                not changes or msgspec.structs.replace(event, seq=0, t_s=0.0, cycle=0)
+                != msgspec.structs.replace(changes[-1], seq=0, t_s=0.0, cycle=0)):
             changes.append(event)
     return changes
 
