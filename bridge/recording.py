@@ -40,8 +40,13 @@ ENCODING_KEY = "zenoh.encoding"
 CONNECT_TIMEOUT_S = 10.0
 RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
 """How often an unreachable connect endpoint is retried."""
-SETTLE_S = 0.5
-"""After connecting, how long mp-replay waits for the network's subscriber declarations."""
+SETTLE_S = 2.0
+"""After connecting, how long mp-replay waits at most for a subscriber of the recording's first key
+(samples published before the network's subscriber declarations arrive would reach nobody)."""
+
+
+DRAIN_S = 0.3
+"""After the last sample, how long mp-replay leaves its session open for what it has queued to go out."""
 
 
 def json_schema(msg_type: type[m.Message]) -> dict[str, Any]:
@@ -248,6 +253,18 @@ def replay(session: zenoh.Session, samples: Iterator[RecordedSample], *, speed: 
     return count
 
 
+def _await_subscriber(session: zenoh.Session, key: str, stop: threading.Event) -> None:
+    """Until a subscriber of key is known to the session, at most SETTLE_S."""
+    probe = session.declare_publisher(key)
+    try:
+        deadline = time.monotonic() + SETTLE_S
+        while not probe.matching_status.matching and time.monotonic() < deadline:
+            if stop.wait(0.01):
+                return
+    finally:
+        probe.undeclare()
+
+
 def replay_main(argv: list[str] | None = None) -> int:
     """mp-replay FILE.mcap [--speed X | --as-fast-as-possible]: publish a recording on Zenoh."""
     parser = argparse.ArgumentParser(prog="mp-replay", description="Publish an MCAP recording back onto Zenoh on the same keys with the same encodings.")
@@ -276,9 +293,12 @@ def replay_main(argv: list[str] | None = None) -> int:
             if time.monotonic() > deadline:
                 print(f"mp-replay: no Zenoh peer reachable within {CONNECT_TIMEOUT_S:.0f} s", file=sys.stderr)
                 return 1
-        stop.wait(SETTLE_S)
+        first = next(iter(read_recording(args.file)), None)
+        if first is not None:
+            _await_subscriber(session, first.key, stop)
         began = time.monotonic()
         count = replay(session, read_recording(args.file), speed=None if args.as_fast_as_possible else args.speed, stop=stop)
+        stop.wait(DRAIN_S)
     except ValueError as exc:
         print(f"mp-replay: {exc}", file=sys.stderr)
         return 2

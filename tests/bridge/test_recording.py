@@ -127,7 +127,9 @@ def test_a_fast_replay_onto_a_fresh_hub_reproduces_the_decision_sequence(
     done = subprocess.run(tool("replay_main", str(maze_1_recording.path), "--as-fast-as-possible", "--connect", hub_endpoint),
                           cwd=ROOT, capture_output=True, text=True, timeout=30)
     assert done.returncode == 0, done.stderr
-    assert wait_for(lambda: len(got) >= len(recorded), timeout_s=5)
+    missing = lambda: Counter((s.key.rsplit("/", 2)[-2:][-1], s.encoding) for s in recorded) - Counter(  # noqa: E731
+        (k.rsplit("/", 2)[-1], e) for k, e, _ in got)
+    assert wait_for(lambda: len(got) >= len(recorded), timeout_s=5), f"{len(got)} of {len(recorded)}: missing {missing()}"
     elapsed = time.monotonic() - started
     sub.undeclare()
     recorded_span_s = (recorded[-1].log_time_ns - recorded[0].log_time_ns) / 1e9
