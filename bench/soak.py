@@ -41,7 +41,8 @@ class RunFigures:
     """Sockets and Zenoh link segments: how many peer links gossip opens varies from run to run."""
     left_behind: int = 0
     segments: set[str] = field(default_factory=set)
-    """Every Zenoh shared-memory segment (/dev/shm/*.zenoh) the run's processes had mapped."""
+    """The Zenoh shared-memory segments (/dev/shm/*.zenoh) the run's processes mapped that did not
+    exist before it (they also map those that killed processes of other programs left behind)."""
     error: str = ""
 
 
@@ -79,9 +80,14 @@ def _descriptors(pid: int, segments: set[str]) -> tuple[int, int, int]:
     return sockets, links, other
 
 
+SEGMENTS_KEPT = 1
+"""Zenoh segments a finished launch leaves in /dev/shm until the next Zenoh process removes them
+(measured: one of 1.3 MB); more after the runs would be segments piling up."""
+
+
 def segments_left(runs: list[RunFigures]) -> list[str]:
-    """The Zenoh segments the runs' processes mapped that are still in /dev/shm: a process that
-    leaves its own behind leaks them (those of processes other tests killed are not counted)."""
+    """The Zenoh segments the runs' processes created that are still in /dev/shm (those that were
+    there before a run are not its own); more than SEGMENTS_KEPT means they pile up."""
     return sorted(path for r in runs for path in r.segments if os.path.exists(path))
 
 
@@ -90,6 +96,7 @@ def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunF
     from bridge.session import free_loopback_endpoint
 
     start = time.monotonic()
+    before = {str(path) for path in Path("/dev/shm").glob("*.zenoh")}
     err = (out.parent / f"{out.name}.stderr").open("w+")
     proc = subprocess.Popen([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", body,
                              "--maze", str(maze), "--out", str(out)],
@@ -120,6 +127,7 @@ def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunF
     figures.error = lines[-1] if figures.status and lines else ""
     err.close()
     figures.wall_s = time.monotonic() - start
+    figures.segments -= before
     figures.left_behind = sum(1 for c in children.values() if c.is_running() and c.status() != psutil.STATUS_ZOMBIE)
     return figures
 
@@ -168,9 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     failed = [k + 1 for k, r in enumerate(runs) if r.status != 0]
     behind = sum(r.left_behind for r in runs)
     left = segments_left(runs)
-    ok = not failed and not behind and not left and worst <= args.limit
+    ok = not failed and not behind and len(left) <= SEGMENTS_KEPT and worst <= args.limit
     print(f"{'PASS' if ok else 'FAIL'}: failed runs {failed or 'none'}, processes left behind {behind}, "
-          f"Zenoh segments of theirs left in /dev/shm {len(left)}, largest trend {worst:+.1%} (limit {args.limit:.0%})")
+          f"Zenoh segments of theirs left in /dev/shm {len(left)} (at most {SEGMENTS_KEPT}), largest trend {worst:+.1%} (limit {args.limit:.0%})")
     return 0 if ok else 1
 
 
