@@ -13,8 +13,15 @@ from pathlib import Path
 import psutil
 import pytest
 
+from actors.agent.config import apply_overrides, load_config
+from actors.body.kinematic_sim import KinematicSim
+from actors.body.lockstep import DelayedWheels, frame_of
+from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.core import Controller
 from bridge.session import free_loopback_endpoint
 from tests.conftest import MAZE_1, REFERENCE, ROOT, wait_for
+from world.geometry import build_world
+from world.maze_file import load_maze
 
 
 STORE = Path(tempfile.mkdtemp(prefix="mp-store-")) / "store.jsonl"
@@ -24,6 +31,21 @@ STORE = Path(tempfile.mkdtemp(prefix="mp-store-")) / "store.jsonl"
 def launch(*args: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--store", str(STORE),
                            *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+
+
+def distance_at_result(priority: str, speed: str | None) -> float:
+    """The same run in one process: the distance travelled at its result's frame, as the body's
+    truth of that frame gives it (sensed before the period's physics)."""
+    config = apply_overrides(load_config(ROOT / "config.conf"), priority=priority, speed=speed, maze=MAZE_1).robot
+    sim = KinematicSim(world=build_world(load_maze(MAZE_1)), model=FREENOVE_4WD)
+    ctl = Controller(config=config, model=FREENOVE_4WD)
+    wheels, seq, distance_m = DelayedWheels(core=sim), 0, 0.0
+    while not ctl.finished:
+        distance_m = sim.truth()[3]
+        wheels.step(ctl.step(frame_of(sim, seq)))
+        ctl.drain_events()
+        seq += 1
+    return distance_m
 
 
 @pytest.mark.parametrize(("run", "options"), [
@@ -42,6 +64,9 @@ def test_kinematic_body_reproduces_the_published_maze_1_runs(tmp_path: Path, run
     assert record["trajectory"] == reference["trajectory"]
     assert record["collisions"] == 0
     assert record["priority_list"] == reference["priority_list"]
+    # Exactly the in-process run's: the frame the body senses after the result's never counts.
+    speed = options[options.index("--speed") + 1] if "--speed" in options else None
+    assert record["distance_m"] == distance_at_result(options[1], speed)
     lines = done.stdout.strip().splitlines()
     assert len(lines) == 3 and "SOLVED" in lines[0] and str(tmp_path) in lines[2]
     analysis = (tmp_path / "data_analysis.conf").read_text()

@@ -162,7 +162,7 @@ class AgentActor(Actor):
             await self._truth_up_to_result()
             for drain in self._drains:  # the poses and decisions up to the result
                 drain()
-            self.truths.finish()
+            self.truths.finish(until_t_s=self.result.t_s if self.result is not None else None)
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
             self.record = await asyncio.to_thread(self._write_results, wall_time_s=wall_end - wall_start)
         return 0 if self.record["solved"] else 1

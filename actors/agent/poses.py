@@ -61,10 +61,21 @@ class PoseLog:
                 self._waiting.append((self._node_before, decision.seq))
         self._node_before = decision.node
 
-    def finish(self) -> None:
-        """The run is over: place the nodes whose frame's truth never came at the newest pose,
-        and take nothing more (a real-time body keeps sending while the results are written)."""
+    def finish(self, *, until_t_s: float | None = None) -> None:
+        """The run is over (at robot time until_t_s, its result's): forget the frames after it,
+        place the nodes whose frame's truth never came at the newest pose, and take nothing more.
+
+        A lockstep body has sensed the frame after the result's before it learns the run is
+        over, and a real-time body keeps sending while the results are written: whether such a
+        truth arrived in time must not change the distance or the trajectory.
+        """
         self._finished = True
+        if until_t_s is not None:
+            while self.poses and self.poses[-1][0] > until_t_s:
+                self.poses.pop()
+            kept = [truth for truth in self._recent.values() if truth.t_s <= until_t_s]
+            if kept:
+                self.newest = max(kept, key=lambda truth: truth.seq)
         if self.newest is not None:
             while self._waiting:
                 self._place(self._waiting.popleft()[0], self.newest)

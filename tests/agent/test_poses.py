@@ -71,3 +71,14 @@ def test_nothing_is_taken_after_finish() -> None:
     log.add_truths([truth(k) for k in range(10, 20)])
     log.add_decision(decision(15, state="SENSING", node="M_n1"))
     assert log.newest == truth(9) and len(log.poses) == 10 and log.node_xy == {}
+
+
+def test_finish_forgets_the_frames_after_the_result_whether_or_not_they_came_in_time() -> None:
+    # The lockstep body senses the frame after the result's before it learns the run is over:
+    # its truth may or may not reach the agent before the results, so it must not count.
+    on_time, late = PoseLog(), PoseLog()
+    on_time.add_truths([truth(k) for k in range(32)])
+    late.add_truths([truth(k) for k in range(31)])
+    for log in (on_time, late):
+        log.finish(until_t_s=truth(30).t_s)
+        assert log.newest == truth(30) and [p[1] for p in log.poses] == [float(k) for k in range(31)]
