@@ -264,11 +264,9 @@ class Actor:
         """Subscribe to one of the robot's named topics with its message type."""
         self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
 
-    def poll_topic(self, topic: str, handler: Handler, *, capacity: int = POLL_CAPACITY) -> Callable[[], None]:
-        """Subscribe to a named topic through a Zenoh ring channel; returns ``drain()``.
+    def poll_topic(self, topic: str, handler: Handler, *, capacity: int = POLL_CAPACITY) -> Poll:
+        """Subscribe to a named topic through a Zenoh ring channel, taken by the caller's thread.
 
-        ``drain()`` runs handler(msg) on the calling thread for every sample queued since the
-        last call (validated and counted as for ``subscribe``).
         Zenoh queues samples without taking the GIL, so a thread busy with the physics gets its
         answer without a thread switch: the lockstep body uses it for its wheel commands.
         """
@@ -276,13 +274,7 @@ class Actor:
         key, msg_type = self.keys.topic(topic), TOPICS[topic][1]
         sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
         self._undeclare.append(sub.undeclare)
-
-        def drain() -> None:
-            with self._dispatching:
-                while not self._closing and (sample := sub.try_recv()) is not None:
-                    self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
-
-        return drain
+        return Poll(actor=self, sub=sub, key=key, msg_type=msg_type, handler=handler)
 
     def batch_topic(self, topic: str, handler: Handler) -> Callable[[], None]:
         """Subscribe to a named topic drained on the event loop every BATCH_PERIOD_S; returns ``drain()``.
@@ -291,7 +283,7 @@ class Actor:
         the loop wakes 20 times a second instead of once a sample. Handlers run in arrival order, as for ``subscribe``; call ``drain()``
         to take what is queued at once (before using the results, say).
         """
-        drain = self.poll_topic(topic, handler, capacity=BATCH_CAPACITY)
+        drain = self.poll_topic(topic, handler, capacity=BATCH_CAPACITY).drain
 
         async def drain_every() -> None:
             while True:
@@ -512,6 +504,52 @@ class Actor:
                 pass
         if self.session is not None:
             self.session.close()
+
+
+class Poll:
+    """A subscription whose samples wait in a Zenoh ring channel until a thread takes them.
+
+    ``drain()`` runs the handler on the calling thread for every sample queued (validated and
+    counted as for ``Actor.subscribe``); ``wait()`` first blocks, with the GIL released, until a
+    sample comes or another thread calls ``wake()``: a thread that needs an answer sleeps
+    exactly until it arrives, and one that finds it already there pays no thread switch.
+    """
+
+    def __init__(self, *, actor: Actor, sub: zenoh.Subscriber, key: str, msg_type: object, handler: Handler) -> None:
+        self._actor = actor
+        self._sub = sub
+        self._key = key
+        self._msg_type = msg_type
+        self._handler = handler
+
+    def drain(self) -> None:
+        """Handle every sample queued since the last call."""
+        while (sample := self._sub.try_recv()) is not None:
+            self._take(sample)
+
+    def wait(self) -> None:
+        """Block until a sample comes (or a wake), then handle it and everything queued."""
+        if not self._actor._closing:
+            self._take(self._sub.recv())
+            self.drain()
+
+    def wake(self) -> None:
+        """Make a ``wait()`` on another thread return (now, or at once when it starts)."""
+        session = self._actor.session
+        if session is not None and not self._actor._closing:
+            session.put(self._key, b"", attachment=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
+
+    def _take(self, sample: zenoh.Sample) -> None:
+        attachment = sample.attachment
+        if attachment is not None and attachment.to_bytes() == _WAKE:
+            return
+        with self._actor._dispatching:
+            if not self._actor._closing:
+                self._actor._dispatch(str(sample.key_expr), sample.payload.to_bytes(), self._msg_type, self._handler)
+
+
+_WAKE = b"mp-wake"
+"""The attachment of the session-local sample ``Poll.wake`` puts: no message, only a wake-up."""
 
 
 def run_actor(actor: Actor) -> int:

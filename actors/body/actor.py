@@ -3,13 +3,13 @@
 Lockstep (simulated bodies, default; the protocol of actors.body.lockstep): publish frame k,
 advance one control period with the answer to frame k - 1 while the controller computes its
 answer to frame k, wait for that answer, publish frame k + 1 — deterministic, and the exchange
-over Zenoh hides behind the physics. Until the answer comes, frame k is re-published every
-``REPUBLISH_S`` (so a controller that starts later still gets it). Real time: advance at the
-wall-clock rate with the latest command, and stop the wheels when no command arrived for
-``COMMAND_TIMEOUT_S``.
+over Zenoh hides behind the physics. Until the answer comes the body sleeps (woken every
+``WAKE_S`` to re-publish frame k every ``REPUBLISH_S``, so that a controller that starts later
+still gets it). Real time: advance at the wall-clock rate with the latest command, and stop the
+wheels when no command arrived for ``COMMAND_TIMEOUT_S``.
 
 Ground truth goes out in batches (``TruthBatch``): in lockstep every ``TRUTH_BATCH_S`` of wall
-time, and at once when the answer is late (the controller has stopped, or is slow), so the
+time, and when the answer is ``WAKE_S`` late (the controller has stopped, or is slow), so the
 agent holds every pose up to the result; in real time each frame's truth at once.
 """
 
@@ -22,15 +22,14 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from bridge.actor import Actor, Publisher, Rejected
+from bridge.actor import Actor, Poll, Publisher, Rejected
 from bridge.messages import Frame, Truth, TruthBatch, WheelCommand
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
 
 REPUBLISH_S = 0.1
-POLL_FIRST_S = 0.00005
-POLL_MAX_S = 0.002
-"""While the answer is late, the lockstep body polls for it at growing intervals up to this."""
+WAKE_S = 0.05
+"""While the answer is late, the lockstep body's wait is woken this often, to re-publish and flush."""
 TRUTH_BATCH_S = 0.05
 """In lockstep, the truths of the frames of this much wall time go out as one message."""
 COMMAND_TIMEOUT_S = 0.3
@@ -77,6 +76,8 @@ class BodyActor(Actor):
         self._command_at = 0.0
         self._answered = threading.Event()
         self._waiting_seq = -1
+        self._waiting = False
+        """The lockstep thread is waiting for the answer to its frame."""
         self._halt = threading.Event()
 
     def info(self) -> dict[str, Any]:
@@ -123,18 +124,21 @@ class BodyActor(Actor):
             worker.start()
             try:
                 while worker.is_alive() and not self.stop_requested.is_set():
-                    await asyncio.sleep(0.05)
+                    await asyncio.sleep(WAKE_S)
+                    if self._waiting:
+                        commands.wake()
             finally:
                 self._halt.set()
+                commands.wake()
                 await asyncio.to_thread(worker.join)
         else:
             self.subscribe_topic("wheels", self._on_command, in_thread=True)
             await self._realtime(frames, TruthBatcher(publisher=truths, period_s=0.0))
         return 0
 
-    def _lockstep(self, frames: Publisher, truths: TruthBatcher, commands: Callable[[], None]) -> None:
-        """Frame k out, the physics of period k, then the answer to frame k (drained, not called
-        back: it has usually arrived during the physics, and taking it costs no thread switch)."""
+    def _lockstep(self, frames: Publisher, truths: TruthBatcher, commands: Poll) -> None:
+        """Frame k out, the physics of period k, then the answer to frame k (drained: it has
+        usually arrived during the physics, and taking it costs no thread switch; else slept for)."""
         assert self.core is not None
         wheels = DelayedWheels(core=self.core)
         seq = 0
@@ -146,16 +150,17 @@ class BodyActor(Actor):
                 frames.put(frame)
                 truths.add(self._truth(seq))
                 wheels.advance()  # the physics of period seq, while the controller thinks
-                pause_s, republish_at = POLL_FIRST_S, time.monotonic() + REPUBLISH_S
-                while True:
-                    commands()
+                commands.drain()
+                republish_at = time.monotonic() + REPUBLISH_S
+                while not self._answered.is_set():
+                    self._waiting = True
+                    commands.wait()
+                    self._waiting = False
+                    if self._halt.is_set():
+                        return
                     if self._answered.is_set():
                         break
-                    if self._halt.wait(pause_s):
-                        return
-                    if pause_s == POLL_MAX_S:  # a late answer: the poses so far go out now
-                        truths.flush()
-                    pause_s = min(2.0 * pause_s, POLL_MAX_S)
+                    truths.flush()  # woken while the answer is late: the poses so far go out now
                     if time.monotonic() >= republish_at:
                         republish_at += REPUBLISH_S
                         frames.put(frame)
@@ -164,6 +169,7 @@ class BodyActor(Actor):
                 wheels.answer((cmd.left_rad_s, cmd.right_rad_s))
                 seq += 1
         finally:
+            self._waiting = False
             truths.flush()
 
     async def _realtime(self, frames: Publisher, truths: TruthBatcher) -> None:

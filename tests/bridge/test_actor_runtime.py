@@ -99,6 +99,28 @@ def test_a_batched_topic_hands_every_sample_in_order_to_the_loop_in_few_wakeups(
     assert 5 <= batches <= count // 10, line
 
 
+def test_a_polled_topic_wait_sleeps_until_a_sample_or_a_wake(spawn, hub, keys: Keys) -> None:
+    """Poll.wait() returns with each sample as it comes (a malformed one is rejected, not handled)
+    and at wake() from another thread; the wake itself is no sample and no reject."""
+    poller = spawn(TOY, "poller", "--no-logger")
+    wheels = hub.declare_publisher(keys.topic("wheels"))
+    stop = hub.declare_publisher(keys.topic("stop"))
+    assert poller.stdout is not None and poller.stdout.readline().strip() == "poller: ready"
+    assert wait_for(lambda: wheels.matching_status.matching and stop.matching_status.matching, timeout_s=5)
+    wheels.put(m.encode(m.WheelCommand(seq=3, left_rad_s=1.0, right_rad_s=1.0)))
+    assert poller.stdout.readline().strip() == "poller: [3]"
+    wheels.put(b'{"type": "WheelCommand", "seq": "three"}')
+    assert poller.stdout.readline().strip() == "poller: woken"  # taken and rejected
+    stop.put(m.encode(m.Abort(reason="wake")))
+    assert poller.stdout.readline().strip() == "poller: woken"
+    wheels.put(m.encode(m.WheelCommand(seq=4, left_rad_s=1.0, right_rad_s=1.0)))
+    assert poller.stdout.readline().strip() == "poller: [4]"
+    poller.send_signal(signal.SIGTERM)
+    out, err = poller.communicate(timeout=5)
+    assert poller.returncode == 0, err
+    assert out.strip().splitlines()[-1] == "poller: rejected 1"
+
+
 def test_first_takes_the_next_valid_message_and_then_unsubscribes(spawn, hub, keys: Keys) -> None:
     waiter = spawn(TOY, "waiter", "--no-logger", "--exit-after", "20")
     frames = hub.declare_publisher(keys.topic("frame"))

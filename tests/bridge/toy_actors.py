@@ -9,6 +9,9 @@
   prints what it got: how many, whether in order, on which thread, in how many batches.
 - waiter: waits (``first``, up to --exit-after s) for one Frame and prints its seq or "none";
   then waits to be stopped.
+- poller: a thread blocked in ``Poll.wait`` on the wheels topic prints the seqs of the commands
+  each wait took ("woken" for none); an Abort on the stop topic makes the loop ``wake()`` it; once
+  stopped it prints how many samples were rejected.
 """
 
 from __future__ import annotations
@@ -133,9 +136,33 @@ class Waiter(Actor):
         return 0
 
 
+class Poller(Actor):
+    async def main(self) -> int:
+        got: list[int] = []
+        poll = self.poll_topic("wheels", lambda cmd: got.append(cmd.seq))
+        done = threading.Event()
+
+        def take() -> None:
+            while not done.is_set():
+                before = len(got)
+                poll.wait()
+                print(f"poller: {got[before:] or 'woken'}", flush=True)
+
+        thread = threading.Thread(target=take)
+        thread.start()
+        self.subscribe_topic("stop", lambda _abort: poll.wake())
+        print("poller: ready", flush=True)
+        await self.stop_requested.wait()
+        done.set()
+        poll.wake()
+        await asyncio.to_thread(thread.join)
+        print(f"poller: rejected {self.rejects.rejected}", flush=True)
+        return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher", "waiter"))
+    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher", "waiter", "poller"))
     parser.add_argument("--name", default=None)
     parser.add_argument("--count", type=int, default=10)
     parser.add_argument("--freeze-after", type=float, default=None)
@@ -154,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
         actor = Chatter(count=args.count, **kw)
     elif args.role == "batcher":
         actor = Batcher(**kw)
+    elif args.role == "poller":
+        actor = Poller(**kw)
     elif args.role == "waiter":
         actor = Waiter(timeout_s=args.exit_after or 5.0, **kw)
     else:
