@@ -53,6 +53,9 @@ def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
     cfg = zenoh.Config()
     cfg.insert_json5("mode", json.dumps(endpoints.mode))
     cfg.insert_json5("scouting/multicast/enabled", "false")
+    # Zenoh's open waits scouting/delay (500 ms) in router mode for peers to show up, even with
+    # multicast scouting off; connect endpoints are retried in the background anyway.
+    cfg.insert_json5("scouting/delay", "0")
     cfg.insert_json5("listen/endpoints", json.dumps(list(endpoints.listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(endpoints.connect)))
     cfg.insert_json5("transport/link/tx/lease", str(endpoints.lease_ms))
