@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import importlib
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -145,9 +143,6 @@ class AgentActor(Actor):
         control = self.topic_publisher("control", block=True)
         if self.hot_reload:
             self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))
-        # The drawings' imports (matplotlib: about half a second of CPU) while the body builds its
-        # world, not after the run; _draw imports the module again, waiting if it is not done.
-        threading.Thread(target=importlib.import_module, args=("actors.agent.drawing",), name="import").start()
         wall_start = time.monotonic()
         try:
             await self._wait_for_peers()
