@@ -5,7 +5,9 @@ Prints robot time to the exit, wall time, real-time factor and balance events of
 baseline measured in the same run, the wall time of a bare in-process PyBullet loop that replays
 the same wheel commands (``apply`` + ``sense`` only) and of the in-process Controller+PyBullet
 loop that recorded them; then the ratios to the bare loop. Each is measured REPEATS times,
-interleaved, and the best is taken: the machine may be shared. Asserts nothing.
+interleaved: the overhead is given as the ratio of the best times (the machine may be shared)
+and as the median of each whole-system run over the bare loop measured just before it (a
+machine that slows down or speeds up for a while moves both of a pair). Asserts nothing.
 
     python -m bench.maze1_pybullet [--speed 8] [--repeat 3]
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -110,7 +113,8 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
     return {"ref": ref, "priority": priority, "config": config, "maze": app.maze_file.name, "run": run,
             "status": status, "steps": len(commands), "ctl_solved": ctl_solved, "bare_gate": bare_gate,
             "bare": bare, "ctl": ctl, "system": system, "launch": launch,
-            "ratio": min(system) / min(bare)}
+            "ratio": min(system) / min(bare),
+            "paired": statistics.median(whole / base for whole, base in zip(system, bare))}
 
 
 def report(fig: dict[str, Any]) -> None:
@@ -136,8 +140,9 @@ def report(fig: dict[str, Any]) -> None:
           f"(solved {fig['ctl_solved']}; the replay ends in the gate: {fig['bare_gate']})")
     print(f"bare PyBullet loop (sense+apply) : {bare_wall_s:.2f} s{_samples(fig['bare'])}")
     print(f"in-process Controller+PyBullet   : {ctl_wall_s:.2f} s{_samples(fig['ctl'])}")
-    print(f"whole system / bare loop         : {fig['ratio']:.3f} (target <= {TARGET_RATIO:g}: "
-          f"{'met' if fig['ratio'] <= TARGET_RATIO else 'NOT met'})")
+    print(f"whole system / bare loop         : {fig['ratio']:.3f} of the best times, {fig['paired']:.3f} median of "
+          f"the {len(fig['bare'])} pairs (target <= {TARGET_RATIO:g}: "
+          f"{_met(fig['ratio'])} / {_met(fig['paired'])})")
     print(f"in-process controller / bare loop: {ctl_wall_s / bare_wall_s:.3f}")
 
 
@@ -152,6 +157,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--repeat must be >= 1 and --speed > 0")
     report(measure(speed=args.speed, repeat=args.repeat))
     return 0
+
+
+def _met(ratio: float) -> str:
+    return "met" if ratio <= TARGET_RATIO else "NOT met"
 
 
 def _samples(values: list[float]) -> str:
