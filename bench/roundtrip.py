@@ -18,8 +18,6 @@ import threading
 import time
 from pathlib import Path
 
-import zenoh
-
 from bridge.actor import Actor, run_actor
 from bridge.keys import Keys
 from bridge.messages import Frame, WheelCommand

@@ -11,7 +11,7 @@ import sys
 
 from bridge.keys import Keys
 from bridge.session import Endpoints
-from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
+from bridge.supervisor import ActorSpec, Supervisor
 
 
 def main() -> int:
