@@ -524,7 +524,7 @@ class Poll:
 
     def drain(self) -> None:
         """Handle every sample queued since the last call."""
-        while (sample := self._sub.try_recv()) is not None:
+        while not self._actor._closing and (sample := self._sub.try_recv()) is not None:
             self._take(sample)
 
     def wait(self) -> None:
