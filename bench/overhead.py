@@ -3,8 +3,8 @@
 1. Overhead: ``bench.maze1_pybullet`` (Maze_1 SWEN at the report's settings): the whole system
    (``launch.py``, PyBullet body, over Zenoh) against a bare in-process PyBullet loop with the
    same control steps and rays, replaying the controller's wheel commands; ratio of the run's
-   wall time (target <= 1.15). Interleaved ``--repeat`` times, best of each (the machine may be
-   shared).
+   wall time (target <= 1.15), of the best times and as the median of the interleaved pairs
+   (``--repeat`` of each; the machine may be shared).
 2. Control loop: frame -> wheel command round trip, median and p99 (``bench.roundtrip``).
 3. Throughput: ``--count`` generated 8x8 mazes with the PyBullet body, one at a time and then
    ``--jobs`` at a time: batch wall time, runs per minute, parallel speed-up (target >= 1.7x

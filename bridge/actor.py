@@ -250,8 +250,7 @@ class Actor:
             self._to_loop(self._dispatch, str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
         def on_sample_here(sample: zenoh.Sample) -> None:
-            with self._dispatching:
-                self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
+            self._dispatch_here(sample, msg_type, handler)
 
         # zenoh-python hands each sample to a Python thread of its own (Callback(indirect=True),
         # the default), so Zenoh's network threads never wait for the GIL or a slow handler.
@@ -332,6 +331,11 @@ class Actor:
             self.loop.call_soon_threadsafe(callback, *args)
         except RuntimeError:  # the loop closed meanwhile
             pass
+
+    def _dispatch_here(self, sample: zenoh.Sample, msg_type: object, handler: Handler) -> None:
+        """``_dispatch`` on the calling thread (not the loop), holding off shutdown meanwhile."""
+        with self._dispatching:
+            self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
     def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
         if self._closing:
@@ -541,11 +545,8 @@ class Poll:
 
     def _take(self, sample: zenoh.Sample) -> None:
         attachment = sample.attachment
-        if attachment is not None and attachment.to_bytes() == _WAKE:
-            return
-        with self._actor._dispatching:
-            if not self._actor._closing:
-                self._actor._dispatch(str(sample.key_expr), sample.payload.to_bytes(), self._msg_type, self._handler)
+        if attachment is None or attachment.to_bytes() != _WAKE:
+            self._actor._dispatch_here(sample, self._msg_type, self._handler)
 
 
 _WAKE = b"mp-wake"
