@@ -11,6 +11,8 @@ limited, once per key and kind of fault) and dropped, never raised into the acto
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import gc
 import logging
 import os
 import signal
@@ -118,6 +120,7 @@ class ZenohLogHandler(logging.Handler):
         )
         self._pending: deque[m.LogRecord] = deque()
         self._ready = False
+        self._held = 0
         self._seq = 0
         self._lock = threading.Lock()
         self._closed = False
@@ -139,7 +142,7 @@ class ZenohLogHandler(logging.Handler):
                 message=text,
                 seq=self._seq,
             )
-            if self._ready:
+            if self._ready and not self._held:
                 self._pub.put(m.encode(rec))
             else:
                 self._pending.append(rec)
@@ -147,9 +150,24 @@ class ZenohLogHandler(logging.Handler):
     def logger_ready(self) -> None:
         """The logger is listening: publish what was buffered, then publish directly."""
         with self._lock:
+            self._ready = True
+            self._publish_pending()
+
+    def __enter__(self) -> None:
+        """Hold the records (of every thread) until the block ends: a hot path answers first
+        and logs after (``Actor.logs_after``)."""
+        with self._lock:
+            self._held += 1
+
+    def __exit__(self, *exc: object) -> None:
+        with self._lock:
+            self._held -= 1
+            self._publish_pending()
+
+    def _publish_pending(self) -> None:
+        if self._ready and not self._held and not self._closed:
             while self._pending:
                 self._pub.put(m.encode(self._pending.popleft()))
-            self._ready = True
 
     @property
     def published(self) -> int:
@@ -414,8 +432,18 @@ class Actor:
             seq += 1
             await asyncio.sleep(self.heartbeat_period_s)
 
+    def logs_after(self) -> contextlib.AbstractContextManager[None]:
+        """A block whose log records are published when it ends (every thread's, in order): the
+        controller answers a frame first and logs after, so that a logged decision costs the
+        body no wait."""
+        return self._log_handler if self._log_handler is not None else contextlib.nullcontext()
+
     def _setup_logging(self) -> None:
         assert self.session is not None
+        # A record here carries its message, level and time only: logging need not look up the
+        # caller's frame, thread or process for each (the logging HOWTO's "Optimization").
+        logging._srcfile = None
+        logging.logThreads = logging.logProcesses = logging.logMultiprocessing = False
         self._log_handler = ZenohLogHandler(session=self.session, keys=self.keys, component=self.name)
         root = logging.getLogger()
         root.setLevel(threshold(self.severity))
@@ -457,6 +485,9 @@ class Actor:
                     await asyncio.wait_for(self._logger_seen.wait(), self.logger_wait_s)
                 except asyncio.TimeoutError:
                     self.log.warning("no logger actor after %.0f s: log records stay local", self.logger_wait_s)
+            # What start-up built lives as long as the process: out of the collector's sight, a
+            # full collection during a run takes a fraction of a millisecond instead of 15.
+            gc.freeze()
             status = await self._run_main()
         finally:
             await self._shutdown()

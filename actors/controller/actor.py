@@ -92,7 +92,7 @@ class ControllerActor(Actor):
 
     def _on_frame(self, frame: Frame) -> None:
         fault = frame_fault(frame)
-        with self._lock:
+        with self._lock, self.logs_after():  # the answer first: the body waits on it
             self._frame(frame, refused=fault is not None)
         if fault is not None:
             raise Rejected(fault)  # not answered; counted and logged (rate limited) by the runtime

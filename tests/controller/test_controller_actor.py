@@ -1,0 +1,56 @@
+"""The controller actor in its own process, on a real Zenoh session on loopback."""
+
+from __future__ import annotations
+
+import signal
+import threading
+
+import zenoh
+
+from bridge import messages as m
+from bridge.keys import Keys
+from tests.conftest import wait_for
+
+
+def test_a_frame_is_answered_before_the_records_logged_while_answering_it(spawn, hub, keys: Keys) -> None:
+    """The body waits on the answer, not on the log: the records the controller logs while it
+    steps a frame (here the first frame's "controller started" and "performing [START, None]")
+    reach the network after that frame's wheel command, and all of them do, in order."""
+    arrivals: list[tuple[str, object]] = []
+    lock = threading.Lock()
+
+    wheels_key, log_key = keys.topic("wheels"), keys.log("controller")
+
+    def on_sample(sample: zenoh.Sample) -> None:  # one subscriber: one callback thread, arrival order
+        key, payload = str(sample.key_expr), sample.payload.to_bytes()
+        with lock:
+            if key == wheels_key:
+                arrivals.append(("wheels", m.decode(payload, m.WheelCommand).seq))
+            elif key == log_key:
+                arrivals.append(("log", m.decode(payload, m.LogRecord).message))
+
+    sub = hub.declare_subscriber(keys.all, on_sample)
+    logger_token = hub.liveliness().declare_token(keys.alive("logger"))  # the controller publishes its records
+    control = hub.declare_publisher(keys.topic("control"))
+    frames = hub.declare_publisher(keys.topic("frame"))
+    controller = spawn("actors.controller", "--severity", "mid")
+
+    def started() -> bool:  # Start again until it is taken, as the agent does (a repeat is ignored)
+        control.put(m.encode(m.Start(config=m.ControllerConfig(), run_id="order")))
+        return any(kind == "log" and "run order started" in str(what) for kind, what in arrivals)
+
+    assert wait_for(started, period_s=0.1)
+    frames.put(m.encode(m.Frame(seq=0, t_s=0.0, front_m=None, left_m=0.2, right_m=0.2, yaw_deg=90.0)))
+    assert wait_for(lambda: any(kind == "log" and str(what).startswith("performing") for kind, what in arrivals))
+    controller.send_signal(signal.SIGTERM)
+    controller.communicate(timeout=5)
+    assert controller.returncode == 0
+    logger_token.undeclare()
+    sub.undeclare()
+
+    with lock:
+        after_start = arrivals[next(k for k, (_, what) in enumerate(arrivals) if "run order started" in str(what)) + 1:]
+    assert after_start[0] == ("wheels", 0), after_start
+    messages = [str(what) for kind, what in after_start if kind == "log"]
+    assert messages[0].startswith("controller started: speed"), messages
+    assert messages[1].startswith("performing [START, None]"), messages
