@@ -268,7 +268,7 @@ class Actor:
             self._to_loop(self._dispatch, str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
 
         def on_sample_here(sample: zenoh.Sample) -> None:
-            self._dispatch_here(sample, msg_type, handler)
+            self._dispatch_here(str(sample.key_expr), sample, msg_type, handler)
 
         # zenoh-python hands each sample to a Python thread of its own (Callback(indirect=True),
         # the default), so Zenoh's network threads never wait for the GIL or a slow handler.
@@ -350,10 +350,10 @@ class Actor:
         except RuntimeError:  # the loop closed meanwhile
             pass
 
-    def _dispatch_here(self, sample: zenoh.Sample, msg_type: object, handler: Handler) -> None:
+    def _dispatch_here(self, key: str, sample: zenoh.Sample, msg_type: object, handler: Handler) -> None:
         """``_dispatch`` on the calling thread (not the loop), holding off shutdown meanwhile."""
         with self._dispatching:
-            self._dispatch(str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
+            self._dispatch(key, sample.payload.to_bytes(), msg_type, handler)
 
     def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
         if self._closing:
@@ -577,7 +577,7 @@ class Poll:
     def _take(self, sample: zenoh.Sample) -> None:
         attachment = sample.attachment
         if attachment is None or attachment.to_bytes() != _WAKE:
-            self._actor._dispatch_here(sample, self._msg_type, self._handler)
+            self._actor._dispatch_here(self._key, sample, self._msg_type, self._handler)  # an exact key
 
 
 _WAKE = b"mp-wake"

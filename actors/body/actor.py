@@ -74,7 +74,6 @@ class BodyActor(Actor):
         self.core: BodyCore | None = None
         self._command: WheelCommand | None = None
         self._command_at = 0.0
-        self._answered = threading.Event()
         self._waiting_seq = -1
         self._waiting = False
         """The lockstep thread is waiting for the answer to its frame."""
@@ -93,7 +92,11 @@ class BodyActor(Actor):
             return  # an answer to an older frame (a re-published one)
         self._command = cmd
         self._command_at = time.monotonic()
-        self._answered.set()
+
+    def _answer(self, seq: int) -> WheelCommand | None:
+        """In lockstep, the answer to frame seq once it has come (only the lockstep thread sets it)."""
+        cmd = self._command
+        return cmd if cmd is not None and cmd.seq == seq else None
 
     def _frame(self, seq: int) -> Frame:
         assert self.core is not None
@@ -146,26 +149,22 @@ class BodyActor(Actor):
             while not self._halt.is_set():
                 frame = self._frame(seq)
                 self._waiting_seq = seq
-                self._answered.clear()
                 frames.put(frame)
                 truths.add(self._truth(seq))
                 wheels.advance()  # the physics of period seq, while the controller thinks
                 commands.drain()
                 republish_at = time.monotonic() + REPUBLISH_S
-                while not self._answered.is_set():
+                while (cmd := self._answer(seq)) is None:
                     self._waiting = True
                     commands.wait()
                     self._waiting = False
                     if self._halt.is_set():
                         return
-                    if self._answered.is_set():
-                        break
-                    truths.flush()  # woken while the answer is late: the poses so far go out now
-                    if time.monotonic() >= republish_at:
-                        republish_at += REPUBLISH_S
-                        frames.put(frame)
-                cmd = self._command
-                assert cmd is not None
+                    if self._answer(seq) is None:  # woken while the answer is late
+                        truths.flush()  # the poses so far go out now
+                        if time.monotonic() >= republish_at:
+                            republish_at += REPUBLISH_S
+                            frames.put(frame)
                 wheels.answer((cmd.left_rad_s, cmd.right_rad_s))
                 seq += 1
         finally:
