@@ -106,7 +106,8 @@ class ZenohLogHandler(logging.Handler):
     """Publishes log records to ``<ns>/<robot>/log/<component>``.
 
     Records are buffered until the logger actor's liveliness token is seen (so none is lost
-    to a subscriber that is not there yet) and published with congestion control BLOCK.
+    to a subscriber that is not there yet) and while a hold is on (``with handler:``, see
+    ``Actor.logs_after``), and published in order with congestion control BLOCK.
     """
 
     def __init__(self, *, session: zenoh.Session, keys: Keys, component: str) -> None:
@@ -148,7 +149,7 @@ class ZenohLogHandler(logging.Handler):
                 self._pending.append(rec)
 
     def logger_ready(self) -> None:
-        """The logger is listening: publish what was buffered, then publish directly."""
+        """The logger is listening: publish what was buffered, then publish directly (once no hold is on)."""
         with self._lock:
             self._ready = True
             self._publish_pending()
@@ -164,8 +165,8 @@ class ZenohLogHandler(logging.Handler):
             self._held -= 1
             self._publish_pending()
 
-    def _publish_pending(self) -> None:
-        if self._ready and not self._held and not self._closed:
+    def _publish_pending(self, *, held_too: bool = False) -> None:
+        if self._ready and (held_too or not self._held) and not self._closed:
             while self._pending:
                 self._pub.put(m.encode(self._pending.popleft()))
 
@@ -174,8 +175,10 @@ class ZenohLogHandler(logging.Handler):
         return self._seq
 
     def close(self) -> None:
+        """Publish what is still held (the logger is listening), then stop publishing."""
         with self._lock:
             if not self._closed:
+                self._publish_pending(held_too=True)  # a frame being answered at shutdown keeps none back
                 self._closed = True
                 try:
                     self._pub.undeclare()
@@ -487,6 +490,7 @@ class Actor:
                     self.log.warning("no logger actor after %.0f s: log records stay local", self.logger_wait_s)
             # What start-up built lives as long as the process: out of the collector's sight, a
             # full collection during a run takes a fraction of a millisecond instead of 15.
+            gc.collect()
             gc.freeze()
             status = await self._run_main()
         finally:

@@ -77,7 +77,8 @@ class ControllerActor(Actor):
             self.log.info("run %s started", cmd.run_id)
             waiting, self._unanswered = self._unanswered, None
             if waiting is not None:  # the body is waiting on it: no need to wait for its re-publication
-                self._frame(waiting, refused=frame_fault(waiting) is not None)
+                with self.logs_after():
+                    self._frame(waiting, refused=frame_fault(waiting) is not None)
         elif self.controller is None:
             self.log.warning("%s ignored: no run started", type(cmd).__name__)
         elif isinstance(cmd, Configure):
