@@ -61,8 +61,9 @@ def _descriptors(pid: int, segments: set[str]) -> tuple[int, int, int]:
     """(sockets, Zenoh link segments, other descriptors) open in process pid (Linux /proc); adds
     the segments' paths to ``segments``.
 
-    Zenoh maps one or two /dev/shm/*.zenoh segments per peer link; like the sockets, their number
-    follows how many links gossip opened, so both are counted apart from the other descriptors."""
+    With shared memory on (not in our sessions), Zenoh maps one or two /dev/shm/*.zenoh segments
+    per peer link; like the sockets, their number follows how many links gossip opened, so both
+    are counted apart from the other descriptors."""
     sockets = links = other = 0
     folder = Path(f"/proc/{pid}/fd")
     for fd in folder.iterdir():
@@ -80,9 +81,10 @@ def _descriptors(pid: int, segments: set[str]) -> tuple[int, int, int]:
     return sockets, links, other
 
 
-SEGMENTS_KEPT = 1
-"""Zenoh segments a finished launch leaves in /dev/shm until the next Zenoh process removes them
-(measured: one of 1.3 MB); more after the runs would be segments piling up."""
+SEGMENTS_KEPT = 0
+"""Zenoh segments the runs may leave in /dev/shm: none, the sessions have shared memory off
+(bridge.session). With it on, each launch left one of 1.3 MB for the next Zenoh process to remove,
+and now and then a 12 KB one of a link's handshake that stayed."""
 
 
 def segments_left(runs: list[RunFigures]) -> list[str]:

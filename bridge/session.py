@@ -56,6 +56,9 @@ def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
     # Zenoh's open waits scouting/delay (500 ms) in router mode for peers to show up, even with
     # multicast scouting off; connect endpoints are retried in the background anyway.
     cfg.insert_json5("scouting/delay", "0")
+    # Every message here is a small JSON payload: no shared memory, so no /dev/shm segments per
+    # process and link (which a process killed mid-handshake left behind) and no SHM handshake.
+    cfg.insert_json5("transport/shared_memory/enabled", "false")
     cfg.insert_json5("listen/endpoints", json.dumps(list(endpoints.listen)))
     cfg.insert_json5("connect/endpoints", json.dumps(list(endpoints.connect)))
     cfg.insert_json5("transport/link/tx/lease", str(endpoints.lease_ms))

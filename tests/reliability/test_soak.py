@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from bench.soak import NAMES, SEGMENTS_KEPT, growth, one_run, segments_left
-from tests.conftest import MAZE_1, wait_for
+from tests.conftest import MAZE_1
 
 RUNS = 30
 LIMIT = 0.10
@@ -22,10 +22,9 @@ def test_thirty_consecutive_maze_1_runs_grow_neither_memory_nor_descriptors(tmp_
     runs = [one_run(maze=MAZE_1, body="kinematic", out=tmp_path / f"run{k}") for k in range(RUNS)]
     assert [(r.status, r.error) for r in runs] == [(0, "")] * RUNS
     assert sum(r.left_behind for r in runs) == 0
-    assert sum(len(r.segments) for r in runs) >= RUNS  # the runs' own are seen (one or more a link)
-    # Each launch leaves one segment that the next Zenoh process removes: 30 runs must not leave 30.
-    assert wait_for(lambda: len(segments_left(runs)) <= SEGMENTS_KEPT, timeout_s=5), \
-        f"Zenoh segments left in /dev/shm: {segments_left(runs)}"
+    # Shared memory is off in our sessions: no run's process maps a segment, none is left.
+    assert [sorted(r.segments) for r in runs] == [[]] * RUNS
+    assert len(segments_left(runs)) <= SEGMENTS_KEPT == 0
     for name in NAMES:
         assert all(name in r.rss_mb for r in runs), f"{name} was not seen in every run"
         for metric in ("rss_mb", "fds"):
