@@ -40,6 +40,8 @@ BATCH_CAPACITY = 4096
 """Samples a batched subscription keeps between drains (50 ms): far more than a run sends in that time."""
 STOP_GRACE_S = 1.5
 """How long main() may take to finish after a stop request before it is cancelled."""
+OBSERVER_NICE = 10
+"""The nice increment of an observer actor (``Actor.observer``): the CPU goes to the control loop first."""
 
 
 class Publisher:
@@ -194,6 +196,10 @@ class Actor:
     """The actor's name: its liveliness token, heartbeat and log component."""
     needs_logger: bool = True
     """Wait (up to logger_wait_s) for the logger actor before publishing log records."""
+    observer: bool = False
+    """An actor off the control loop (agent, logger, viewers): it runs, Zenoh's threads too, at
+    nice +OBSERVER_NICE, so that on a busy machine the body and the controller get the CPU first
+    (Maze_1 on 2 cores: half as many late answers, the run 1.7 % faster; docs/benchmarks.md)."""
 
     def __init__(
         self,
@@ -472,6 +478,8 @@ class Actor:
 
     async def run(self) -> int:
         """Open the session, run main(), and always clean up. Returns the exit status."""
+        if self.observer:
+            os.nice(OBSERVER_NICE)  # before the session: the threads Zenoh starts inherit it
         self.loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             self.loop.add_signal_handler(sig, self.request_stop)

@@ -43,6 +43,7 @@ class AgentActor(Actor):
     """Runs one exploration and writes run.json, data_analysis.conf and the drawings."""
 
     name = "agent"
+    observer = True
 
     def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
                  analysis_file: Path | None = None, overrides: dict[str, str] | None = None,

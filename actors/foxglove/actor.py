@@ -36,6 +36,7 @@ class FoxgloveActor(Actor):
     """Bridges the robot's frame, truth, decision and tree topics to a Foxglove websocket server."""
 
     name = "foxglove"
+    observer = True
     needs_logger = False
     """A viewer also watches runs without a logger (e.g. a replay): start serving at once."""
 

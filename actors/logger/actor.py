@@ -33,6 +33,7 @@ class LoggerActor(Actor):
     """
 
     name = "logger"
+    observer = True
     needs_logger = False
 
     def __init__(self, *, folder: Path, ext: str = "log", echo: bool | None = None, **kwargs: Any) -> None:

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import time
+from pathlib import Path
 
 import zenoh
 
 from bridge import messages as m
+from bridge.actor import OBSERVER_NICE
 from bridge.keys import Keys
 from tests.conftest import alive_tokens, wait_for
 
@@ -143,3 +146,25 @@ def test_first_gives_up_after_its_timeout(spawn, hub, keys: Keys) -> None:
     assert time.monotonic() - started < 3
     waiter.send_signal(signal.SIGTERM)
     waiter.communicate(timeout=5)
+
+
+def _thread_nices(pid: int) -> list[int]:
+    """The nice value of every thread of a process (field 19 of /proc/PID/task/TID/stat)."""
+    nices = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        stat = (task / "stat").read_text()
+        nices.append(int(stat.rsplit(")", 1)[1].split()[16]))
+    return nices
+
+
+def test_observers_run_below_the_control_loop_every_thread_of_them(spawn, hub, keys: Keys, tmp_path) -> None:
+    """The logger (an observer) and every thread it starts, Zenoh's included, run at nice
+    +OBSERVER_NICE; the controller (on the control loop) stays at the nice it was started with."""
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    logger = spawn("actors.logger", "--log-folder", str(tmp_path), "--no-echo")
+    controller = spawn("actors.controller", "--severity", "mid")
+    assert wait_for(lambda: {"logger", "controller"} <= alive_tokens(hub, keys), timeout_s=20)
+    logger_nices, controller_nices = _thread_nices(logger.pid), _thread_nices(controller.pid)
+    assert len(logger_nices) >= 3 and len(controller_nices) >= 3  # the event loop and Zenoh's threads
+    assert set(logger_nices) == {min(base + OBSERVER_NICE, 19)}
+    assert set(controller_nices) == {base}
