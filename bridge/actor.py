@@ -59,6 +59,11 @@ class Publisher:
             encoding = self._encodings[kind] = zenoh.Encoding(m.encoding_of(kind))
         self._pub.put(m.encode(msg), encoding=encoding)
 
+    @property
+    def matching(self) -> bool:
+        """Whether some subscriber (in any process of the network) would receive a put now."""
+        return bool(self._pub.matching_status.matching)
+
 
 class Rejected(ValueError):
     """Raised by a handler that refuses a well-typed message (a NaN, a negative distance...):
@@ -232,6 +237,10 @@ class Actor:
         """Held by handlers running on Zenoh's threads, so that shutdown waits for them."""
 
     # --- to override ---------------------------------------------------------------------
+
+    def declare(self) -> None:
+        """Subscriptions that must exist before the actor is seen alive: a peer may publish to
+        it as soon as its liveliness token appears (the logger's record subscription)."""
 
     async def main(self) -> int:
         """The actor's work; return the process exit status."""
@@ -487,6 +496,11 @@ class Actor:
         status = 1
         try:
             self._setup_logging()
+            try:
+                self.declare()
+            except Exception as exc:  # a folder that cannot be made...: one line, no traceback
+                self.log.error("%s failed: %s", self.name, exc)
+                return 1
             token = self.session.liveliness().declare_token(self.keys.alive(self.name))
             self._undeclare.insert(0, token.undeclare)
             self.serve(f"{self.keys.root}/info/{self.name}", lambda: m.msgspec.json.encode(self.info()))

@@ -18,7 +18,7 @@ from typing import Any
 
 import msgspec
 
-from bridge.actor import BATCH_PERIOD_S, Actor
+from bridge.actor import BATCH_PERIOD_S, Actor, Publisher
 from bridge.supervisor import is_hung
 from bridge.messages import (
     Abort, ControllerConfig, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot,
@@ -32,6 +32,8 @@ from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
 START_REPEAT_S = 0.5
+MATCH_POLL_S = 0.01
+"""How often the agent looks whether the controller has subscribed to its control messages."""
 PEER_TIMEOUT_S = 30.0
 HEARTBEAT_TIMEOUT_S = 1.0
 TRUTH_WAIT_S = 1.0
@@ -146,7 +148,7 @@ class AgentActor(Actor):
             self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))
         wall_start = time.monotonic()
         try:
-            await self._wait_for_peers()
+            await self._wait_for_peers(control)
             if self.failure is None:
                 self._learn()
                 run_id = f"{self.out.name}-{int(time.time())}"
@@ -202,9 +204,16 @@ class AgentActor(Actor):
         """The controller's configuration, with the robot-time budget of this maze."""
         return msgspec.structs.replace(cfg.robot, time_budget_s=robot_time_budget_s(world=self.world, config=cfg.robot))
 
-    async def _wait_for_peers(self) -> None:
-        """Until the body and the controller are alive and the body senses (a body builds its
-        world, or sets up its hardware, after it comes alive: the run starts with its first frame)."""
+    async def _wait_for_peers(self, control: Publisher) -> None:
+        """Until the body and the controller are alive, the controller takes control messages,
+        and the body senses (a body builds its world, or sets up its hardware, after it comes
+        alive: the run starts with its first frame).
+
+        An actor is alive before it subscribes (it waits for the logger first): a Start sent
+        before the controller's subscription reached us would be lost, and the run would wait
+        START_REPEAT_S for the next one. The controller subscribes to frames before control, so
+        the frame awaited here reaches it too, and Start is answered at once.
+        """
         deadline = time.monotonic() + PEER_TIMEOUT_S
         while not set(WATCHED) <= self.alive:
             if time.monotonic() > deadline:
@@ -213,13 +222,19 @@ class AgentActor(Actor):
                 self.log.error(self.failure)
                 return
             await self._wait_change(0.1)
+        while not control.matching and self.failure is None and not self.stop_requested.is_set():
+            if time.monotonic() > deadline:
+                self.failure = f"controller takes no {self.keys.topic('control')} messages after {PEER_TIMEOUT_S:.0f} s"
+                self.log.error(self.failure)
+                return
+            await asyncio.sleep(MATCH_POLL_S)
         frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
                                  until=lambda: self.failure is not None or self.stop_requested.is_set())
         if frame is None and self.failure is None:
             self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
             self.log.error(self.failure)
 
-    async def _follow(self, control: Any, start: Start) -> None:
+    async def _follow(self, control: Publisher, start: Start) -> None:
         next_start = 0.0
         while self.result is None and self.failure is None:
             now = time.monotonic()

@@ -48,8 +48,10 @@ class ControllerActor(Actor):
         self._maps = self.topic_publisher("map", block=True)
         self._publishers = {Decision: self._decisions, TreeSnapshot: self._trees, CellMapSnapshot: self._maps}
         self._results = self.topic_publisher("result", block=True)
-        self.subscribe_topic("control", self._on_control)
+        # Frames first: an agent that sees the control subscription (and so sends Start) knows
+        # that every frame the body publishes from then on reaches us.
         self.subscribe_topic("frame", self._on_frame, in_thread=True)
+        self.subscribe_topic("control", self._on_control)
         await self.stop_requested.wait()
         return 0
 

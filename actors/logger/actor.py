@@ -51,9 +51,12 @@ class LoggerActor(Actor):
     def info(self) -> dict[str, Any]:
         return {**super().info(), "folder": str(self.folder), "received": self.received, "written": self.written}
 
-    async def main(self) -> int:
+    def declare(self) -> None:
+        # Before the token: every actor publishes the records it held once it sees the token.
         self.folder.mkdir(parents=True, exist_ok=True)
         self.subscribe(self.keys.logs, LogRecord, self._on_record)
+
+    async def main(self) -> int:
         await self.stop_requested.wait()
         return 0
 

@@ -9,6 +9,8 @@
   prints what it got: how many, whether in order, on which thread, in how many batches.
 - waiter: waits (``first``, up to --exit-after s) for one Frame and prints its seq or "none";
   then waits to be stopped.
+- late_controller: alive at once, subscribed to frames and control only after --subscribe-after
+  s; prints how long after the agent's "starting run" record the first Start reached it, and exits.
 - poller: a thread blocked in ``Poll.wait`` on the wheels topic prints the seqs of the commands
   each wait took ("woken" for none); an Abort on the stop topic makes the loop ``wake()`` it; once
   stopped it prints how many samples were rejected.
@@ -26,7 +28,7 @@ import time
 from bridge.actor import Actor, run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.logs import TRACE
-from bridge.messages import Decision, Frame, WheelCommand
+from bridge.messages import Decision, Frame, LogRecord, Start, WheelCommand
 
 
 class Pinger(Actor):
@@ -160,14 +162,47 @@ class Poller(Actor):
         return 0
 
 
+class LateController(Actor):
+    def __init__(self, *, subscribe_after_s: float, **kw):
+        super().__init__(**kw)
+        self.subscribe_after_s = subscribe_after_s
+
+    async def main(self) -> int:
+        assert self.loop is not None
+        starting: list[float] = []
+        first: asyncio.Future[float] = self.loop.create_future()
+
+        def on_log(record: LogRecord) -> None:
+            if record.message.startswith("starting run"):
+                starting.append(record.time_s)
+
+        def on_control(cmd: object) -> None:
+            if isinstance(cmd, Start) and not first.done():
+                first.set_result(time.time())
+
+        self.subscribe(self.keys.log("agent"), LogRecord, on_log)
+        await asyncio.sleep(self.subscribe_after_s)
+        self.subscribe_topic("frame", lambda frame: None)
+        self.subscribe_topic("control", on_control)
+        arrived = await asyncio.wait_for(first, 20.0)
+        for _ in range(100):
+            if starting:
+                break
+            await asyncio.sleep(0.05)
+        print(f"first Start {arrived - starting[0]:.3f} s after the agent's starting run", flush=True)
+        return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser()
-    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher", "waiter", "poller"))
+    parser.add_argument("role", choices=("pinger", "ponger", "chatter", "sleeper", "batcher", "waiter", "poller",
+                                         "late_controller"))
     parser.add_argument("--name", default=None)
     parser.add_argument("--count", type=int, default=10)
     parser.add_argument("--freeze-after", type=float, default=None)
     parser.add_argument("--exit-after", type=float, default=None)
     parser.add_argument("--no-logger", action="store_true")
+    parser.add_argument("--subscribe-after", type=float, default=3.0)
     add_actor_args(parser)
     args = parser.parse_args(argv)
     kw = dict(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity,
@@ -183,6 +218,8 @@ def main(argv: list[str] | None = None) -> int:
         actor = Batcher(**kw)
     elif args.role == "poller":
         actor = Poller(**kw)
+    elif args.role == "late_controller":
+        actor = LateController(subscribe_after_s=args.subscribe_after, **kw)
     elif args.role == "waiter":
         actor = Waiter(timeout_s=args.exit_after or 5.0, **kw)
     else:

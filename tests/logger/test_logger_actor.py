@@ -6,6 +6,7 @@ import re
 import signal
 
 import pytest
+import zenoh
 
 from bridge.keys import Keys
 from tests.conftest import alive_tokens, wait_for
@@ -40,3 +41,21 @@ def test_logger_writes_every_record_the_severity_keeps(spawn, hub, keys: Keys, t
         assert len(lines) == n * len(KEPT[severity])
         if lines:
             assert LINE.match(lines[0]).group(1) == component.capitalize()  # type: ignore[union-attr]
+
+
+def test_the_logger_listens_before_it_is_seen_alive(spawn, hub, keys: Keys, tmp_path) -> None:
+    """Every actor publishes the records it held the moment it sees the logger's token: by then
+    the logger's subscription must already reach it (else those records are lost)."""
+    record_pub = hub.declare_publisher(keys.log("body"))
+    matching_when_alive: list[bool] = []
+
+    def on_token(sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT and str(sample.key_expr) == keys.alive("logger"):
+            matching_when_alive.append(record_pub.matching_status.matching)
+
+    tokens = hub.liveliness().declare_subscriber(keys.alive_all, on_token)
+    spawn("actors.logger", "--log-folder", str(tmp_path), "--no-echo")
+    assert wait_for(lambda: matching_when_alive, timeout_s=20)
+    tokens.undeclare()
+    record_pub.undeclare()
+    assert matching_when_alive == [True]
