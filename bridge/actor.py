@@ -240,7 +240,8 @@ class Actor:
 
     def declare(self) -> None:
         """Subscriptions that must exist before the actor is seen alive: a peer may publish to
-        it as soon as its liveliness token appears (the logger's record subscription)."""
+        it as soon as its liveliness token appears (the logger's record subscription). Their
+        handlers may run before ``main()`` starts."""
 
     async def main(self) -> int:
         """The actor's work; return the process exit status."""
@@ -488,7 +489,7 @@ class Actor:
     async def run(self) -> int:
         """Open the session, run main(), and always clean up. Returns the exit status."""
         if self.observer:
-            os.nice(OBSERVER_NICE)  # before the session: the threads Zenoh starts inherit it
+            _nice_every_thread(OBSERVER_NICE)  # before the session: the threads Zenoh starts inherit it
         self.loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             self.loop.add_signal_handler(sig, self.request_stop)
@@ -499,6 +500,7 @@ class Actor:
             try:
                 self.declare()
             except Exception as exc:  # a folder that cannot be made...: one line, no traceback
+                self.log.debug("declare() failed", exc_info=True)
                 self.log.error("%s failed: %s", self.name, exc)
                 return 1
             token = self.session.liveliness().declare_token(self.keys.alive(self.name))
@@ -608,6 +610,22 @@ class Poll:
 
 _WAKE = b"mp-wake"
 """The attachment of the session-local sample ``Poll.wake`` puts: no message, only a wake-up."""
+
+
+def _nice_every_thread(increment: int) -> None:
+    """Lower the priority of the process by increment: of every thread it has (Linux nice is a
+    thread's; numpy's OpenBLAS starts its workers at import) and so of every thread it starts."""
+    target = min(os.getpriority(os.PRIO_PROCESS, 0) + increment, 19)
+    os.setpriority(os.PRIO_PROCESS, 0, target)
+    try:
+        tids = [int(tid) for tid in os.listdir("/proc/self/task")]
+    except OSError:  # not Linux: the call above did it for the process
+        return
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, target)
+        except OSError:  # a thread that has just ended
+            pass
 
 
 def run_actor(actor: Actor) -> int:

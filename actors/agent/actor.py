@@ -212,7 +212,9 @@ class AgentActor(Actor):
         An actor is alive before it subscribes (it waits for the logger first): a Start sent
         before the controller's subscription reached us would be lost, and the run would wait
         START_REPEAT_S for the next one. The controller subscribes to frames before control, so
-        the frame awaited here reaches it too, and Start is answered at once.
+        the frame awaited here has most likely reached it too, and Start is answered at once
+        (else at the body's next re-publication). Any subscriber of the control key counts
+        (``mp-record`` on ``mp/**``...): with one, a lost Start falls back to the repeat.
         """
         deadline = time.monotonic() + PEER_TIMEOUT_S
         while not set(WATCHED) <= self.alive:
@@ -230,7 +232,7 @@ class AgentActor(Actor):
             await asyncio.sleep(MATCH_POLL_S)
         frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
                                  until=lambda: self.failure is not None or self.stop_requested.is_set())
-        if frame is None and self.failure is None:
+        if frame is None and self.failure is None and not self.stop_requested.is_set():
             self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
             self.log.error(self.failure)
 

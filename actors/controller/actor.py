@@ -48,8 +48,8 @@ class ControllerActor(Actor):
         self._maps = self.topic_publisher("map", block=True)
         self._publishers = {Decision: self._decisions, TreeSnapshot: self._trees, CellMapSnapshot: self._maps}
         self._results = self.topic_publisher("result", block=True)
-        # Frames first: an agent that sees the control subscription (and so sends Start) knows
-        # that every frame the body publishes from then on reaches us.
+        # Frames first: by the time the agent sees the control subscription (and sends Start),
+        # the body has most likely seen the frame subscription (else its next re-publication).
         self.subscribe_topic("frame", self._on_frame, in_thread=True)
         self.subscribe_topic("control", self._on_control)
         await self.stop_requested.wait()

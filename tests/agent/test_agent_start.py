@@ -8,9 +8,9 @@ from bridge.keys import Keys
 from tests.conftest import MAZE_1, ROOT, alive_tokens, wait_for
 
 TOY = "tests.bridge.toy_actors"
-SUBSCRIBE_AFTER_S = 3.0
-"""How long the stand-in controller stays alive without subscribing: longer than the body and
-the agent take to be ready, so an agent that sent Start on seeing it alive would have sent it."""
+SUBSCRIBE_AFTER_S = 1.5
+"""How long the stand-in controller, once it sees the agent alive and the body's frames, stays
+without a control subscription: an agent that sent Start on seeing it alive has sent it by then."""
 
 
 def test_start_waits_for_the_controllers_subscription(spawn, hub, keys: Keys, tmp_path) -> None:
@@ -27,5 +27,5 @@ def test_start_waits_for_the_controllers_subscription(spawn, hub, keys: Keys, tm
     assert controller.returncode == 0, err
     delay_s = float(out.split("first Start ")[1].split()[0])
     # the agent logs "starting run" just before its first Start: that one arrived, not a repeat
-    assert 0.0 <= delay_s < 0.2, out
+    assert 0.0 <= delay_s < 0.4, out  # a repeat would come START_REPEAT_S (0.5 s) or more later
     agent.send_signal(signal.SIGTERM)

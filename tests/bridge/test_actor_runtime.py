@@ -12,7 +12,7 @@ import zenoh
 from bridge import messages as m
 from bridge.actor import OBSERVER_NICE
 from bridge.keys import Keys
-from tests.conftest import alive_tokens, wait_for
+from tests.conftest import ROOT, alive_tokens, wait_for
 
 TOY = "tests.bridge.toy_actors"
 
@@ -152,19 +152,30 @@ def _thread_nices(pid: int) -> list[int]:
     """The nice value of every thread of a process (field 19 of /proc/PID/task/TID/stat)."""
     nices = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        stat = (task / "stat").read_text()
+        try:
+            stat = (task / "stat").read_text()
+        except OSError:  # a thread that has just ended
+            continue
         nices.append(int(stat.rsplit(")", 1)[1].split()[16]))
     return nices
 
 
 def test_observers_run_below_the_control_loop_every_thread_of_them(spawn, hub, keys: Keys, tmp_path) -> None:
-    """The logger (an observer) and every thread it starts, Zenoh's included, run at nice
-    +OBSERVER_NICE; the controller (on the control loop) stays at the nice it was started with."""
+    """The logger and the agent (observers) and every thread of theirs (Zenoh's, and numpy's,
+    started at import, before the actor runs) are at nice +OBSERVER_NICE; the controller (on the
+    control loop) stays at the nice it was started with."""
     base = os.getpriority(os.PRIO_PROCESS, 0)
-    logger = spawn("actors.logger", "--log-folder", str(tmp_path), "--no-echo")
+    observers = {
+        "logger": spawn("actors.logger", "--log-folder", str(tmp_path / "logs"), "--no-echo"),
+        "agent": spawn("actors.agent", "--config", str(ROOT / "config.conf"), "--out", str(tmp_path / "out"),
+                       "--body", "kinematic"),  # no body: it waits for one, alive
+    }
     controller = spawn("actors.controller", "--severity", "mid")
-    assert wait_for(lambda: {"logger", "controller"} <= alive_tokens(hub, keys), timeout_s=20)
-    logger_nices, controller_nices = _thread_nices(logger.pid), _thread_nices(controller.pid)
-    assert len(logger_nices) >= 3 and len(controller_nices) >= 3  # the event loop and Zenoh's threads
-    assert set(logger_nices) == {min(base + OBSERVER_NICE, 19)}
+    assert wait_for(lambda: {*observers, "controller"} <= alive_tokens(hub, keys), timeout_s=30)
+    for name, proc in observers.items():
+        nices = _thread_nices(proc.pid)
+        assert len(nices) >= 3, name  # the event loop and Zenoh's threads
+        assert set(nices) == {min(base + OBSERVER_NICE, 19)}, name
+    controller_nices = _thread_nices(controller.pid)
+    assert len(controller_nices) >= 3
     assert set(controller_nices) == {base}

@@ -9,8 +9,9 @@
   prints what it got: how many, whether in order, on which thread, in how many batches.
 - waiter: waits (``first``, up to --exit-after s) for one Frame and prints its seq or "none";
   then waits to be stopped.
-- late_controller: alive at once, subscribed to frames and control only after --subscribe-after
-  s; prints how long after the agent's "starting run" record the first Start reached it, and exits.
+- late_controller: alive at once, subscribed to frames; subscribed to control only --subscribe-after
+  s after it has seen the agent alive and a frame; prints how long after the agent's "starting
+  run" record the first Start reached it, and exits.
 - poller: a thread blocked in ``Poll.wait`` on the wheels topic prints the seqs of the commands
   each wait took ("woken" for none); an Abort on the stop topic makes the loop ``wake()`` it; once
   stopped it prints how many samples were rejected.
@@ -180,9 +181,13 @@ class LateController(Actor):
             if isinstance(cmd, Start) and not first.done():
                 first.set_result(time.time())
 
+        framed = asyncio.Event()
+        agent_alive = asyncio.Event()
         self.subscribe(self.keys.log("agent"), LogRecord, on_log)
-        await asyncio.sleep(self.subscribe_after_s)
-        self.subscribe_topic("frame", lambda frame: None)
+        self.subscribe_topic("frame", lambda frame: framed.set())
+        self.watch_alive(lambda actor, alive: agent_alive.set() if actor == "agent" and alive else None)
+        await asyncio.wait_for(asyncio.gather(framed.wait(), agent_alive.wait()), 30.0)
+        await asyncio.sleep(self.subscribe_after_s)  # an agent that does not wait has sent Start by now
         self.subscribe_topic("control", on_control)
         arrived = await asyncio.wait_for(first, 20.0)
         for _ in range(100):
@@ -202,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--freeze-after", type=float, default=None)
     parser.add_argument("--exit-after", type=float, default=None)
     parser.add_argument("--no-logger", action="store_true")
-    parser.add_argument("--subscribe-after", type=float, default=3.0)
+    parser.add_argument("--subscribe-after", type=float, default=1.5)
     add_actor_args(parser)
     args = parser.parse_args(argv)
     kw = dict(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity,

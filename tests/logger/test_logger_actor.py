@@ -53,7 +53,8 @@ def test_the_logger_listens_before_it_is_seen_alive(spawn, hub, keys: Keys, tmp_
         if sample.kind == zenoh.SampleKind.PUT and str(sample.key_expr) == keys.alive("logger"):
             matching_when_alive.append(record_pub.matching_status.matching)
 
-    tokens = hub.liveliness().declare_subscriber(keys.alive_all, on_token)
+    # on Zenoh's own thread, while it takes the token in: a callback thread would look later
+    tokens = hub.liveliness().declare_subscriber(keys.alive_all, zenoh.handlers.Callback(on_token, indirect=False))
     spawn("actors.logger", "--log-folder", str(tmp_path), "--no-echo")
     assert wait_for(lambda: matching_when_alive, timeout_s=20)
     tokens.undeclare()
