@@ -17,6 +17,8 @@ from bridge.cli import add_zenoh_args, security_argv, security_from_args
 from bridge.keys import Keys
 from bridge.session import DEFAULT_HUB, Endpoints
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
+from bridge.tap import Tap
+from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
@@ -58,6 +60,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
                         help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
+    parser.add_argument("--hang-timeout", type=float, default=HANG_TIMEOUT_S, metavar="S",
+                        help="an actor on this machine whose event loop makes no progress for S seconds while it "
+                        "could run is hung (one waiting for a CPU never is; default %(default)s)")
+    parser.add_argument("--remote-timeout", type=float, default=REMOTE_TIMEOUT_S, metavar="S",
+                        help="an actor on another machine (--body remote) that sends no heartbeat for S seconds "
+                        "ends the run (default %(default)s)")
     add_zenoh_args(parser)
     parser.set_defaults(listen=None)
     return parser
@@ -116,16 +124,24 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
     return specs
 
 
-def write_failure(out: Path, *, cfg, world, body: str, reason: str) -> None:  # type: ignore[no-untyped-def]
-    """run.json (and a data_analysis.conf section) for a run that ended without the agent's results."""
-    from actors.agent.results import append_data_analysis, build_failure_record, data_analysis_values, write_run_json
+RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
+"""What launch keeps of a run on the hub, to write its results if the agent cannot."""
 
-    record = build_failure_record(reason=reason, config=cfg, maze_name=world.maze.name, body=body, sim_time_s=0.0,
-                                  wall_time_s=0.0, distance_m=float("nan"), shortest_path_m=world.shortest_path_m(),
-                                  collisions=0)
-    write_run_json(out / "run.json", record)
-    append_data_analysis(out / "data_analysis.conf", maze_number=cfg.maze_number,
-                         section_values=data_analysis_values(record=record, config=cfg))
+
+def write_backup(out: Path, *, tap: Tap, cfg, world, body: str, reason: str, wall_time_s: float) -> None:  # type: ignore[no-untyped-def]
+    """The results of a run whose agent wrote none (it died): the run as far as launch heard it."""
+    import dataclasses
+
+    from actors.agent.config import for_maze
+    from actors.agent.recorder import RunRecorder
+
+    recorder = RunRecorder(world=world)
+    for msg in tap.messages():
+        recorder.take(msg)
+    recorder.finish()
+    config = dataclasses.replace(cfg, robot=for_maze(cfg.robot, world))
+    record = recorder.record(config=config, body=body, wall_time_s=wall_time_s, failure=reason)
+    recorder.write(record, out=out, config=config)
 
 
 def summary(out: Path) -> list[str]:
@@ -180,11 +196,14 @@ def main(argv: list[str] | None = None) -> int:
     out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).resolve()
     out.mkdir(parents=True, exist_ok=True)
     status = LiveStatus(keys=keys)
+    tap = Tap(keys=keys, topics=RECORDED_TOPICS)
     supervisor = Supervisor(
         specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints,
-        final="agent", startup_timeout_s=args.timeout, remote=("body",) if args.body == "remote" else (),
-        watchers=(status,),
+        final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
+        remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
+        watchers=(status, tap),
     )
+    started = time.time()
     try:
         outcome = run_supervisor(supervisor)
     except ConnectionError as exc:
@@ -192,10 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if outcome.message:
         print(f"launch: {outcome.message}", file=sys.stderr)
-    if not (out / "run.json").exists() or outcome.failed_actor == "agent":
-        # The agent could not say why the run ended (it died): launch says it.
-        write_failure(out, cfg=cfg, world=world, body=args.body,
-                      reason=outcome.message or "the agent ended without results")
+    run_json = out / "run.json"
+    if not run_json.exists() or run_json.stat().st_mtime < started:
+        # The agent wrote no results (it died, or was killed writing them): launch heard the
+        # whole run on the hub and writes them.
+        write_backup(out, tap=tap, cfg=cfg, world=world, body=args.body, wall_time_s=time.time() - started,
+                     reason=outcome.message or "the agent ended without results")
     if (out / "run.json").exists():
         print("\n".join(summary(out)))
     if outcome.status == 130:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import faulthandler
 import gc
 import logging
 import os
@@ -29,6 +30,7 @@ from bridge import messages as m
 from bridge.keys import Keys, TOPICS, actor_of
 from bridge.logs import OwnRecordsOnly, threshold
 from bridge.session import Endpoints, open_session
+from bridge.watchdog import DUMP_SIGNAL, beat_writer, write_beat
 
 Handler = Callable[[Any], None]
 
@@ -201,6 +203,8 @@ class Actor:
     """The actor's name: its liveliness token, heartbeat and log component."""
     needs_logger: bool = True
     """Wait (up to logger_wait_s) for the logger actor before publishing log records."""
+    stop_grace_s: float = STOP_GRACE_S
+    """How long main() may take to finish after a stop request before it is cancelled."""
     observer: bool = False
     """An actor off the control loop (agent, logger, viewers): it runs, Zenoh's threads too, at
     nice +OBSERVER_NICE, so that on a busy machine the body and the controller get the CPU first
@@ -443,10 +447,14 @@ class Actor:
         return task
 
     async def _heartbeat(self) -> None:
-        # Highest priority: a heartbeat must not queue behind a busy data stream.
+        # Highest priority: a heartbeat must not queue behind a busy data stream. The beat pipe
+        # (bridge.watchdog) tells a supervisor on this machine at once, whatever Zenoh's threads do.
         pub = self.publisher(self.keys.heartbeat(self.name), priority=zenoh.Priority.REAL_TIME)
+        beat_fd = beat_writer()
         seq = 0
         while True:
+            if beat_fd is not None:
+                write_beat(beat_fd)
             pub.put(m.Heartbeat(actor=self.name, seq=seq, period_s=self.heartbeat_period_s))
             seq += 1
             await asyncio.sleep(self.heartbeat_period_s)
@@ -493,6 +501,8 @@ class Actor:
         self.loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             self.loop.add_signal_handler(sig, self.request_stop)
+        # A supervisor that finds the loop hung asks where every thread is before it kills it.
+        faulthandler.register(DUMP_SIGNAL, file=sys.stderr, all_threads=True)
         self.session = open_session(self.endpoints)
         status = 1
         try:
@@ -527,7 +537,7 @@ class Actor:
         await asyncio.wait({main, stop}, return_when=asyncio.FIRST_COMPLETED)
         if not main.done():
             try:
-                return await asyncio.wait_for(main, STOP_GRACE_S)
+                return await asyncio.wait_for(main, self.stop_grace_s)
             except asyncio.TimeoutError:
                 return 0
             except Exception as exc:

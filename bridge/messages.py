@@ -105,7 +105,8 @@ class Decision(Message, frozen=True):
 
 
 class TreeSnapshot(Message, frozen=True):
-    """The exploration tree in the report's build_tree_dict format, sent when it changes."""
+    """The exploration tree in the report's build_tree_dict format, sent when it changes, with
+    the run's progress so far (what a RunResult holds), for a run that ends without one."""
 
     seq: int
     t_s: float
@@ -113,6 +114,11 @@ class TreeSnapshot(Message, frozen=True):
     number_of_nodes: int
     number_of_dead_end: int
     current: str
+    trajectory: list[str] = []
+    performed_com_actions: list[CommandPair] = []
+    rotations: int = 0
+    balance_events: int = 0
+    cycles: int = 0
 
 
 class RunResult(Message, frozen=True):

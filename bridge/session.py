@@ -30,8 +30,10 @@ class Endpoints:
     mode: str = "peer"
     listen: tuple[str, ...] = (EPHEMERAL_LOOPBACK,)
     connect: tuple[str, ...] = ()
-    lease_ms: int = 1000
-    """Link lease: a frozen peer is noticed within about this long (Zenoh's default is 10 s)."""
+    lease_ms: int = 10_000
+    """Link lease (Zenoh's default): a link whose peer says nothing for this long is closed. A dead
+    process closes its links at once; a frozen one is found by bridge.watchdog; so the lease only
+    has to ride out a starved process or a flaky Wi-Fi link, never to detect anything."""
     security: Security | None = None
     """TLS files and user/password credentials (None: plain TCP, no authentication)."""
 

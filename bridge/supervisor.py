@@ -1,10 +1,12 @@
 """The process supervisor behind launch.py: start the actors, watch them, stop them all in order.
 
 It holds the hub session (a Zenoh router on loopback that the actors connect to), starts every
-actor at once, waits for their liveliness tokens, and watches processes, tokens and heartbeats. The run ends when the ``final`` actor (the agent) exits; any other actor that
-exits, dies or hangs first ends the run with a one-line message naming it. Stopping is
-ordered: the final actor first (so that it records why the run ended), then the others, the
-logger last, so that it writes every record.
+actor at once, waits for their liveliness tokens, and watches the processes (an exit is seen at
+once) and their event loops (bridge.watchdog: hung only when proven, never for waiting for a
+CPU). The run ends when the ``final`` actor (the agent) exits; any other actor that exits, dies
+or hangs first ends the run with a one-line message naming it. Stopping is ordered: the final
+actor first, given the time it needs to write the results while its loop runs, then the others,
+the logger last, so that it writes every record. A second Ctrl-C stops everything at once.
 """
 
 from __future__ import annotations
@@ -25,13 +27,19 @@ import zenoh
 from bridge import messages as m
 from bridge.keys import Keys, actor_of
 from bridge.session import Endpoints, open_session
+from bridge.watchdog import BEAT_FD_ENV, DUMP_SIGNAL, HANG_TIMEOUT_S, REMOTE_TIMEOUT_S, Watch
 
 log = logging.getLogger("launch")
 
 STOP_TIMEOUT_S = 1.5
-HEARTBEAT_TIMEOUT_S = 1.0
-LEAVE_GRACE_S = 0.5
-"""How long the final actor, once it withdrew its liveliness token, may take to exit before it counts as hung."""
+"""How long an actor other than the final one may take to exit after SIGTERM."""
+RESULTS_TIMEOUT_S = 60.0
+"""How long the final actor may take to write the results and exit after SIGTERM, while its loop
+beats (drawing at nice +10 beside other work is slow); a second Ctrl-C cuts it short."""
+DUMP_WAIT_S = 0.3
+"""How long a hung actor has to print its threads' stacks before it is killed."""
+ABORT_NOTICE_S = 3.0
+"""After the stop message, how long the final actor has to end the run by itself before SIGTERM."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,17 +67,6 @@ def _die_with_parent() -> None:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
 
 
-def is_hung(last_beat: dict[str, float], name: str, now: float, timeout_s: float = HEARTBEAT_TIMEOUT_S) -> bool:
-    """Whether name's heartbeat is overdue while the others kept beating.
-
-    When every heartbeat is late together, the watcher itself was starved (a loaded machine),
-    not one actor: that is not a hang.
-    """
-    last = last_beat.get(name, now)
-    newest = max(last_beat.values(), default=now)
-    return now - last > timeout_s and newest - last > timeout_s
-
-
 def describe_status(code: int) -> str:
     """'exit status 3' or 'killed by SIGKILL'."""
     if code < 0:
@@ -92,6 +89,8 @@ class Supervisor:
         final: str,
         last: str = "logger",
         startup_timeout_s: float = 30.0,
+        hang_timeout_s: float = HANG_TIMEOUT_S,
+        remote_timeout_s: float = REMOTE_TIMEOUT_S,
         remote: tuple[str, ...] = (),
         watchers: tuple[Any, ...] = (),
     ) -> None:
@@ -105,30 +104,50 @@ class Supervisor:
         """Actors started elsewhere (e.g. a body on the car) that must be alive to start."""
         self.watchers = watchers
         """Objects with attach(session)/detach() that watch the run on the hub session."""
+        self.watch = Watch(timeout_s=hang_timeout_s, remote_timeout_s=remote_timeout_s)
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.alive: set[str] = set()
-        self.last_beat: dict[str, float] = {}
         self._changed = asyncio.Event()
         self._stop = asyncio.Event()
+        self._force = False
+        """A second stop request: every process is killed at once, nothing waited for."""
 
     # --- zenoh callbacks (handed to the loop) -------------------------------------------
 
     def _on_alive(self, actor: str, alive: bool) -> None:
         (self.alive.add if alive else self.alive.discard)(actor)
-        if alive:
-            self.last_beat[actor] = time.monotonic()
+        if alive and actor in self.remote:
+            self.watch.beat(actor)
         self._changed.set()
 
     def _on_beat(self, actor: str) -> None:
-        self.last_beat[actor] = time.monotonic()
+        if actor in self.remote:
+            self.watch.beat(actor)
+
+    def _on_signal(self) -> None:
+        if self._stop.is_set():
+            self._force = True
+            for proc in self.procs.values():
+                if proc.poll() is None:
+                    proc.kill()
+        self._stop.set()
 
     # --- processes ------------------------------------------------------------------------
 
     def _start(self, spec: ActorSpec) -> None:
-        env = {**os.environ, **spec.env}
+        read_fd, write_fd = os.pipe()
+        env = {**os.environ, **spec.env, BEAT_FD_ENV: str(write_fd)}
         # Own process group: a Ctrl-C in the terminal reaches launch only, which stops the
         # actors in order (the logger last) instead of all at once.
-        self.procs[spec.name] = subprocess.Popen(spec.argv, env=env, preexec_fn=_die_with_parent, process_group=0)
+        try:
+            self.procs[spec.name] = proc = subprocess.Popen(
+                spec.argv, env=env, preexec_fn=_die_with_parent, process_group=0, pass_fds=(write_fd,))
+        except BaseException:
+            os.close(read_fd)
+            raise
+        finally:
+            os.close(write_fd)
+        self.watch.add_local(spec.name, pid=proc.pid, beat_fd=read_fd)
 
     def _exited(self) -> tuple[str, int] | None:
         for name, proc in self.procs.items():
@@ -146,6 +165,9 @@ class Supervisor:
             if exited is not None:
                 name, code = exited
                 return Outcome(status=1, failed_actor=name, message=f"{name} exited during start-up ({describe_status(code)})")
+            hung = self._hung()
+            if hung is not None:
+                return hung
             if time.monotonic() > deadline:
                 missing = ", ".join(sorted(names - self.alive))
                 return Outcome(status=1, failed_actor=missing, message=f"{missing} not alive after {self.startup_timeout_s:.0f} s")
@@ -154,6 +176,23 @@ class Supervisor:
                 await asyncio.wait_for(self._changed.wait(), 0.05)
             except asyncio.TimeoutError:
                 pass
+        return None
+
+    def _hung(self) -> Outcome | None:
+        """The first actor proven hung (or a remote one gone silent), as an outcome; it is killed."""
+        for name in (*self.procs, *self.remote):
+            reason = self.watch.verdict(name)
+            if reason is None:
+                continue
+            proc = self.procs.get(name)
+            if proc is not None:
+                if not reason.startswith("process stopped"):
+                    proc.send_signal(DUMP_SIGNAL)  # where its threads are, on stderr
+                    time.sleep(DUMP_WAIT_S)
+                proc.kill()
+            verdict = "silent" if reason.startswith("silent") else "hung"
+            detail = reason.removeprefix("silent ").strip("()") if verdict == "silent" else reason
+            return Outcome(status=1, failed_actor=name, message=f"{name} {verdict} ({detail})")
         return None
 
     async def _watch(self) -> Outcome:
@@ -168,51 +207,40 @@ class Supervisor:
                 # Killed by a signal, the final actor died too: it could not say why the run ended.
                 return Outcome(status=1, final_status=code if name == self.final else None, failed_actor=name,
                                message=f"{name} died ({describe_status(code)})")
-            now = time.monotonic()
-            for name in (*self.procs, *self.remote):
-                if name not in self.last_beat:
-                    continue
-                # A frozen process (SIGSTOP) loses its token when its lease expires, about when its
-                # heartbeat is late: still running without a heartbeat, it is hung all the same. Only
-                # the final actor withdraws its token to end the run: it gets a moment to exit.
-                if name in self.alive or (name in self.procs and name != self.final):
-                    hung = is_hung(self.last_beat, name, now)
-                elif name in self.procs:
-                    hung = is_hung(self.last_beat, name, now, HEARTBEAT_TIMEOUT_S + LEAVE_GRACE_S)
-                else:
-                    continue
-                if hung:
-                    proc = self.procs.get(name)
-                    if proc is not None:
-                        proc.kill()
-                    return Outcome(status=1, failed_actor=name, message=f"{name} hung (no heartbeat for {HEARTBEAT_TIMEOUT_S:.0f} s)")
+            hung = self._hung()
+            if hung is not None:
+                return hung
             for name in self.remote:
                 if name not in self.alive:
                     return Outcome(status=1, failed_actor=name, message=f"{name} lost (liveliness token gone)")
             await asyncio.sleep(0.05)
 
-    async def _stop_procs(self, names: list[str]) -> None:
+    async def _stop_procs(self, names: list[str], *, timeout_s: float = STOP_TIMEOUT_S) -> None:
+        """SIGTERM, then SIGKILL after timeout_s, or as soon as one is proven hung."""
         for name in names:
             proc = self.procs.get(name)
             if proc is not None and proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + STOP_TIMEOUT_S
+        deadline = time.monotonic() + timeout_s
         for name in names:
             proc = self.procs.get(name)
             if proc is None:
                 continue
-            while proc.poll() is None and time.monotonic() < deadline:
+            while (proc.poll() is None and time.monotonic() < deadline and not self._force
+                   and self.watch.verdict(name) is None):
                 await asyncio.sleep(0.02)
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
 
     async def _wait_final(self, timeout_s: float) -> int | None:
+        """The final actor's exit status once it exits by itself (None: still running)."""
         proc = self.procs.get(self.final)
         if proc is None:
             return None
         deadline = time.monotonic() + timeout_s
-        while proc.poll() is None and time.monotonic() < deadline:
+        while (proc.poll() is None and time.monotonic() < deadline and not self._force
+               and self.watch.verdict(self.final) is None):
             await asyncio.sleep(0.02)
         return proc.poll()
 
@@ -222,7 +250,7 @@ class Supervisor:
         """Start, supervise and stop every actor; never leaves a child process behind."""
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, self._stop.set)
+            loop.add_signal_handler(sig, self._on_signal)
         session = open_session(self.hub)
         subs = []
         try:
@@ -242,13 +270,16 @@ class Supervisor:
                 # Tell the final actor (the agent) why the run ends, and let it write its results.
                 session.put(self.keys.topic("stop"), m.encode(m.Abort(reason=outcome.message or "stopped")),
                             encoding=zenoh.Encoding(m.encoding_of(m.Abort)))
-                code = await self._wait_final(3.0)
+                code = await self._wait_final(ABORT_NOTICE_S)
                 if code is not None:
                     outcome.final_status = code
+            elif outcome.status == 130 and (final := self.procs.get(self.final)) is not None and final.poll() is None:
+                print("launch: stopping; the results are being written (Ctrl-C again to stop at once)",
+                      file=sys.stderr, flush=True)
             return outcome
         finally:
-            # The final actor first (it records why the run ended), the logger last.
-            await self._stop_procs([self.final])
+            # SIGTERM makes the final actor end the run and write its results: it has the time it needs.
+            await self._stop_procs([self.final], timeout_s=RESULTS_TIMEOUT_S)
             await self._stop_procs([n for n in self.procs if n not in (self.final, self.last)])
             await self._stop_procs([self.last])
             for watcher in self.watchers:
@@ -256,6 +287,7 @@ class Supervisor:
             for sub in subs:
                 sub.undeclare()
             session.close()
+            self.watch.close()
 
     async def _start_all(self) -> Outcome:
         # All at once: an actor waits itself for what it needs (the agent for the body and the

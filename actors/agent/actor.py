@@ -2,9 +2,11 @@
 
 It waits until the body and the controller are alive, sends Start (repeated until the
 controller answers), then follows the run: the controller's RunResult ends it, and so does a
-body or controller that dies (liveliness token gone) or hangs (no heartbeat for 1 s), or a
-stop request. Whatever ends it, run.json and data_analysis.conf say how, with the tree (and the
-cell map of a cell-map strategy, also drawn as cell_map.txt) as far as it got.
+body or controller whose liveliness token goes, launch's stop request (an actor died or hung:
+launch's watchdog is the one judge of that), or a stop signal. A run that ends early is aborted
+and the controller's result awaited a moment, so that it holds everything the run did. Whatever
+ends it, run.json and data_analysis.conf say how, with the tree, actions and poses as far as it
+got (actors.agent.recorder), and both drawings.
 """
 
 from __future__ import annotations
@@ -19,15 +21,10 @@ from typing import Any
 import msgspec
 
 from bridge.actor import BATCH_PERIOD_S, Actor, Publisher
-from bridge.supervisor import is_hung
-from bridge.messages import (
-    Abort, ControllerConfig, CellMapSnapshot, Configure, Decision, Heartbeat, LogSeverity, RunResult, Start, TreeSnapshot,
-    TruthBatch,
-)
+from bridge.messages import Abort, ControllerConfig, Configure, Decision, LogSeverity, Message, Start
 from actors.agent.budget import robot_time_budget_s
-from actors.agent.poses import PoseLog
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
-from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
+from actors.agent.recorder import RunRecorder
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
@@ -35,9 +32,12 @@ START_REPEAT_S = 0.5
 MATCH_POLL_S = 0.01
 """How often the agent looks whether the controller has subscribed to its control messages."""
 PEER_TIMEOUT_S = 30.0
-HEARTBEAT_TIMEOUT_S = 1.0
 TRUTH_WAIT_S = 1.0
 """After the result, how long the agent waits for the body's ground truth to reach it."""
+ABORT_RESULT_S = 1.0
+"""After aborting a run, how long the agent waits for the controller's result of it."""
+LOST_GRACE_S = 0.5
+"""A peer's token went: how long launch has to say why (its process died...) before "lost" stands."""
 WATCHED = ("body", "controller")
 
 
@@ -46,6 +46,8 @@ class AgentActor(Actor):
 
     name = "agent"
     observer = True
+    stop_grace_s = 60.0
+    """A stop request ends the run: the results are written however long that takes (launch waits)."""
 
     def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
                  analysis_file: Path | None = None, overrides: dict[str, str] | None = None,
@@ -65,15 +67,10 @@ class AgentActor(Actor):
         self.learned: dict[str, Any] = {}
         """What intelligence high took from the store: route or priority_list (kept on reload)."""
         self.alive: set[str] = set()
-        self.result: RunResult | None = None
-        self.tree: TreeSnapshot | None = None
-        self.cell_map: CellMapSnapshot | None = None
-        """The last cell map of a cell-map strategy, for a run the controller did not finish."""
-        self.truths = PoseLog()
-        """The body's ground truth: the run's poses and where each node was sensed."""
-        self.last_decision: Decision | None = None
+        self.recorder = RunRecorder(world=world)
         self._result_at: float | None = None
-        self.last_beat: dict[str, float] = {}
+        self._lost: dict[str, float] = {}
+        """Watched actors whose token went (monotonic time), until launch says why or the grace ends."""
         self.failure: str | None = None
         self._changed = asyncio.Event()
         self.record: dict[str, Any] | None = None
@@ -84,50 +81,37 @@ class AgentActor(Actor):
     def _on_alive(self, actor: str, alive: bool) -> None:
         if alive:
             self.alive.add(actor)
-            self.last_beat[actor] = time.monotonic()
+            self._lost.pop(actor, None)
         else:
-            if actor in self.alive and actor in WATCHED and self.result is None and self.failure is None:
-                self.failure = f"{actor} died (liveliness token lost)"
+            if actor in self.alive and actor in WATCHED and self.recorder.result is None:
+                self._lost.setdefault(actor, time.monotonic())
             self.alive.discard(actor)
         self._changed.set()
 
-    def _on_beat(self, beat: Heartbeat) -> None:
-        self.last_beat[beat.actor] = time.monotonic()
-
     def _on_stop_request(self, abort: Abort) -> None:
-        """launch ends the run (an actor died or hung): record why."""
-        if self.result is None and self.failure is None:
+        """launch ends the run (an actor died or hung, or Ctrl-C): record why."""
+        if self.recorder.result is None and self.failure is None:
             self.failure = abort.reason
             self._changed.set()
 
-    def _on_result(self, result: RunResult) -> None:
-        if self.result is None:
-            self.result = result
+    def _on_message(self, msg: Message) -> None:
+        first_decision = isinstance(msg, Decision) and self.recorder.last_decision is None
+        had_result = self.recorder.result is not None
+        self.recorder.take(msg)
+        if self.recorder.result is not None and not had_result:
             self._result_at = time.monotonic()
             self._changed.set()
-
-    def _on_tree(self, tree: TreeSnapshot) -> None:
-        self.tree = tree
-
-    def _on_map(self, snapshot: CellMapSnapshot) -> None:
-        self.cell_map = snapshot
-
-    def _on_truth(self, batch: TruthBatch) -> None:
-        self.truths.add_truths(batch.truths)
-
-    def _on_decision(self, decision: Decision) -> None:
-        if self.last_decision is None:  # the controller answers: Start is no longer repeated
+        if first_decision:  # the controller answers: Start is no longer repeated
             self._changed.set()
-        self.last_decision = decision
-        self.truths.add_decision(decision)
 
     async def _truth_up_to_result(self) -> None:
         """Wait (up to TRUTH_WAIT_S) for the truth of the result's frame, if the body sends truths."""
         deadline = time.monotonic() + TRUTH_WAIT_S
-        while self.result is not None and self.truths.newest is not None and time.monotonic() < deadline:
+        result, truths = self.recorder.result, self.recorder.truths
+        while result is not None and truths.newest is not None and time.monotonic() < deadline:
             for drain in self._drains:
                 drain()
-            if self.truths.newest.t_s >= self.result.t_s:
+            if truths.newest.t_s >= result.t_s:
                 return
             await asyncio.sleep(BATCH_PERIOD_S / 5)
 
@@ -135,13 +119,11 @@ class AgentActor(Actor):
 
     async def main(self) -> int:
         self.watch_alive(self._on_alive)
-        self.subscribe(self.keys.heartbeats, Heartbeat, self._on_beat)
-        self.subscribe_topic("result", self._on_result)
-        self.subscribe_topic("tree", self._on_tree)
-        self.subscribe_topic("map", self._on_map)
+        for topic in ("result", "tree", "map"):
+            self.subscribe_topic(topic, self._on_message)
         # A lockstep run sends truth batches 20 times a second and decisions up to hundreds of
         # times a second: both taken in batches (the pose log takes them in either order).
-        self._drains = (self.batch_topic("truth", self._on_truth), self.batch_topic("decision", self._on_decision))
+        self._drains = (self.batch_topic("truth", self._on_message), self.batch_topic("decision", self._on_message))
         self.subscribe_topic("stop", self._on_stop_request)
         control = self.topic_publisher("control", block=True)
         if self.hot_reload:
@@ -157,18 +139,26 @@ class AgentActor(Actor):
                 wall_start = time.monotonic()  # the run's wall time: from Start to its result
                 await self._follow(control, Start(config=self._robot(self.config), run_id=run_id))
         finally:
-            if self.result is None and self.failure is None:
+            if self.recorder.result is None and self.failure is None:
                 self.failure = "interrupted"
-            if self.failure is not None and "controller" in self.alive:
+            if self.failure is not None and self.recorder.result is None and "controller" in self.alive:
                 control.put(Abort(reason=self.failure))
+                await self._result_after_abort()
             wall_end = self._result_at if self._result_at is not None else time.monotonic()
             await self._truth_up_to_result()
             for drain in self._drains:  # the poses and decisions up to the result
                 drain()
-            self.truths.finish(until_t_s=self.result.t_s if self.result is not None else None)
+            self.recorder.finish()
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
             self.record = await asyncio.to_thread(self._write_results, wall_time_s=wall_end - wall_start)
         return 0 if self.record["solved"] else 1
+
+    async def _result_after_abort(self) -> None:
+        """Wait (up to ABORT_RESULT_S) for the controller's result of the aborted run: it holds
+        the actions, commands and counts up to the end (a lockstep body steps it once more)."""
+        deadline = time.monotonic() + ABORT_RESULT_S
+        while self.recorder.result is None and "controller" in self.alive and time.monotonic() < deadline:
+            await self._wait_change(BATCH_PERIOD_S)
 
     def _learn(self) -> None:
         """Intelligence high: this maze's best route if it was solved before, else the priority
@@ -238,14 +228,17 @@ class AgentActor(Actor):
 
     async def _follow(self, control: Publisher, start: Start) -> None:
         next_start = 0.0
-        while self.result is None and self.failure is None:
+        while self.recorder.result is None and self.failure is None:
             now = time.monotonic()
-            if self.last_decision is None and now >= next_start:
+            if self.stop_requested.is_set():
+                self.failure = "interrupted"
+                break
+            if self.recorder.last_decision is None and now >= next_start:
                 control.put(start)
                 next_start = now + START_REPEAT_S
-            for actor in WATCHED:
-                if is_hung(self.last_beat, actor, now, HEARTBEAT_TIMEOUT_S):
-                    self.failure = f"{actor} hung (no heartbeat for {HEARTBEAT_TIMEOUT_S:.0f} s)"
+            for actor, since in self._lost.items():
+                if now - since >= LOST_GRACE_S:
+                    self.failure = f"{actor} lost (liveliness token gone)"
             await self._wait_change(0.1)
         if self.failure is not None:
             self.log.error("run failed: %s", self.failure)
@@ -294,20 +287,7 @@ class AgentActor(Actor):
     # --- results -------------------------------------------------------------------------
 
     def _write_results(self, *, wall_time_s: float) -> dict[str, Any]:
-        result = self.result or self._partial_result()
-        truth = self.truths.newest
-        record = build_run_record(
-            result=result, config=self.config, maze_name=self.world.maze.name, body=self.body,
-            wall_time_s=wall_time_s,
-            distance_m=truth.distance_m if truth else float("nan"),
-            shortest_path_m=self.world.shortest_path_m(),
-            collisions=truth.contacts if truth else 0,
-            failure_override=self.failure if self.result is None else None,
-        )
-        self.out.mkdir(parents=True, exist_ok=True)
-        write_run_json(self.out / "run.json", record)
-        if record["cell_map"] is not None:
-            self._write_cell_map(record["cell_map"])
+        record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure)
         if record["solved"] and self.store is not None:
             try:
                 self.store.append(StoredRun.from_record(
@@ -315,56 +295,10 @@ class AgentActor(Actor):
                     guided=bool(self.config.robot.route)))
             except (OSError, ValueError) as exc:
                 self.log.warning("run not added to the store %s: %s", self.store.path, exc)
-        section = append_data_analysis(
-            self.analysis_file, maze_number=self.config.maze_number,
-            section_values=data_analysis_values(record=record, config=self.config),
-        )
-        self._draw(record)
+        section = self.recorder.write(record, out=self.out, config=self.config, analysis_file=self.analysis_file)
         self.log.info("results written to %s (section %s): %s", self.out, section,
                       "solved" if record["solved"] else f"failed: {record['failure']}")
         return record
-
-    def _partial_result(self) -> RunResult:
-        """The run as far as the agent saw it, for a run the controller did not finish."""
-        tree = self.tree
-        return RunResult(
-            solved=False, failure=self.failure, t_s=tree.t_s if tree else 0.0,
-            number_of_nodes=tree.number_of_nodes if tree else 0,
-            number_of_dead_end=tree.number_of_dead_end if tree else 0,
-            tree_dict=tree.tree_dict if tree else {}, trajectory=[], performed_com_actions=[],
-            rotations=0, balance_events=0,
-            cycles=0 if self.last_decision is None else self.last_decision.cycle,
-            cell_map=None if self.cell_map is None else {
-                "visited": self.cell_map.visited, "walls": self.cell_map.walls, "openings": self.cell_map.openings},
-        )
-
-    def _write_cell_map(self, data: dict[str, Any]) -> None:
-        """cell_map.txt: the sensed map in the micromouse layout, start S, goal cells G."""
-        from actors.controller.cellmap import CellMap
-
-        maze = self.world.maze
-        marks = {**{cell: "G" for cell in maze.goal_cells}, maze.start: "S"}
-        text = CellMap.from_dict(data).render(marks=marks, size=(maze.width, maze.height))
-        (self.out / "cell_map.txt").write_text(text, encoding="utf-8")
-
-    def _draw(self, record: dict[str, Any]) -> None:
-        from actors.agent.drawing import draw_trajectory, draw_tree
-
-        title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
-        try:
-            draw_tree(record["tree_dict"], self.out / "tree.png", title=title)
-            truths = self.truths
-            if truths.poses:
-                if record["solved"] and truths.newest is not None:
-                    truths.node_xy["FINAL"] = (truths.newest.x_m, truths.newest.y_m)
-                types = {child: label.strip("()").split(",")[2].strip()
-                         for children in record["tree_dict"].values() for child, label in children.items()}
-                nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
-                         if name == "root" or name in types]
-                draw_trajectory(world=self.world, poses=truths.poses, nodes=nodes,
-                                path=self.out / "trajectory.png", title=title, cell_map=record["cell_map"])
-        except Exception as exc:  # a drawing problem must never lose the results
-            self.log.warning("drawing failed: %s", exc)
 
 
 _OVERRIDE_FIELD = {"priority": "priority_list", "speed": "speed", "intelligence": "intelligence", "seed": "seed",

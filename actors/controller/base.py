@@ -20,6 +20,7 @@ from actors.controller.guard import ImpossibleFrames, SensorGuard
 from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.tree import Tree
+from bridge.logs import TRACE
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
 from world.maze_file import MAX_SIDE
 
@@ -85,6 +86,8 @@ class ControllerBase:
         self._abort_reason: str | None = None
         self._events: list[Decision | TreeSnapshot | CellMapSnapshot] = []
         self._t0_s: float | None = None
+        self._published_version = -1
+        self._published_content: tuple[object, ...] | None = None
 
     @property
     def finished(self) -> bool:
@@ -155,6 +158,26 @@ class ControllerBase:
             performed_com_actions=list(self.performed.com_actions),
             rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles,
             **self._result_extras())
+
+    def _publish_tree(self, frame: Frame, *, final: bool = False) -> None:
+        """Queue a tree snapshot when one is due (``snapshot_due``: linear over a run; always the
+        first and the final one), with the run's progress so far: a run that ends without the
+        controller's result (it died) still has its actions and commands."""
+        tree = self.tree
+        if not snapshot_due(changes=tree.version - self._published_version, size=tree.number_of_nodes, final=final):
+            return
+        self._published_version = tree.version
+        tree_dict = tree.build_tree_dict()
+        content = (tree_dict, tree.current.name, tree.number_of_dead_end)
+        if content == self._published_content:  # e.g. only the root became EXPLORED
+            return
+        self._published_content = content
+        self._events.append(TreeSnapshot(
+            seq=frame.seq, t_s=frame.t_s, tree_dict=tree_dict, number_of_nodes=tree.number_of_nodes,
+            number_of_dead_end=tree.number_of_dead_end, current=tree.current.name,
+            trajectory=list(self.performed.trajectory), performed_com_actions=list(self.performed.com_actions),
+            rotations=self.rotations, balance_events=self.balance_events, cycles=self.cycles))
+        log.log(TRACE, "tree %s", tree_dict)
 
     def _result_extras(self) -> dict[str, Any]:
         """RunResult fields a controller kind adds (the cell map)."""

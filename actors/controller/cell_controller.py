@@ -23,7 +23,7 @@ from collections.abc import Generator
 from typing import Any
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
-from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, TreeSnapshot
+from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame
 from actors.controller.cellmap import CellMap, Side, neighbour
 from actors.controller.core import check_config
 from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
@@ -59,9 +59,7 @@ class CellController(ControllerBase):
         self.odometry = DeadReckoning(cell=self.start, pitch_m=config.cell_pitch_m, model=model)
         self.visits = VisitTree(start=self.start, cmap=self.cell_map)
         self.tree = self.visits.tree
-        self._published_version = -1
         self._published_map = -1
-        self._published_content: tuple[object, ...] | None = None
         self._gate_ignored = False
 
     # --- the interface the actor calls -------------------------------------------------
@@ -253,21 +251,6 @@ class CellController(ControllerBase):
             self._motion.config = config
         log.info("configuration reloaded: speed %g, rot_speed %g, priority %s",
                  config.speed, config.rot_speed, ", ".join(c.name for c in self.priority))
-
-    def _publish_tree(self, frame: Frame, *, final: bool = False) -> None:
-        """Queue a tree snapshot when one is due (``snapshot_due``: linear over a run)."""
-        tree = self.tree
-        if not snapshot_due(changes=tree.version - self._published_version, size=tree.number_of_nodes, final=final):
-            return
-        self._published_version = tree.version
-        tree_dict = tree.build_tree_dict()
-        content = (tree_dict, tree.current.name, tree.number_of_dead_end)
-        if content == self._published_content:
-            return
-        self._published_content = content
-        self._events.append(TreeSnapshot(
-            seq=frame.seq, t_s=frame.t_s, tree_dict=tree_dict, number_of_nodes=tree.number_of_nodes,
-            number_of_dead_end=tree.number_of_dead_end, current=tree.current.name))
 
     def _publish_map(self, frame: Frame, cell: Cell, heading: Compass, *, final: bool = False) -> None:
         """Queue a cell-map snapshot when one is due (its size: the cells visited)."""

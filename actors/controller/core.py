@@ -13,14 +13,14 @@ from collections.abc import Generator
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.logs import TRACE
-from bridge.messages import ControllerConfig, Decision, Frame, TreeSnapshot
+from bridge.messages import ControllerConfig, Decision, Frame
 from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
-from actors.controller.base import ControllerBase, snapshot_due
+from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree
 from world.maze_file import MAX_SIDE
 
@@ -57,8 +57,6 @@ class Controller(ControllerBase):
         self.loops = LoopDetector(pitch_m=config.cell_pitch_m, model=model)
         """Dead reckoning on the cell grid, to end cleanly on a maze with loops."""
         self._decider = DecisionMaker(seed=config.seed)
-        self._published_version = -1
-        self._published_content: tuple[object, ...] | None = None
         self._gate_seen = False
 
     # --- the interface the actor calls -------------------------------------------------
@@ -250,20 +248,3 @@ class Controller(ControllerBase):
                     "right %s yaw %.2f", self.cycles, frame.t_s, st.describe(),
                     decision.candidates, list(decision.chosen), decision.node, frame.front_m,
                     frame.left_m, frame.right_m, frame.yaw_deg)
-
-    def _publish_tree(self, frame: Frame, *, final: bool = False) -> None:
-        """Queue a snapshot when one is due (``snapshot_due``; always the first and the final one)."""
-        tree = self.tree
-        if not snapshot_due(changes=tree.version - self._published_version, size=tree.number_of_nodes, final=final):
-            return
-        self._published_version = tree.version
-        tree_dict = tree.build_tree_dict()
-        content = (tree_dict, tree.current.name, tree.number_of_dead_end)
-        if content == self._published_content:  # e.g. only the root became EXPLORED
-            return
-        self._published_content = content
-        self._events.append(TreeSnapshot(
-            seq=frame.seq, t_s=frame.t_s, tree_dict=tree_dict,
-            number_of_nodes=tree.number_of_nodes, number_of_dead_end=tree.number_of_dead_end,
-            current=tree.current.name))
-        log.log(TRACE, "tree %s", tree_dict)

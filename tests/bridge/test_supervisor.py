@@ -63,7 +63,7 @@ def test_a_hung_actor_is_detected_by_its_heartbeat(tmp_path) -> None:
     launch = _start(tmp_path, "--freeze", "body")
     pids = _pids(launch)
     out, _ = launch.communicate(timeout=20)
-    assert "failed=body message=body hung (no heartbeat for 1 s)" in out
+    assert "failed=body message=body hung (event loop blocked for " in out, out
     assert _all_gone(pids)
 
 

@@ -19,10 +19,9 @@ from tests.reliability.helpers import ACTORS, WatchedLaunch, check_log_files, go
 
 NOTICE_S = 1.0
 """Kill -> launch's stop request (and the agent's own record of the failure)."""
-HUNG_NOTICE_S = {"agent": 2.1, "other": 1.5}
-"""SIGSTOP -> launch's stop request: 1 s of missing heartbeat after the last one (beats every
-0.2 s, watched every 0.05 s); the agent, which ends a run by withdrawing its token and exiting,
-gets half a second more once its token is gone."""
+HUNG_NOTICE_S = 1.5
+"""SIGSTOP -> launch's stop request: 1 s of missing beats after the last one (beats every 0.2 s,
+watched every 0.05 s), the process found stopped."""
 LOG_MARGIN_S = 0.1
 """Records of the victim arriving this close to its death may have reached us but not the logger."""
 
@@ -76,7 +75,7 @@ def test_a_killed_actor_ends_the_run_named_and_loses_no_record(tmp_path: Path, v
 
 
 @pytest.mark.parametrize("victim", ACTORS)
-def test_a_frozen_actor_is_found_hung_by_its_heartbeat_and_killed(tmp_path: Path, victim: str) -> None:
+def test_a_frozen_actor_is_found_hung_and_killed(tmp_path: Path, victim: str) -> None:
     run = _run_until_mid(tmp_path, victim, "stop")
     try:
         procs = run.wait_mid_run()
@@ -90,11 +89,11 @@ def test_a_frozen_actor_is_found_hung_by_its_heartbeat_and_killed(tmp_path: Path
         run.close()
 
     assert status == 1, run.stderr
-    assert f"launch: {victim} hung (no heartbeat for 1 s)" in run.stderr.splitlines(), run.stderr
+    assert any(line.startswith(f"launch: {victim} hung (process stopped, no heartbeat for ")
+               for line in run.stderr.splitlines()), run.stderr
     assert "Traceback" not in run.stderr, run.stderr
     noticed = run.first_stop_after(stopped_mono)
-    bound = HUNG_NOTICE_S.get(victim, HUNG_NOTICE_S["other"])
-    assert noticed is not None and noticed < bound, f"launch's stop request {noticed} s after SIGSTOP"
+    assert noticed is not None and noticed < HUNG_NOTICE_S, f"launch's stop request {noticed} s after SIGSTOP"
     record = json.loads((run.out / "run.json").read_text())
     assert record["solved"] is False and victim in record["failure"]
     if victim != "body":  # the robot drives on until the hang is found, then stops at once
