@@ -28,6 +28,7 @@ import zenoh
 from bridge import messages as m
 from bridge.keys import Keys, TOPICS, actor_of
 from bridge.logs import OwnRecordsOnly, threshold
+from bridge.rejects import RejectCounter
 from bridge.session import Endpoints, open_session
 
 Handler = Callable[[Any], None]
@@ -69,44 +70,6 @@ class Rejected(ValueError):
     """Raised by a handler that refuses a well-typed message (a NaN, a negative distance...):
     the runtime counts and logs it like a malformed one. The message starts with its kind,
     e.g. ``out of range front_m: -1.0``; warnings are rate-limited per key and kind."""
-
-
-class RejectCounter:
-    """Counts accepted/rejected samples per key and rate-limits the warnings about them."""
-
-    def __init__(self, *, log: logging.Logger, interval_s: float = 5.0) -> None:
-        self.accepted = 0
-        self.rejected = 0
-        self.by_key: dict[str, list[int]] = {}
-        """key -> [accepted, rejected]."""
-        self._log = log
-        self._interval_s = interval_s
-        self._last: dict[tuple[str, str], float] = {}
-        self._lock = threading.Lock()
-
-    def accept(self, key: str) -> None:
-        with self._lock:
-            self.accepted += 1
-            self.by_key.setdefault(key, [0, 0])[0] += 1
-
-    def snapshot(self) -> dict[str, Any]:
-        """{"accepted": n, "rejected": n, "by_key": {key: [accepted, rejected]}} (for info())."""
-        with self._lock:
-            return {"accepted": self.accepted, "rejected": self.rejected,
-                    "by_key": {key: list(pair) for key, pair in self.by_key.items()}}
-
-    def reject(self, key: str, reason: str) -> None:
-        kind = reason.split(":", 1)[0]
-        now = time.monotonic()
-        with self._lock:
-            self.rejected += 1
-            self.by_key.setdefault(key, [0, 0])[1] += 1
-            last = self._last.get((key, kind))
-            warn = last is None or now - last >= self._interval_s
-            if warn:
-                self._last[(key, kind)] = now
-        if warn:
-            self._log.warning("dropped a message on %s: %s", key, reason)
 
 
 class ZenohLogHandler(logging.Handler):

@@ -15,6 +15,11 @@ import msgspec
 SCHEMA_VERSION = 1
 """Bump on any change that is not a pure addition of an optional trailing field."""
 
+MAX_PAYLOAD_BYTES = 4 * 1024 * 1024
+"""The largest payload ``decode`` parses; a larger one is refused unread. Messages are small JSON
+(a frame is 130 bytes; the largest, the RunResult or TreeSnapshot of a 64 x 64 maze, stays under
+1 MiB), so this only stops a peer from making every subscriber parse megabytes of junk."""
+
 
 class SchemaError(ValueError):
     """A payload that is not a valid message of the expected type and schema version."""
@@ -280,9 +285,13 @@ def _decoder(msg_type: object) -> msgspec.json.Decoder:
 def decode(payload: bytes, msg_type: object = _ANY) -> Message:
     """Decode and validate a payload as msg_type (a Message class or a Union of them).
 
-    Raises SchemaError with a one-line reason on malformed JSON, a wrong type or a wrong
-    schema version.
+    Raises SchemaError with a one-line reason on anything that is not a valid message: a payload
+    over MAX_PAYLOAD_BYTES (refused before it is parsed), malformed JSON or UTF-8, nesting too
+    deep for the parser, a wrong type or a wrong schema version. No other exception escapes, so
+    a subscriber's thread survives whatever a peer puts on its key.
     """
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise SchemaError(f"payload too large: {len(payload)} bytes (at most {MAX_PAYLOAD_BYTES})")
     try:
         msg = _decoder(msg_type).decode(payload)
     except msgspec.ValidationError as exc:
@@ -294,6 +303,10 @@ def decode(payload: bytes, msg_type: object = _ANY) -> Message:
         raise SchemaError(f"invalid message: {exc}") from None
     except msgspec.DecodeError as exc:
         raise SchemaError(f"malformed JSON: {exc}") from None
+    except RecursionError:
+        raise SchemaError("nested too deep: the parser's recursion limit was reached") from None
+    except Exception as exc:  # msgspec documents no other error; a peer must not find one
+        raise SchemaError(f"undecodable payload: {type(exc).__name__}: {exc}") from None
     if msg.v != SCHEMA_VERSION:
         raise SchemaError(
             f"{type(msg).__name__} has schema version {msg.v}, this peer speaks {SCHEMA_VERSION}"
@@ -301,14 +314,22 @@ def decode(payload: bytes, msg_type: object = _ANY) -> Message:
     return msg
 
 
+class _Versioned(msgspec.Struct, forbid_unknown_fields=False):
+    """Only the schema version of a payload: what a peer of another schema still tells us."""
+
+    v: object = None
+
+
+_VERSION_DECODER = msgspec.json.Decoder(_Versioned)
+
+
 def _peek_version(payload: bytes) -> int | None:
+    """The integer ``v`` of a JSON object payload, or None (not an object, no ``v``, unparsable)."""
     try:
-        raw = msgspec.json.decode(payload)
-    except msgspec.DecodeError:
+        version = _VERSION_DECODER.decode(payload).v
+    except Exception:  # malformed, not an object, nested too deep: there is no version to tell
         return None
-    if isinstance(raw, dict) and isinstance(raw.get("v"), int):
-        return raw["v"]
-    return None
+    return version if isinstance(version, int) and not isinstance(version, bool) else None
 
 
 def decode_any(payload: bytes, encoding: str | None = None) -> Message:

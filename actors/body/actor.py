@@ -16,13 +16,14 @@ agent holds every pose up to the result; in real time each frame's truth at once
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
-from bridge.actor import Actor, Poll, Publisher, Rejected
+from bridge.actor import Actor, Handler, Poll, Publisher, Rejected
 from bridge.messages import Frame, Truth, TruthBatch, WheelCommand
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
@@ -35,6 +36,27 @@ TRUTH_BATCH_S = 0.05
 COMMAND_TIMEOUT_S = 0.3
 MAX_WHEEL_RAD_S = 30.0
 """A wheel command beyond this (the controller asks at most ~12.5 rad/s) is refused, not applied."""
+
+
+def refusing(handler: Handler, *, log: logging.Logger) -> Handler:
+    """handler, with any exception it raises turned into ``Rejected``: the runtime counts the
+    sample as dropped and logs it rate-limited, and the thread that took it goes on (the
+    traceback of the first failure goes to the debug log)."""
+    first = True
+
+    def guarded(msg: Any) -> None:
+        nonlocal first
+        try:
+            handler(msg)
+        except Rejected:
+            raise
+        except Exception as exc:
+            if first:
+                first = False
+                log.debug("a wheel command handler failed", exc_info=True)
+            raise Rejected(f"handler failed: {type(exc).__name__}: {exc}") from None
+
+    return guarded
 
 
 class TruthBatcher:
@@ -121,7 +143,7 @@ class BodyActor(Actor):
             # The lockstep loop runs on its own thread and takes the wheel commands from a Zenoh
             # channel itself: no event-loop hop, no thread switch on the hot path. The event
             # loop keeps the heartbeat and the rest.
-            commands = self.poll_topic("wheels", self._on_command)
+            commands = self.poll_topic("wheels", refusing(self._on_command, log=self.log))
             batcher = TruthBatcher(publisher=truths, period_s=TRUTH_BATCH_S)
             worker = threading.Thread(target=self._lockstep, args=(frames, batcher, commands), name="lockstep")
             worker.start()
@@ -135,7 +157,7 @@ class BodyActor(Actor):
                 commands.wake()
                 await asyncio.to_thread(worker.join)
         else:
-            self.subscribe_topic("wheels", self._on_command, in_thread=True)
+            self.subscribe_topic("wheels", refusing(self._on_command, log=self.log), in_thread=True)
             await self._realtime(frames, TruthBatcher(publisher=truths, period_s=0.0))
         return 0
 
@@ -152,11 +174,12 @@ class BodyActor(Actor):
                 frames.put(frame)
                 truths.add(self._truth(seq))
                 wheels.advance()  # the physics of period seq, while the controller thinks
-                commands.drain()
+                self._take(commands.drain)
                 republish_at = time.monotonic() + REPUBLISH_S
                 while (cmd := self._answer(seq)) is None:
                     self._waiting = True
-                    commands.wait()
+                    if not self._take(commands.wait):
+                        self._halt.wait(WAKE_S)  # no hot loop if taking keeps failing
                     self._waiting = False
                     if self._halt.is_set():
                         return
@@ -170,6 +193,17 @@ class BodyActor(Actor):
         finally:
             self._waiting = False
             truths.flush()
+
+    def _take(self, take: Callable[[], None]) -> bool:
+        """Run commands.drain or commands.wait; False if it raised. Decoding and the handler
+        never raise (they count a bad sample as dropped), so this only keeps the lockstep
+        thread, and the run, alive through a fault in the runtime itself, logged rate-limited."""
+        try:
+            take()
+        except Exception as exc:
+            self.rejects.reject(self.keys.topic("wheels"), f"taking commands failed: {type(exc).__name__}: {exc}")
+            return False
+        return True
 
     async def _realtime(self, frames: Publisher, truths: TruthBatcher) -> None:
         assert self.core is not None

@@ -161,3 +161,32 @@ def test_the_answer_to_frame_k_acts_from_period_k_plus_1_as_in_process(spawn, hu
     finally:
         core.close()
     assert [m.encode(f) for f in frames] == [m.encode(f) for f in driver.frames]
+
+
+def test_a_failing_wheel_handler_is_a_counted_drop_not_a_dead_thread(caplog: pytest.LogCaptureFixture) -> None:
+    """Whatever the body's command handler raises reaches the runtime as Rejected: the sample is
+    counted as dropped and logged rate-limited, and the lockstep thread that took it goes on."""
+    import logging
+
+    from actors.body.actor import refusing
+    from bridge.actor import Rejected
+
+    taken: list[m.WheelCommand] = []
+
+    def handler(cmd: m.WheelCommand) -> None:
+        if cmd.seq == 2:
+            raise KeyError("no such wheel")
+        if cmd.seq == 3:
+            raise Rejected("out of range left_rad_s: 99.0")
+        taken.append(cmd)
+
+    guarded = refusing(handler, log=logging.getLogger("body"))
+    outcomes = []
+    for seq in range(1, 5):
+        try:
+            guarded(m.WheelCommand(seq=seq, left_rad_s=1.0, right_rad_s=1.0))
+            outcomes.append("taken")
+        except Rejected as exc:
+            outcomes.append(str(exc))
+    assert outcomes == ["taken", "handler failed: KeyError: 'no such wheel'", "out of range left_rad_s: 99.0", "taken"]
+    assert [cmd.seq for cmd in taken] == [1, 4]

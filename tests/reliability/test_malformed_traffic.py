@@ -5,13 +5,14 @@ version, with a field of the wrong type, and well-typed messages with values no 
 controller can produce (negative, huge or non-finite distances and speeds, path-like log
 components). No actor dies, the run goes on, each bad message is counted as rejected by every
 actor that subscribes to its key (the ``info`` queryable), each kind of fault is logged once
-(rate limited), and no frame refused for its values is ever answered with a wheel command.
+(at most one line a key a second, with the count), and no frame refused for its values is ever answered with a wheel command.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge import messages as m
 from bridge.keys import Keys
+from bridge.rejects import REJECT_LOG_INTERVAL_S
 from tests.conftest import MAZE_1, ROOT, alive_tokens, wait_for
 
 SAMPLES: dict[type[m.Message], m.Message] = {
@@ -162,7 +164,7 @@ def _rejected(info: dict[str, Any], key: str) -> int:
     return info.get("by_key", {}).get(key, [0, 0])[1]
 
 
-def test_malformed_traffic_is_counted_logged_once_per_kind_and_never_kills_an_actor(
+def test_malformed_traffic_is_counted_logged_once_a_second_per_key_and_never_kills_an_actor(
         spawn, hub: zenoh.Session, keys: Keys, tmp_path: Path) -> None:
     warnings: list[m.LogRecord] = []
     wheels: list[bytes] = []
@@ -233,19 +235,25 @@ def test_malformed_traffic_is_counted_logged_once_per_kind_and_never_kills_an_ac
     handled = {actor: after[actor]["accepted"] - before[actor]["accepted"] for actor in procs}
     assert handled["controller"] > 0 and handled["body"] > 0 and handled["logger"] > 0, handled
 
-    # Each kind of fault on each key is logged once per rate-limit interval (5 s), not per message.
-    per_kind: dict[tuple[str, str, str], int] = {}
+    # Each key's drops are logged at most once a second (the first at once, then one line with
+    # the count of the interval's drops), not per message; every drop is in exactly one line.
+    per_key: dict[tuple[str, str], int] = {}
+    told: dict[tuple[str, str], int] = {}
     for rec in warnings:
-        if rec.message.startswith("dropped a message on "):
-            key, reason = rec.message.removeprefix("dropped a message on ").split(": ", 1)
-            kind = reason.split(":", 1)[0]
-            per_kind[rec.component, key, kind] = per_kind.get((rec.component, key, kind), 0) + 1
-    allowed = 1 + math.ceil((time.monotonic() - started) / 5.0)
-    assert per_kind and max(per_kind.values()) <= allowed, {k: n for k, n in per_kind.items() if n > allowed}
+        match = re.match(r"dropped (a message|\d+ messages) on ([^\s:]+)", rec.message)
+        if match:
+            count = 1 if match.group(1) == "a message" else int(match.group(1).split()[0])
+            per_key[rec.component, match.group(2)] = per_key.get((rec.component, match.group(2)), 0) + 1
+            told[rec.component, match.group(2)] = told.get((rec.component, match.group(2)), 0) + count
+    allowed = 2 + math.ceil((time.monotonic() - started) / REJECT_LOG_INTERVAL_S)
+    assert per_key and max(per_key.values()) <= allowed, {k: n for k, n in per_key.items() if n > allowed}
     for topic, (suffix, _, subscribers) in TARGETS.items():
         for actor in subscribers:
-            assert any(c == actor and k == f"{keys.root}/{suffix}" for c, k, _ in per_kind), f"{actor} never logged {topic}"
-    assert sum(per_kind.values()) < sum(sent.values()) / 2
+            key = f"{keys.root}/{suffix}"
+            assert (actor, key) in per_key, f"{actor} never logged {topic}"
+            rejected = _rejected(after[actor], key) - _rejected(before[actor], key)
+            assert told[actor, key] <= rejected + _rejected(before[actor], key), (actor, key, told[actor, key])
+    assert sum(per_key.values()) < sum(sent.values()) / 2
 
     # No wheel command but well-formed finite ones, none answering a refused frame.
     for payload in wheels:
@@ -257,7 +265,7 @@ def test_malformed_traffic_is_counted_logged_once_per_kind_and_never_kills_an_ac
     assert {p.name for p in (tmp_path / "logs").iterdir()} <= {f"{a}.log" for a in procs}
     assert not list(tmp_path.glob("*.log")) and not list(tmp_path.parent.glob("evil*"))
     print(f"\nfuzz: {sum(sent.values())} bad messages in {fuzz_s:.1f} s; " + "; ".join(lines)
-          + f"; handled meanwhile {handled}; warnings {sum(per_kind.values())} in {len(per_kind)} (actor, key, kind)")
+          + f"; handled meanwhile {handled}; warnings {sum(per_key.values())} in {len(per_key)} (actor, key)")
 
 
 IMPOSSIBLE = {
