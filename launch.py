@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -21,12 +23,23 @@ from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
 RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
+MAX_TIMEOUT_S = 3600.0
+"""The longest --timeout: an actor that is not alive after an hour will not come."""
+MAX_NOISE_M = 1.0
+"""The largest --noise sigma: beyond a metre the readings say nothing about the walls."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad option is one line on stderr (exit 2), as every other bad input."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"launch: {message} (see --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     from actors.body.registry import body_kinds
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python launch.py",
         description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
         "actors over Zenoh. Results (run.json, data_analysis.conf, tree.png, logs/) go to --out.",
@@ -72,6 +85,35 @@ def default_out(maze: Path, priority: list[str]) -> Path:
         k += 1
         out = base.with_name(f"{base.name}_{k}")
     return out
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse the numeric options no actor could use; ValueError naming the option and what is allowed."""
+    if not (math.isfinite(args.timeout) and 0.0 < args.timeout <= MAX_TIMEOUT_S):
+        raise ValueError(f"--timeout {args.timeout:g}: allowed seconds > 0 and <= {MAX_TIMEOUT_S:g}")
+    if not (math.isfinite(args.noise) and 0.0 <= args.noise <= MAX_NOISE_M):
+        raise ValueError(f"--noise {args.noise:g}: allowed a sigma of 0-{MAX_NOISE_M:g} m")
+
+
+def folder_fault(path: Path) -> str | None:
+    """Why a folder cannot be made or written into (None: it can), found without making it: the
+    nearest part of the path that exists must be a folder this process can create a file in."""
+    try:
+        existing = path.absolute()
+        while not existing.exists():
+            if existing.is_symlink():
+                return f"{existing} is a broken symbolic link"
+            existing = existing.parent
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    if not existing.is_dir():
+        return "exists and is not a folder" if existing == path.absolute() else f"{existing} is not a folder"
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        return f"cannot write in {existing} ({exc.strerror})"
+    return None
 
 
 def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[ActorSpec]:  # type: ignore[no-untyped-def]
@@ -174,11 +216,20 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
         hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()),
                                   security=security_from_args(args))
+        check_options(args)
+        out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).absolute()
+        if (fault := folder_fault(out)) is not None:
+            raise ValueError(f"--out {out}: {fault}" if args.out else f"run folder {out}: {fault} (choose one with --out)")
+        if (fault := folder_fault(out / cfg.log_folder)) is not None:
+            raise ConfigError(f"{cfg.source}: [UTILITY] log_folder = {cfg.log_folder}: {fault}")
+        try:
+            out.mkdir(parents=True, exist_ok=True)  # only now: every check passed
+        except OSError as exc:
+            raise ValueError(f"--out {out}: cannot be created ({exc.strerror})") from None
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
-    out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    out = out.resolve()
     status = LiveStatus(keys=keys)
     supervisor = Supervisor(
         specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints,

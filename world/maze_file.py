@@ -25,6 +25,8 @@ HEADING_DEG = {"E": 0.0, "N": 90.0, "W": 180.0, "S": -90.0}
 """Compass convention of the report: EAST = 0, NORTH = 90, WEST = 180, SOUTH = -90."""
 STEP: dict[str, Cell] = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
 MAX_SIDE = 64
+MAX_FILE_BYTES = 1024 * 1024
+"""The largest maze file read: a 64 x 64 maze is 33 KB (more with comments); a bigger file is refused unread."""
 
 _ARROWS = {"^": "N", ">": "E", "v": "S", "<": "W"}
 _ARROW_OF = {side: arrow for arrow, side in _ARROWS.items()}
@@ -180,7 +182,11 @@ def load_maze(path: str | Path, *, allow_loops: bool = False) -> Maze:
     """Read and validate a maze file; the maze's name is the file stem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)  # a device or a FIFO that never ends is not read to its end
+        if len(data) > MAX_FILE_BYTES:
+            raise MazeError(str(path), 1, None, f"larger than {MAX_FILE_BYTES} bytes, not a maze file (allowed at most 1 MiB)")
+        text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as read_text() reads
     except OSError as exc:
         raise MazeError(str(path), 1, None, f"cannot read maze file: {exc.strerror}") from None
     except UnicodeDecodeError as exc:

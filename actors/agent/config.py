@@ -30,6 +30,9 @@ COMPASS_NAMES: tuple[str, ...] = ("NORTH", "SOUTH", "EAST", "WEST")
 DEFAULT_LISTEN = "tcp/127.0.0.1:0"
 """What an empty ``[ZENOH] listen`` means: loopback only, an ephemeral port."""
 
+MAX_CONFIG_BYTES = 1024 * 1024
+"""The largest config file read: config.conf is 3 KB; a bigger file is refused unread."""
+
 _INT = re.compile(r"[+-]?\d+")
 _FLOAT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _ENDPOINT = re.compile(r"[a-z][a-z0-9+\-]*/\S+")
@@ -284,7 +287,11 @@ def config_digest(path: Path) -> str:
 
 def _read(path: Path) -> configparser.ConfigParser:
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            data = f.read(MAX_CONFIG_BYTES + 1)  # a device or a FIFO that never ends is not read to its end
+        if len(data) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"{path}: larger than {MAX_CONFIG_BYTES} bytes, not a config file (allowed at most 1 MiB)")
+        text = data.decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")  # as read_text() reads
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
     except UnicodeDecodeError:

@@ -1,15 +1,19 @@
-"""Bad config.conf and maze files through launch.py end to end: exit status 2 and one line.
+"""Bad config.conf and maze files, options and folders through launch.py end to end: exit status 2
+and one line.
 
 tests/agent and tests/world cover the loaders key by key; here a representative set goes through
-``python launch.py`` itself: nothing starts, no traceback, and the one line on stderr names the
-section, key, value and allowed range (config) or the line and column (maze).
+``python launch.py`` itself: nothing starts, nothing is made (no run folder), no traceback, and the
+one line on stderr names the section, key, value and allowed range (config), the line and column
+(maze), or the option and what it allows.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -152,3 +156,75 @@ def test_a_loop_is_refused_where_a_tree_is_required_and_run_by_launch(tmp_path: 
                           text=True, timeout=30)
     line = _one_line(done)
     assert line.startswith(f"{maze}:4:5: loop: ") and "a tree is required" in line, line
+
+
+def _big_file(tmp_path: Path) -> Path:
+    """100 MB of comment lines: a config or maze file no one meant to give."""
+    path = tmp_path / "big.txt"
+    with path.open("wb") as f:
+        line = b"# " + b"x" * 1021 + b"\n"
+        for _ in range(100 * 1024):
+            f.write(line)
+    return path
+
+
+NOT_WRITABLE = pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a folder of mode 0555")
+
+# pytest.param(the arguments, made in tmp_path; what the one line must say, {t} standing for tmp_path)
+BAD_INPUTS = [
+    pytest.param(lambda t: ["--timeout", "-1"], "--timeout -1: allowed seconds > 0 and <= 3600", id="timeout -1"),
+    pytest.param(lambda t: ["--timeout", "0"], "--timeout 0: allowed seconds > 0", id="timeout 0"),
+    pytest.param(lambda t: ["--timeout", "nan"], "--timeout nan: allowed seconds > 0", id="timeout nan"),
+    pytest.param(lambda t: ["--timeout", "inf"], "--timeout inf: allowed seconds > 0", id="timeout inf"),
+    pytest.param(lambda t: ["--timeout", "soon"], "argument --timeout: invalid float value: 'soon'", id="timeout text"),
+    pytest.param(lambda t: ["--noise", "-1"], "--noise -1: allowed a sigma of 0-1 m", id="noise -1"),
+    pytest.param(lambda t: ["--noise", "nan"], "--noise nan: allowed a sigma of 0-1 m", id="noise nan"),
+    pytest.param(lambda t: ["--seed", "-1"], "--seed -1: out of range 0–4294967295", id="seed -1"),
+    pytest.param(lambda t: ["--seed", str(2**32)], f"--seed {2**32}: out of range 0–4294967295", id="seed 2**32"),
+    pytest.param(lambda t: ["--out", "/proc/x"], "--out /proc/x: cannot write in /proc", id="out in /proc"),
+    pytest.param(lambda t: ["--out", str(_touch(t / "file"))], "{t}/file: exists and is not a folder", id="out a file"),
+    pytest.param(lambda t: ["--out", str(_touch(t / "file") / "run")], "{t}/file is not a folder", id="out under a file"),
+    pytest.param(lambda t: ["--out", str(_read_only(t / "ro") / "run")], "cannot write in {t}/ro", id="out not writable",
+                 marks=NOT_WRITABLE),
+    pytest.param(lambda t: ["--config", str(_config(t, "UTILITY", "log_folder", "/proc/x"))],
+                 "[UTILITY] log_folder = /proc/x: cannot write in /proc", id="log folder in /proc"),
+    pytest.param(lambda t: ["--config", str(_config(t, "UTILITY", "log_folder", str(_touch(t / "log"))))],
+                 "[UTILITY] log_folder = {t}/log: exists and is not a folder", id="log folder a file"),
+    pytest.param(lambda t: ["--config", str(_big_file(t))], "big.txt: larger than 1048576 bytes, not a config file",
+                 id="config 100 MB"),
+    pytest.param(lambda t: ["--config", "/dev/zero"], "/dev/zero: larger than 1048576 bytes, not a config file",
+                 id="config /dev/zero"),
+    pytest.param(lambda t: ["--maze", str(_big_file(t))], "big.txt:1: larger than 1048576 bytes, not a maze file",
+                 id="maze 100 MB"),
+]
+
+
+def _touch(path: Path) -> Path:
+    path.write_text("")
+    return path
+
+
+def _read_only(path: Path) -> Path:
+    path.mkdir()
+    path.chmod(0o555)
+    return path
+
+
+@pytest.mark.parametrize(("args", "says"), BAD_INPUTS)
+def test_bad_options_and_folders_are_refused_before_any_actor_starts(
+        tmp_path: Path, args: Callable[[Path], list[str]], says: str) -> None:
+    runs = ROOT / "runs"
+    runs_before = sorted(runs.iterdir()) if runs.exists() else None
+    argv = args(tmp_path)
+    if "--out" not in argv:
+        argv += ["--out", str(tmp_path / "out")]
+    done = subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", "kinematic",
+                           "--store", str(tmp_path / "store.jsonl"), *argv],
+                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+    line = _one_line(done)
+    assert line.startswith("launch: ") and says.format(t=tmp_path) in line, line
+    # Nothing was made: no run folder, no log folder, no store; so no actor ever started.
+    out = Path(argv[argv.index("--out") + 1])
+    assert not (out.exists() and out.is_dir() and any(out.iterdir())) and not (tmp_path / "out").exists()
+    assert not (tmp_path / "store.jsonl").exists() and not list(tmp_path.glob("**/*.log"))
+    assert (sorted(runs.iterdir()) if runs.exists() else None) == runs_before, "a run folder appeared under runs/"
