@@ -158,16 +158,23 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
     return specs
 
 
-def write_failure(out: Path, *, cfg, world, body: str, reason: str) -> None:  # type: ignore[no-untyped-def]
-    """run.json (and a data_analysis.conf section) for a run that ended without the agent's results."""
+def write_failure(out: Path, *, cfg, world, body: str, reason: str) -> str | None:  # type: ignore[no-untyped-def]
+    """run.json (and a data_analysis.conf section) for a run that ended without the agent's results;
+    None, or why they could not be written (a full disk: the reason, in one line)."""
     from actors.agent.results import append_data_analysis, build_failure_record, data_analysis_values, write_run_json
 
     record = build_failure_record(reason=reason, config=cfg, maze_name=world.maze.name, body=body, sim_time_s=0.0,
                                   wall_time_s=0.0, distance_m=float("nan"), shortest_path_m=world.shortest_path_m(),
                                   collisions=0)
-    write_run_json(out / "run.json", record)
-    append_data_analysis(out / "data_analysis.conf", maze_number=cfg.maze_number,
-                         section_values=data_analysis_values(record=record, config=cfg))
+    analysis = out / "data_analysis.conf"
+    for path, write in ((out / "run.json", lambda: write_run_json(out / "run.json", record)),
+                        (analysis, lambda: append_data_analysis(analysis, maze_number=cfg.maze_number,
+                                                                section_values=data_analysis_values(record=record, config=cfg)))):
+        try:
+            write()
+        except OSError as exc:
+            return f"cannot write {path}: {exc.strerror or exc} (the run failed: {reason})"
+    return None
 
 
 def summary(out: Path) -> list[str]:
@@ -245,8 +252,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"launch: {outcome.message}", file=sys.stderr)
     if not (out / "run.json").exists() or outcome.failed_actor == "agent":
         # The agent could not say why the run ended (it died): launch says it.
-        write_failure(out, cfg=cfg, world=world, body=args.body,
-                      reason=outcome.message or "the agent ended without results")
+        unwritten = write_failure(out, cfg=cfg, world=world, body=args.body,
+                                  reason=outcome.message or "the agent ended without results")
+        if unwritten is not None:
+            print(f"launch: {unwritten}", file=sys.stderr)
+            return 130 if outcome.status == 130 else 1
     if (out / "run.json").exists():
         print("\n".join(summary(out)))
     if outcome.status == 130:

@@ -27,7 +27,8 @@ from bridge.messages import (
 from actors.agent.budget import robot_time_budget_s
 from actors.agent.poses import PoseLog
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
-from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
+from actors.agent.results import (ResultWrites, append_data_analysis, build_run_record, data_analysis_values,
+                                  write_run_json)
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
@@ -304,22 +305,24 @@ class AgentActor(Actor):
             collisions=truth.contacts if truth else 0,
             failure_override=self.failure if self.result is None else None,
         )
-        self.out.mkdir(parents=True, exist_ok=True)
-        write_run_json(self.out / "run.json", record)
+        writes = ResultWrites(log=self.log)  # a failing disk: one line a file, the rest still tried
+        writes.write(self.out, lambda: self.out.mkdir(parents=True, exist_ok=True))
+        writes.write(self.out / "run.json", lambda: write_run_json(self.out / "run.json", record))
         if record["cell_map"] is not None:
-            self._write_cell_map(record["cell_map"])
+            writes.write(self.out / "cell_map.txt", lambda: self._write_cell_map(record["cell_map"]))
         if record["solved"] and self.store is not None:
             try:
-                self.store.append(StoredRun.from_record(
+                writes.write(self.store.path, lambda: self.store.append(StoredRun.from_record(  # type: ignore[union-attr]
                     record, maze_hash=self.maze_hash, cells=self.world.maze.width * self.world.maze.height,
-                    guided=bool(self.config.robot.route)))
-            except (OSError, ValueError) as exc:
+                    guided=bool(self.config.robot.route))), needed=False)
+            except ValueError as exc:
                 self.log.warning("run not added to the store %s: %s", self.store.path, exc)
-        section = append_data_analysis(
+        section = writes.write(self.analysis_file, lambda: append_data_analysis(
             self.analysis_file, maze_number=self.config.maze_number,
             section_values=data_analysis_values(record=record, config=self.config),
-        )
-        self._draw(record)
+        ))
+        self._draw(record, writes)
+        writes.check()  # a needed file failed: the agent ends with that one line, exit status 1
         self.log.info("results written to %s (section %s): %s", self.out, section,
                       "solved" if record["solved"] else f"failed: {record['failure']}")
         return record
@@ -347,12 +350,13 @@ class AgentActor(Actor):
         text = CellMap.from_dict(data).render(marks=marks, size=(maze.width, maze.height))
         (self.out / "cell_map.txt").write_text(text, encoding="utf-8")
 
-    def _draw(self, record: dict[str, Any]) -> None:
+    def _draw(self, record: dict[str, Any], writes: ResultWrites) -> None:
         from actors.agent.drawing import draw_trajectory, draw_tree
 
         title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
         try:
-            draw_tree(record["tree_dict"], self.out / "tree.png", title=title)
+            writes.write(self.out / "tree.png", lambda: draw_tree(record["tree_dict"], self.out / "tree.png", title=title),
+                         partial=True)
             truths = self.truths
             if truths.poses:
                 if record["solved"] and truths.newest is not None:
@@ -361,8 +365,9 @@ class AgentActor(Actor):
                          for children in record["tree_dict"].values() for child, label in children.items()}
                 nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
                          if name == "root" or name in types]
-                draw_trajectory(world=self.world, poses=truths.poses, nodes=nodes,
-                                path=self.out / "trajectory.png", title=title, cell_map=record["cell_map"])
+                writes.write(self.out / "trajectory.png", lambda: draw_trajectory(
+                    world=self.world, poses=truths.poses, nodes=nodes, path=self.out / "trajectory.png", title=title,
+                    cell_map=record["cell_map"]), partial=True)
         except Exception as exc:  # a drawing problem must never lose the results
             self.log.warning("drawing failed: %s", exc)
 

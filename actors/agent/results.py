@@ -2,6 +2,7 @@
 
 Everything is written by names (``SOUTH``, ``ROTATE``), never as enum reprs, and atomically
 (a temporary file then ``os.replace``), so that a crash never leaves half a file behind.
+``ResultWrites`` writes a run's files so that a failing disk costs one line a file.
 """
 
 from __future__ import annotations
@@ -10,12 +11,13 @@ import configparser
 import contextlib
 import io
 import json
+import logging
 import math
 import os
 import tempfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from actors.agent.config import AppConfig, parse_priority
 from bridge.messages import RunResult
@@ -223,6 +225,57 @@ def append_data_analysis(path: Path, *, maze_number: int, section_values: Mappin
     head = existing.rstrip("\n") + "\n\n" if existing.strip() else ""
     _write_atomic(path, head + text.getvalue())
     return name
+
+
+T = TypeVar("T")
+
+
+class ResultsNotWritten(RuntimeError):
+    """Some of a run's files could not be written; the message names them and the OS error."""
+
+
+class ResultWrites:
+    """Writes a run's files so that a failing disk (full, gone, read-only) costs one line a file.
+
+    Each write that raises OSError is reported once, naming the file and the OS error, and that
+    file is not tried again; the other files are still tried (a small file may fit where a
+    drawing did not). ``check()`` then raises ResultsNotWritten if a needed file failed.
+    """
+
+    def __init__(self, *, log: logging.Logger) -> None:
+        self._log = log
+        self.failed: dict[Path, str] = {}
+        """file -> the OS error it failed with."""
+        self._needed: list[Path] = []
+
+    def write(self, path: Path, write: Callable[[], T], *, needed: bool = True, partial: bool = False) -> T | None:
+        """write() (which writes path); None if it raised OSError, or if path failed before.
+
+        ``needed=False``: a file the run does not depend on (the store), reported the same but
+        not failing check(). ``partial=True``: write() may leave a truncated file behind, which
+        is removed on failure (a drawing saved in place).
+        """
+        path = Path(path)
+        if path in self.failed:
+            return None
+        try:
+            return write()
+        except OSError as exc:
+            reason = exc.strerror or str(exc)
+            self.failed[path] = reason
+            if needed:
+                self._needed.append(path)
+            self._log.error("cannot write %s: %s", path, reason)
+            if partial:
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            return None
+
+    def check(self) -> None:
+        """Raise ResultsNotWritten naming the needed files that failed, if any."""
+        if self._needed:
+            names = ", ".join(p.name for p in self._needed)
+            raise ResultsNotWritten(f"results not written ({names}): {self.failed[self._needed[0]]}")
 
 
 def _finite(value: float) -> float | None:

@@ -9,6 +9,7 @@ priority list to explore an unseen maze with.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import math
 import os
@@ -110,13 +111,20 @@ class RunStore:
         return runs
 
     def append(self, run: StoredRun) -> None:
-        """Add a run with a single appending write (created with its folder if absent)."""
+        """Add a run with a single appending write (created with its folder if absent).
+
+        OSError if it cannot be written; a line only partly written (a full disk) is taken back,
+        so that the store stays readable."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         line = msgspec.json.encode(run) + b"\n"
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
-            if os.write(fd, line) != len(line):
-                raise OSError(f"{self.path}: short write while appending a run")
+            before = os.fstat(fd).st_size
+            written = os.write(fd, line)
+            if written != len(line):
+                if os.fstat(fd).st_size == before + written:  # no other run appended meanwhile
+                    os.ftruncate(fd, before)
+                raise OSError(errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} (wrote {written} of {len(line)} bytes)")
             os.fsync(fd)
         finally:
             os.close(fd)

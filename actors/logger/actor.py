@@ -3,21 +3,26 @@
 It is started first and stopped last by launch; a record it received is on disk before it
 exits (files are flushed after every batch of records and on shutdown). Gaps in a component's
 sequence numbers are reported, so a lost record never goes unnoticed.
+
+A file that cannot be written (a full disk, a folder gone) is reported once, in one line naming
+it and the OS error; from then on its records are dropped and counted (the count is said once, at
+the end), and the logger asks for the run to stop: a run whose records are lost is no run.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import math
 import sys
 from pathlib import Path
 from typing import IO, Any
 
-from bridge.actor import Actor, Rejected
+from bridge.actor import Actor, Publisher, Rejected
 from bridge.keys import check_name
 from bridge.logs import passes
-from bridge.messages import LogRecord
+from bridge.messages import Abort, LogRecord
 from actors.logger.format import colour_line, format_line
 
 DRAIN_QUIET_S = 0.15
@@ -43,13 +48,20 @@ class LoggerActor(Actor):
         self.echo = sys.stderr.isatty() if echo is None else echo
         self.received: dict[str, int] = {}
         self.written: dict[str, int] = {}
+        self.dropped: dict[str, int] = {}
+        """Records of a component whose file could not be written (lost in its buffer or after)."""
+        self.unwritable: dict[str, str] = {}
+        """component -> the OS error its file failed with; its records are dropped from then on."""
+        self._unflushed: dict[str, int] = {}
         self._last_seq: dict[str, int] = {}
         self._files: dict[str, IO[str]] = {}
         self._flush_scheduled = False
         self._last_rx = 0.0
+        self._stop_pub: Publisher | None = None
 
     def info(self) -> dict[str, Any]:
-        return {**super().info(), "folder": str(self.folder), "received": self.received, "written": self.written}
+        return {**super().info(), "folder": str(self.folder), "received": self.received, "written": self.written,
+                "dropped": self.dropped}
 
     def declare(self) -> None:
         # Before the token: every actor publishes the records it held once it sees the token.
@@ -57,14 +69,46 @@ class LoggerActor(Actor):
         self.subscribe(self.keys.logs, LogRecord, self._on_record)
 
     async def main(self) -> int:
+        self._stop_pub = self.topic_publisher("stop", block=True)
         await self.stop_requested.wait()
         return 0
 
-    def _file(self, component: str) -> IO[str]:
-        f = self._files.get(component)
-        if f is None:
-            f = self._files[component] = open(self.folder / f"{component}.{self.ext}", "a", encoding="utf-8")
-        return f
+    def _path(self, component: str) -> Path:
+        return self.folder / f"{component}.{self.ext}"
+
+    def _write(self, component: str, line: str) -> bool:
+        """Append a line to a component's file; False (the record counted as dropped) if the file
+        failed before or fails now."""
+        if component in self.unwritable:
+            self.dropped[component] = self.dropped.get(component, 0) + 1
+            return False
+        try:
+            f = self._files.get(component)
+            if f is None:
+                f = self._files[component] = open(self._path(component), "a", encoding="utf-8")
+            f.write(line)
+        except OSError as exc:
+            self._unflushed[component] = self._unflushed.get(component, 0) + 1
+            self._failed(component, exc)
+            return False
+        self._unflushed[component] = self._unflushed.get(component, 0) + 1
+        return True
+
+    def _failed(self, component: str, exc: OSError) -> None:
+        """A component's file failed: say so once, drop what its buffer held, ask for the run to stop."""
+        reason = exc.strerror or str(exc)
+        self.unwritable[component] = reason
+        lost = self._unflushed.pop(component, 0)
+        self.dropped[component] = self.dropped.get(component, 0) + lost
+        self.written[component] = max(0, self.written.get(component, 0) - lost)
+        f = self._files.pop(component, None)
+        if f is not None:
+            with contextlib.suppress(OSError):
+                f.close()  # its buffer cannot be written either
+        path = self._path(component)
+        self.log.error("cannot write %s: %s; its records are dropped from now on", path, reason)
+        if len(self.unwritable) == 1 and self._stop_pub is not None:
+            self._stop_pub.put(Abort(reason=f"log file not writable: {path}: {reason}"))
 
     def _on_record(self, rec: LogRecord) -> None:
         assert self.loop is not None
@@ -80,11 +124,12 @@ class LoggerActor(Actor):
         self.received[comp] = self.received.get(comp, 0) + 1
         last = self._last_seq.get(comp)
         if last is not None and rec.seq > last + 1:
-            self._file(comp).write(f"[logger] records {last + 1}..{rec.seq - 1} of {comp} were not received\n")
+            self._write(comp, f"[logger] records {last + 1}..{rec.seq - 1} of {comp} were not received\n")
         self._last_seq[comp] = max(rec.seq, last or 0)
         if not passes(self.severity, rec.level):
             return
-        self._file(comp).write(format_line(rec) + "\n")
+        if not self._write(comp, format_line(rec) + "\n"):
+            return
         self.written[comp] = self.written.get(comp, 0) + 1
         if self.echo and rec.level >= logging.INFO:
             print(colour_line(rec), file=sys.stderr)
@@ -94,8 +139,13 @@ class LoggerActor(Actor):
 
     def _flush(self) -> None:
         self._flush_scheduled = False
-        for f in self._files.values():
-            f.flush()
+        for component, f in list(self._files.items()):
+            try:
+                f.flush()
+            except OSError as exc:
+                self._failed(component, exc)
+            else:
+                self._unflushed[component] = 0
 
     async def on_stop(self) -> None:
         """Drain: keep receiving until the stream has been quiet a moment, then flush."""
@@ -103,7 +153,11 @@ class LoggerActor(Actor):
         start = self.loop.time()
         while self.loop.time() - start < DRAIN_MAX_S and self.loop.time() - self._last_rx < DRAIN_QUIET_S:
             await asyncio.sleep(0.02)
+        self._flush()
         for f in self._files.values():
-            f.flush()
-            f.close()
+            with contextlib.suppress(OSError):  # flushed just above: nothing is left to fail
+                f.close()
         self._files.clear()
+        if self.dropped:
+            self.log.error("log records dropped, their files could not be written: %s",
+                           ", ".join(f"{comp} {n}" for comp, n in sorted(self.dropped.items())))
