@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -23,12 +25,23 @@ from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
 RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
+MAX_TIMEOUT_S = 3600.0
+"""The longest --timeout: an actor that is not alive after an hour will not come."""
+MAX_NOISE_M = 1.0
+"""The largest --noise sigma: beyond a metre the readings say nothing about the walls."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a bad option is one line on stderr (exit 2), as every other bad input."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"launch: {message} (see --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
     from actors.body.registry import body_kinds
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="python launch.py",
         description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
         "actors over Zenoh. Results (run.json, data_analysis.conf, tree.png, logs/) go to --out.",
@@ -82,6 +95,35 @@ def default_out(maze: Path, priority: list[str]) -> Path:
     return out
 
 
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse the numeric options no actor could use; ValueError naming the option and what is allowed."""
+    if not (math.isfinite(args.timeout) and 0.0 < args.timeout <= MAX_TIMEOUT_S):
+        raise ValueError(f"--timeout {args.timeout:g}: allowed seconds > 0 and <= {MAX_TIMEOUT_S:g}")
+    if not (math.isfinite(args.noise) and 0.0 <= args.noise <= MAX_NOISE_M):
+        raise ValueError(f"--noise {args.noise:g}: allowed a sigma of 0-{MAX_NOISE_M:g} m")
+
+
+def folder_fault(path: Path) -> str | None:
+    """Why a folder cannot be made or written into (None: it can), found without making it: the
+    nearest part of the path that exists must be a folder this process can create a file in."""
+    try:
+        existing = path.absolute()
+        while not existing.exists():
+            if existing.is_symlink():
+                return f"{existing} is a broken symbolic link"
+            existing = existing.parent
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    if not existing.is_dir():
+        return "exists and is not a folder" if existing == path.absolute() else f"{existing} is not a folder"
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        return f"cannot write in {existing} ({exc.strerror})"
+    return None
+
+
 def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[ActorSpec]:  # type: ignore[no-untyped-def]
     """The command lines of the four actors, all connected to the hub."""
     py = sys.executable
@@ -128,12 +170,15 @@ RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
 """What launch keeps of a run on the hub, to write its results if the agent cannot."""
 
 
-def write_backup(out: Path, *, tap: Tap, cfg, world, body: str, reason: str, wall_time_s: float) -> None:  # type: ignore[no-untyped-def]
-    """The results of a run whose agent wrote none (it died): the run as far as launch heard it."""
+def write_backup(out: Path, *, tap: Tap, cfg, world, body: str, reason: str, wall_time_s: float) -> str | None:  # type: ignore[no-untyped-def]
+    """The results of a run whose agent wrote none (it died): the run as far as launch heard it.
+    None, or why run.json could not be written (a full disk: the reason, in one line)."""
     import dataclasses
+    import logging
 
     from actors.agent.config import for_maze
     from actors.agent.recorder import RunRecorder
+    from actors.agent.results import ResultWrites
 
     recorder = RunRecorder(world=world)
     for msg in tap.messages():
@@ -141,7 +186,10 @@ def write_backup(out: Path, *, tap: Tap, cfg, world, body: str, reason: str, wal
     recorder.finish()
     config = dataclasses.replace(cfg, robot=for_maze(cfg.robot, world))
     record = recorder.record(config=config, body=body, wall_time_s=wall_time_s, failure=reason)
-    recorder.write(record, out=out, config=config)
+    writes = ResultWrites(log=logging.getLogger("launch"))
+    recorder.write(record, out=out, config=config, writes=writes)
+    failed = writes.failed.get(out / "run.json")
+    return None if failed is None else f"cannot write {out / 'run.json'}: {failed} (the run failed: {reason})"
 
 
 def summary(out: Path) -> list[str]:
@@ -190,11 +238,20 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
         hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()),
                                   security=security_from_args(args))
+        check_options(args)
+        out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).absolute()
+        if (fault := folder_fault(out)) is not None:
+            raise ValueError(f"--out {out}: {fault}" if args.out else f"run folder {out}: {fault} (choose one with --out)")
+        if (fault := folder_fault(out / cfg.log_folder)) is not None:
+            raise ConfigError(f"{cfg.source}: [UTILITY] log_folder = {cfg.log_folder}: {fault}")
+        try:
+            out.mkdir(parents=True, exist_ok=True)  # only now: every check passed
+        except OSError as exc:
+            raise ValueError(f"--out {out}: cannot be created ({exc.strerror})") from None
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
-    out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    out = out.resolve()
     status = LiveStatus(keys=keys)
     tap = Tap(keys=keys, topics=RECORDED_TOPICS)
     supervisor = Supervisor(
@@ -215,8 +272,11 @@ def main(argv: list[str] | None = None) -> int:
     if not run_json.exists() or run_json.stat().st_mtime < started:
         # The agent wrote no results (it died, or was killed writing them): launch heard the
         # whole run on the hub and writes them.
-        write_backup(out, tap=tap, cfg=cfg, world=world, body=args.body, wall_time_s=time.time() - started,
-                     reason=outcome.message or "the agent ended without results")
+        unwritten = write_backup(out, tap=tap, cfg=cfg, world=world, body=args.body, wall_time_s=time.time() - started,
+                                 reason=outcome.message or "the agent ended without results")
+        if unwritten is not None:
+            print(f"launch: {unwritten}", file=sys.stderr)
+            return 130 if outcome.status == 130 else 1
     if (out / "run.json").exists():
         print("\n".join(summary(out)))
     if outcome.status == 130:

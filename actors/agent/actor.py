@@ -25,6 +25,7 @@ from bridge.messages import Abort, ControllerConfig, Configure, Decision, LogSev
 from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
 from actors.agent.recorder import RunRecorder
+from actors.agent.results import ResultWrites
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
@@ -288,14 +289,18 @@ class AgentActor(Actor):
 
     def _write_results(self, *, wall_time_s: float) -> dict[str, Any]:
         record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure)
+        writes = ResultWrites(log=self.log)  # a failing disk: one line a file, the rest still tried
         if record["solved"] and self.store is not None:
+            store = self.store
             try:
-                self.store.append(StoredRun.from_record(
+                writes.write(store.path, lambda: store.append(StoredRun.from_record(
                     record, maze_hash=self.maze_hash, cells=self.world.maze.width * self.world.maze.height,
-                    guided=bool(self.config.robot.route)))
-            except (OSError, ValueError) as exc:
-                self.log.warning("run not added to the store %s: %s", self.store.path, exc)
-        section = self.recorder.write(record, out=self.out, config=self.config, analysis_file=self.analysis_file)
+                    guided=bool(self.config.robot.route))), needed=False)
+            except ValueError as exc:
+                self.log.warning("run not added to the store %s: %s", store.path, exc)
+        section = self.recorder.write(record, out=self.out, config=self.config, analysis_file=self.analysis_file,
+                                      writes=writes)
+        writes.check()  # a needed file failed: the agent ends with that one line, exit status 1
         self.log.info("results written to %s (section %s): %s", self.out, section,
                       "solved" if record["solved"] else f"failed: {record['failure']}")
         return record

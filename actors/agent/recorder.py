@@ -15,7 +15,8 @@ from typing import Any
 
 from actors.agent.config import AppConfig
 from actors.agent.poses import PoseLog
-from actors.agent.results import append_data_analysis, build_run_record, data_analysis_values, write_run_json
+from actors.agent.results import (ResultWrites, append_data_analysis, build_run_record, data_analysis_values,
+                                  write_run_json)
 from bridge.messages import CellMapSnapshot, Decision, Message, RunResult, TreeSnapshot, TruthBatch
 from world.geometry import World
 
@@ -93,18 +94,19 @@ class RunRecorder:
             failure_override=failure,
         )
 
-    def write(self, record: dict[str, Any], *, out: Path, config: AppConfig,
-              analysis_file: Path | None = None) -> str:
-        """run.json, data_analysis.conf (returns its section), cell_map.txt and the drawings."""
-        out.mkdir(parents=True, exist_ok=True)
-        write_run_json(out / "run.json", record)
+    def write(self, record: dict[str, Any], *, out: Path, config: AppConfig, writes: ResultWrites,
+              analysis_file: Path | None = None) -> str | None:
+        """run.json, data_analysis.conf (returns its section), cell_map.txt and the drawings; a
+        file that cannot be written is one line (``writes``) and the others are still tried."""
+        analysis_file = analysis_file or out / "data_analysis.conf"
+        writes.write(out, lambda: out.mkdir(parents=True, exist_ok=True))
+        writes.write(out / "run.json", lambda: write_run_json(out / "run.json", record))
         if record["cell_map"] is not None:
-            self._write_cell_map(record["cell_map"], out / "cell_map.txt")
-        section = append_data_analysis(
-            analysis_file or out / "data_analysis.conf", maze_number=config.maze_number,
-            section_values=data_analysis_values(record=record, config=config),
-        )
-        self.draw(record, out=out)
+            writes.write(out / "cell_map.txt", lambda: self._write_cell_map(record["cell_map"], out / "cell_map.txt"))
+        section = writes.write(analysis_file, lambda: append_data_analysis(
+            analysis_file, maze_number=config.maze_number,
+            section_values=data_analysis_values(record=record, config=config)))
+        self.draw(record, out=out, writes=writes)
         return section
 
     def _write_cell_map(self, data: dict[str, Any], path: Path) -> None:
@@ -116,13 +118,14 @@ class RunRecorder:
         text = CellMap.from_dict(data).render(marks=marks, size=(maze.width, maze.height))
         path.write_text(text, encoding="utf-8")
 
-    def draw(self, record: dict[str, Any], *, out: Path) -> None:
+    def draw(self, record: dict[str, Any], *, out: Path, writes: ResultWrites) -> None:
         """tree.png and trajectory.png; a drawing problem never loses the results."""
         from actors.agent.drawing import draw_trajectory, draw_tree
 
         title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
         try:
-            draw_tree(record["tree_dict"], out / "tree.png", title=title)
+            writes.write(out / "tree.png", lambda: draw_tree(record["tree_dict"], out / "tree.png", title=title),
+                         partial=True)
             truths = self.truths
             if truths.poses:
                 if record["solved"] and truths.newest is not None:
@@ -131,7 +134,8 @@ class RunRecorder:
                          for children in record["tree_dict"].values() for child, label in children.items()}
                 nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
                          if name == "root" or name in types]
-                draw_trajectory(world=self.world, poses=truths.poses, nodes=nodes,
-                                path=out / "trajectory.png", title=title, cell_map=record["cell_map"])
+                writes.write(out / "trajectory.png", lambda: draw_trajectory(
+                    world=self.world, poses=truths.poses, nodes=nodes, path=out / "trajectory.png", title=title,
+                    cell_map=record["cell_map"]), partial=True)
         except Exception as exc:
             log.warning("drawing failed: %s", exc)
