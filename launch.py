@@ -15,9 +15,11 @@ from pathlib import Path
 from actors.agent.console import LiveStatus
 from bridge.cli import add_zenoh_args, security_argv, security_from_args
 from bridge.keys import Keys
-from bridge.session import DEFAULT_HUB, Endpoints
+from bridge.launches import register_launch
+from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 from bridge.tap import Tap
+from bridge.tools import zenoh_message
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 
 HERE = Path(__file__).resolve().parent
@@ -72,14 +74,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def default_out(maze: Path, priority: list[str]) -> Path:
+    """A new folder under runs/, made here: two launches started in the same second get two."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     initials = "".join(p[0] for p in priority)
     base = HERE / "runs" / f"{stamp}_{maze.stem}_{initials}"
+    base.parent.mkdir(parents=True, exist_ok=True)
     out, k = base, 1
-    while out.exists():
-        k += 1
-        out = base.with_name(f"{base.name}_{k}")
-    return out
+    while True:
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            k += 1
+            out = base.with_name(f"{base.name}_{k}")
 
 
 def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[ActorSpec]:  # type: ignore[no-untyped-def]
@@ -193,16 +200,23 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
+    try:  # without --listen, the first free port from 7447: a second launch just works
+        hub_session, hub = open_hub(hub_endpoints, search=args.listen is None)
+    except ConnectionError as exc:
+        print(f"launch: {zenoh_message(exc)}", file=sys.stderr)
+        return 2
+    print(hub_line(hub, searched=args.listen is None), file=sys.stderr, flush=True)
     out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).resolve()
     out.mkdir(parents=True, exist_ok=True)
     status = LiveStatus(keys=keys)
     tap = Tap(keys=keys, topics=RECORDED_TOPICS)
     supervisor = Supervisor(
-        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints,
+        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_session,
         final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
         remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
         watchers=(status, tap),
     )
+    register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out)
     started = time.time()
     try:
         outcome = run_supervisor(supervisor)

@@ -8,11 +8,13 @@ such a mistake into one line on stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import NoReturn
 
 from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
+from bridge.launches import attach
 from bridge.logs import SEVERITIES
 from bridge.security import OPTIONS, Security, check_tls_files
 from bridge.session import EPHEMERAL_LOOPBACK, Endpoints
@@ -21,14 +23,22 @@ SECURITY_OPTIONS: dict[str, str] = OPTIONS
 """Security field -> its command-line option (launch forwards them to the actors it starts)."""
 
 
-def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = ()) -> None:
-    """--robot, --namespace, --connect, --listen, --mode."""
+def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
+                   attach: bool = False) -> None:
+    """--robot, --namespace, --connect, --listen, --mode.
+
+    With attach, no --connect means the hub of the newest running launch (bridge.launches), and
+    default_connect only when none runs.
+    """
     group = parser.add_argument_group("zenoh")
+    default = ", ".join(default_connect) or "none"
+    if attach:
+        default = f"the hub of the newest running launch, else {default}"
     group.add_argument("--robot", default=DEFAULT_ROBOT, help="robot name: every key is <namespace>/<robot>/... (default %(default)s)")
     group.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="key namespace (default %(default)s)")
     group.add_argument(
         "--connect", action="append", default=None, metavar="ENDPOINT",
-        help=f"Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeatable; default {', '.join(default_connect) or 'none'})",
+        help=f"Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeatable; default {default})",
     )
     group.add_argument(
         "--listen", action="append", default=None, metavar="ENDPOINT",
@@ -46,12 +56,13 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
                         help="file of one line user:password: who this session is to its peers")
     secure.add_argument("--users", type=Path, default=None, metavar="FILE",
                         help="file of user:password lines: the only peers this session admits")
-    parser.set_defaults(_default_connect=default_connect, _prog=parser.prog)
+    parser.set_defaults(_default_connect=default_connect, _attach=attach, _prog=parser.prog)
 
 
-def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = ()) -> None:
+def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
+                   attach: bool = False) -> None:
     """Zenoh options plus --severity for an actor process."""
-    add_zenoh_args(parser, default_connect=default_connect)
+    add_zenoh_args(parser, default_connect=default_connect, attach=attach)
     parser.add_argument("--severity", default="mid", choices=SEVERITIES, help="log severity (default %(default)s)")
 
 
@@ -84,12 +95,19 @@ def _exit_bad_input(prog: str, message: object) -> NoReturn:
 def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
     """The Endpoints the parsed options describe. A bad security file or endpoint is a user error,
     like a bad option to argparse: one line ``<prog>: <what is wrong>`` on stderr, exit status 2."""
+    prog = getattr(args, "_prog", None) or sys.argv[0]
     connect = tuple(args.connect) if args.connect else tuple(args._default_connect)
     listen = tuple(args.listen) if args.listen else (EPHEMERAL_LOOPBACK,)
     try:
-        return Endpoints(mode=args.mode, listen=listen, connect=connect, security=security_from_args(args))
+        endpoints = Endpoints(mode=args.mode, listen=listen, connect=connect, security=security_from_args(args))
     except ValueError as exc:
-        _exit_bad_input(getattr(args, "_prog", None) or sys.argv[0], exc)
+        _exit_bad_input(prog, exc)
+    if not args.connect and getattr(args, "_attach", False):
+        # Only once the options are good: a tool says which running launch it attaches to.
+        hub = attach(prog=prog)
+        if hub is not None:
+            return dataclasses.replace(endpoints, connect=hub)
+    return endpoints
 
 
 def keys_from_args(args: argparse.Namespace) -> Keys:

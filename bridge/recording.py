@@ -5,7 +5,8 @@ Foxglove opens: one JSON channel per key (and message type), whose schema is the
 schema from msgspec and whose metadata keeps the Zenoh encoding; the log time is the receive
 time. mp-replay publishes a recording back on the same keys with the same encodings, at the
 recorded pace, faster, or as fast as possible, so tools and the agent see the same run again.
-Both join the network like mp-echo (default: connect to launch's hub on tcp/127.0.0.1:7447).
+Both join the network like mp-echo (default: the hub of the newest running launch, else
+tcp/127.0.0.1:7447).
 Liveliness tokens are not samples: they are neither recorded nor replayed.
 """
 
@@ -170,7 +171,7 @@ def record_main(argv: list[str] | None = None) -> int:
     parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
     parser.add_argument("--out", type=Path, default=None, help="MCAP file to write (default: recording-<time>.mcap here)")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: on Ctrl-C)")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     endpoints = endpoints_from_args(args)  # before the file: a bad option leaves no empty recording
     out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
@@ -272,7 +273,7 @@ def replay_main(argv: list[str] | None = None) -> int:
     pace = parser.add_mutually_exclusive_group()
     pace.add_argument("--speed", type=_positive, default=1.0, help="playback speed factor (default %(default)s: as recorded)")
     pace.add_argument("--as-fast-as-possible", action="store_true", help="publish without waiting between messages")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     endpoints = endpoints_from_args(args)
     try:

@@ -7,6 +7,8 @@ otherwise.
 
 from __future__ import annotations
 
+import dataclasses
+import errno
 import json
 import logging
 import socket
@@ -18,8 +20,12 @@ from bridge.security import Security, apply_security, exposure_warning
 
 log = logging.getLogger("zenoh-session")
 
-DEFAULT_HUB = "tcp/127.0.0.1:7447"
+HUB_HOST = "127.0.0.1"
+DEFAULT_HUB_PORT = 7447
+DEFAULT_HUB = f"tcp/{HUB_HOST}:{DEFAULT_HUB_PORT}"
 """Where launch's hub listens and where tools connect by default."""
+HUB_PORTS = range(DEFAULT_HUB_PORT, DEFAULT_HUB_PORT + 32)
+"""The ports launch tries for its hub, in order, when no --listen names one (7447-7478)."""
 EPHEMERAL_LOOPBACK = "tcp/127.0.0.1:0"
 
 
@@ -72,17 +78,55 @@ def zenoh_config(endpoints: Endpoints) -> zenoh.Config:
     return cfg
 
 
+class AddressInUse(ConnectionError):
+    """A listen endpoint is already bound by another process (EADDRINUSE)."""
+
+
 def open_session(endpoints: Endpoints) -> zenoh.Session:
-    """Open a session; a listen endpoint already in use is a one-line error."""
+    """Open a session; a listen endpoint already in use is a one-line error (AddressInUse)."""
     warning = exposure_warning(endpoints.listen, endpoints.security)
     if warning is not None:
         log.warning(warning)
     try:
         return zenoh.open(zenoh_config(endpoints))
     except zenoh.ZError as exc:
-        raise ConnectionError(
-            f"cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: {exc}"
-        ) from None
+        text = str(exc)
+        kind = AddressInUse if f"os error {errno.EADDRINUSE})" in text or "Address already in use" in text else ConnectionError
+        raise kind(f"cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: {text}") from None
+
+
+def hub_endpoint(port: int) -> str:
+    """The loopback TCP endpoint of a hub port."""
+    return f"tcp/{HUB_HOST}:{port}"
+
+
+def open_hub(endpoints: Endpoints, *, search: bool, ports: range = HUB_PORTS) -> tuple[zenoh.Session, str]:
+    """Open launch's hub session and return it with the endpoint it listens on.
+
+    With search, the hub listens on the first of ports that it can bind, tried by opening the
+    session itself (a separate probe socket would race with another launch starting at the same
+    moment); endpoints.listen is ignored. Without, it listens on endpoints.listen, the first of
+    which is returned, and a taken port is an error. ConnectionError: no port could be bound.
+    """
+    if not search:
+        return open_session(endpoints), endpoints.listen[0]
+    for port in ports:
+        endpoint = hub_endpoint(port)
+        try:
+            return open_session(dataclasses.replace(endpoints, listen=(endpoint,))), endpoint
+        except AddressInUse:
+            continue
+    raise ConnectionError(f"no free hub port on {HUB_HOST}: {ports.start}-{ports.stop - 1} are all in use "
+                          "(pass --listen tcp/127.0.0.1:PORT)")
+
+
+def hub_line(endpoint: str, *, searched: bool) -> str:
+    """What launch prints first: the hub it uses, and which default ports were taken before it."""
+    port = int(endpoint.rsplit(":", 1)[1]) if searched else DEFAULT_HUB_PORT
+    if port == DEFAULT_HUB_PORT:
+        return f"hub {endpoint}"
+    taken = f"{DEFAULT_HUB_PORT}" if port == DEFAULT_HUB_PORT + 1 else f"{DEFAULT_HUB_PORT}-{port - 1}"
+    return f"hub {endpoint} ({taken} in use)"
 
 
 def free_loopback_endpoint() -> str:

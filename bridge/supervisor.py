@@ -85,7 +85,7 @@ class Supervisor:
         *,
         specs: list[ActorSpec],
         keys: Keys,
-        hub: Endpoints,
+        hub: Endpoints | zenoh.Session,
         final: str,
         last: str = "logger",
         startup_timeout_s: float = 30.0,
@@ -251,7 +251,7 @@ class Supervisor:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, self._on_signal)
-        session = open_session(self.hub)
+        session = self.hub if isinstance(self.hub, zenoh.Session) else open_session(self.hub)  # an open one is closed here
         subs = []
         try:
             subs.append(session.liveliness().declare_subscriber(

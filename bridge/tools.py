@@ -1,7 +1,7 @@
 """Inspection tools: ``mp-echo``, ``mp-hz`` and ``mp-actors``.
 
-They join the Zenoh network like any peer (default: connect to launch's hub on
-tcp/127.0.0.1:7447) and decode every MetalPhoenix message by its encoding's schema name.
+They join the Zenoh network like any peer (default: connect to the hub of the newest running
+launch, bridge.launches, else tcp/127.0.0.1:7447) and decode every MetalPhoenix message by its encoding's schema name.
 A user error (a missing or malformed security file, a bad endpoint or robot name) is one line
 on stderr naming the file or option at fault, and exit status 2.
 """
@@ -81,7 +81,7 @@ def echo_main(argv: list[str] | None = None) -> int:
     parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
     parser.add_argument("--count", type=int, default=None, help="exit after this many samples")
     parser.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     session = _session(parser.prog, args)
     seen = 0
@@ -112,7 +112,7 @@ def hz_main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="mp-hz", description="Print the rate of every key matching a key expression.")
     parser.add_argument("keyexpr", nargs="?", default="mp/**")
     parser.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     session = _session(parser.prog, args)
     counts: dict[str, int] = defaultdict(int)
@@ -146,7 +146,7 @@ def actors_main(argv: list[str] | None = None) -> int:
     """mp-actors: the live actors of a robot, from their liveliness tokens and info queries."""
     parser = argparse.ArgumentParser(prog="mp-actors", description="List the live actors of a robot.")
     parser.add_argument("--wait", type=float, default=1.0, help="seconds to wait for tokens (default %(default)s)")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,))
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     keys = _keys(parser.prog, args)
     session = _session(parser.prog, args)

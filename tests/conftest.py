@@ -22,6 +22,21 @@ REFERENCE = ROOT / "tests" / "data" / "maze_1_published_runs.json"
 """A copy of shared/reference/maze_1_published_runs.json: the report's two published runs."""
 
 
+@pytest.fixture(autouse=True, scope="session")
+def private_launch_registry(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """The launch registry (bridge.launches) of every process the tests start: a folder of their
+    own, so that a developer's tools never attach to a test's launch nor tests to a developer's."""
+    folder = tmp_path_factory.mktemp("xdg-runtime")
+    folder.chmod(0o700)
+    before = os.environ.get("XDG_RUNTIME_DIR")
+    os.environ["XDG_RUNTIME_DIR"] = str(folder)
+    yield folder
+    if before is None:
+        del os.environ["XDG_RUNTIME_DIR"]
+    else:
+        os.environ["XDG_RUNTIME_DIR"] = before
+
+
 @pytest.fixture
 def hub_endpoint() -> str:
     """A free loopback endpoint for this test's hub."""
