@@ -60,6 +60,8 @@ class RunSpec:
     intelligence: str = "low"
     width: int = 0
     height: int = 0
+    speed: float | None = None
+    """Wheel speed override, rad/s (None: the config's)."""
 
     @property
     def run_id(self) -> str:
@@ -96,6 +98,8 @@ def run_one(spec: RunSpec, *, out: Path, robot: str, store: Path, timeout_s: flo
     out.mkdir(parents=True, exist_ok=True)
     argv = [sys.executable, str(LAUNCH), "--body", spec.body, "--maze", str(spec.maze), "--priority", spec.priority,
             "--intelligence", spec.intelligence, "--robot", robot, "--store", str(store), "--out", str(out)]
+    if spec.speed is not None:
+        argv += ["--speed", f"{spec.speed:g}"]
     for _ in range(_PORT_RETRIES):
         started = time.monotonic()
         with open(out / "launch.txt", "wb") as console:
