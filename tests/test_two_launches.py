@@ -15,6 +15,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import psutil
@@ -94,6 +95,10 @@ def test_a_tool_without_connect_attaches_to_the_newest_launch_and_names_it(tmp_p
         for proc in (older, newer):
             if proc is not None:
                 proc.send_signal(signal.SIGTERM)
+        time.sleep(1.0)
+        for proc in (older, newer):
+            if proc is not None and proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)  # the second stops at once: no run whose results to wait for
         for proc in (older, newer):
             if proc is not None:
                 proc.communicate(timeout=30)
