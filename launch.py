@@ -17,9 +17,11 @@ from pathlib import Path
 from actors.agent.console import LiveStatus
 from bridge.cli import add_zenoh_args, security_argv, security_from_args
 from bridge.keys import Keys
-from bridge.session import DEFAULT_HUB, Endpoints
+from bridge.launches import register_launch
+from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 from bridge.tap import Tap
+from bridge.tools import zenoh_message
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 
 HERE = Path(__file__).resolve().parent
@@ -84,15 +86,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def default_out(maze: Path, priority: list[str]) -> Path:
+def default_out(maze: Path, priority: list[str], *, claim: bool = True) -> Path:
+    """A new folder under runs/, made here (claim): two launches started in the same second get
+    two; claim=False: only its name, to check before anything is made."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
     initials = "".join(p[0] for p in priority)
     base = HERE / "runs" / f"{stamp}_{maze.stem}_{initials}"
+    if not claim:
+        return base
+    base.parent.mkdir(parents=True, exist_ok=True)
     out, k = base, 1
-    while out.exists():
-        k += 1
-        out = base.with_name(f"{base.name}_{k}")
-    return out
+    while True:
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            k += 1
+            out = base.with_name(f"{base.name}_{k}")
 
 
 def check_options(args: argparse.Namespace) -> None:
@@ -239,27 +249,37 @@ def main(argv: list[str] | None = None) -> int:
         hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()),
                                   security=security_from_args(args))
         check_options(args)
-        out = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list)).absolute()
-        if (fault := folder_fault(out)) is not None:
-            raise ValueError(f"--out {out}: {fault}" if args.out else f"run folder {out}: {fault} (choose one with --out)")
-        if (fault := folder_fault(out / cfg.log_folder)) is not None:
+        planned = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list, claim=False)).absolute()
+        if (fault := folder_fault(planned)) is not None:
+            raise ValueError(f"--out {planned}: {fault}" if args.out else f"run folder {planned}: {fault} (choose one with --out)")
+        if (fault := folder_fault(planned / cfg.log_folder)) is not None:
             raise ConfigError(f"{cfg.source}: [UTILITY] log_folder = {cfg.log_folder}: {fault}")
-        try:
-            out.mkdir(parents=True, exist_ok=True)  # only now: every check passed
-        except OSError as exc:
-            raise ValueError(f"--out {out}: cannot be created ({exc.strerror})") from None
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
+    try:  # without --listen, the first free port from 7447: a second launch just works
+        hub_session, hub = open_hub(hub_endpoints, search=args.listen is None)
+    except ConnectionError as exc:
+        print(f"launch: {zenoh_message(exc)}", file=sys.stderr)
+        return 2
+    try:  # only now: every check passed and the hub is ours
+        out = (args.out.absolute() if args.out else default_out(cfg.maze_file, cfg.robot.priority_list))
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        hub_session.close()
+        print(f"launch: --out {planned}: cannot be created ({exc.strerror})", file=sys.stderr)
+        return 2
     out = out.resolve()
+    print(hub_line(hub, searched=args.listen is None), file=sys.stderr, flush=True)
     status = LiveStatus(keys=keys)
     tap = Tap(keys=keys, topics=RECORDED_TOPICS)
     supervisor = Supervisor(
-        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_endpoints,
+        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_session,
         final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
         remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
         watchers=(status, tap),
     )
+    register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out)
     started = time.time()
     try:
         outcome = run_supervisor(supervisor)

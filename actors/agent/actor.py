@@ -209,6 +209,8 @@ class AgentActor(Actor):
         """
         deadline = time.monotonic() + PEER_TIMEOUT_S
         while not set(WATCHED) <= self.alive:
+            if self.stop_requested.is_set() or self.failure is not None:
+                return
             if time.monotonic() > deadline:
                 missing = ", ".join(sorted(set(WATCHED) - self.alive))
                 self.failure = f"{missing} not alive after {PEER_TIMEOUT_S:.0f} s"
