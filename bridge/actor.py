@@ -251,7 +251,12 @@ class Actor:
         assert self.session is not None and self.loop is not None
 
         def on_sample(sample: zenoh.Sample) -> None:
-            self._to_loop(self._dispatch, str(sample.key_expr), sample.payload.to_bytes(), msg_type, handler)
+            # Decoded here, on Zenoh's thread: a flood of junk is counted and dropped without
+            # ever queueing on the event loop (which must keep beating).
+            key = str(sample.key_expr)
+            msg = self._decode(key, sample.payload.to_bytes(), msg_type)
+            if msg is not None:
+                self._to_loop(self._handle, key, msg, handler)
 
         def on_sample_here(sample: zenoh.Sample) -> None:
             self._dispatch_here(str(sample.key_expr), sample, msg_type, handler)
@@ -342,20 +347,32 @@ class Actor:
             self._dispatch(key, sample.payload.to_bytes(), msg_type, handler)
 
     def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
+        msg = self._decode(key, payload, msg_type)
+        if msg is not None:
+            self._handle(key, msg, handler)
+
+    def _decode(self, key: str, payload: bytes, msg_type: object) -> m.Message | None:
+        """The message, or None: not one (counted and logged, rate-limited) or the actor is closing."""
         if self._closing:
-            return  # the session is closing: its publishers may be gone
+            return None
         try:
-            msg = m.decode(payload, msg_type)
+            return m.decode(payload, msg_type)
         except m.SchemaError as exc:
             self.rejects.reject(key, str(exc))
-            return
+            return None
+
+    def _handle(self, key: str, msg: m.Message, handler: Handler) -> None:
+        if self._closing:
+            return  # the session is closing: its publishers may be gone
         try:
             handler(msg)
         except Rejected as exc:
             self.rejects.reject(key, str(exc))
             return
-        except Exception:
-            self.log.exception("handler for %s failed", key)
+        except Exception as exc:  # counted and rate-limited like a reject: a message cannot flood the log
+            self.log.debug("handler for %s failed", key, exc_info=True)
+            self.rejects.reject(key, f"handler failed: {type(exc).__name__}: {exc}")
+            return
         self.rejects.accept(key)
 
     def watch_alive(self, on_change: Callable[[str, bool], None]) -> None:

@@ -259,10 +259,11 @@ class Supervisor:
                 lambda s: loop.call_soon_threadsafe(self._on_alive, actor_of(str(s.key_expr)), s.kind == zenoh.SampleKind.PUT),
                 history=True,
             ))
-            subs.append(session.declare_subscriber(
-                self.keys.heartbeats,
-                lambda s: loop.call_soon_threadsafe(self._on_beat, actor_of(str(s.key_expr))),
-            ))
+            if self.remote:  # local actors beat into their pipes
+                subs.append(session.declare_subscriber(
+                    self.keys.heartbeats,
+                    lambda s: loop.call_soon_threadsafe(self._on_beat, actor_of(str(s.key_expr))),
+                ))
             for watcher in self.watchers:
                 watcher.attach(session)
             outcome = await self._start_all()

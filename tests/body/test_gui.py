@@ -120,3 +120,22 @@ def test_gui_window_follows_the_robot_under_xvfb(xvfb_display: str) -> None:
     assert end[3] > 0.05 and end[4] == 0  # drove ahead (5 rad/s for 0.5 s: 0.08 m), no contact
     assert abs(end[2] - start[2]) < 1.0  # straight on
     assert np.hypot(seen["target"][0] - end[0], seen["target"][1] - end[1]) < 1e-3  # the camera follows
+
+
+def test_launch_gui_solves_a_maze_end_to_end_under_xvfb(xvfb_display: str, tmp_path: Path) -> None:
+    """launch.py --gui as a user runs it, with Xvfb's software rendering: the window's slow start-up
+    and frames are no hang (before, the body was declared hung during start-up)."""
+    from bridge.session import free_loopback_endpoint
+
+    maze = tmp_path / "small.txt"
+    made = subprocess.run([sys.executable, "-m", "world.cli", "generate", "--size", "3x3", "--seed", "2", "--out", str(maze)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert made.returncode == 0, made.stderr
+    env = {**os.environ, "DISPLAY": xvfb_display}
+    run = subprocess.run([sys.executable, "launch.py", "--gui", "--maze", str(maze), "--listen", free_loopback_endpoint(),
+                          "--out", str(tmp_path / "run"), "--store", str(tmp_path / "store.jsonl")],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "hung" not in run.stderr and "SOLVED" in run.stdout, run.stdout[-2000:]
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["solved"] and record["body"] == "pybullet" and record["collisions"] == 0

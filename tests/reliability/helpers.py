@@ -71,7 +71,8 @@ class WatchedLaunch:
         self.stops: list[tuple[float, m.Abort]] = []
         self.alive: list[tuple[float, str, bool]] = []
         self._lock = threading.Lock()
-        endpoint = free_loopback_endpoint()
+        endpoint = self.endpoint = free_loopback_endpoint()
+        """Where the test's session listens (launch's hub and so every actor connect to it)."""
         self.session = open_session(Endpoints(mode="peer", listen=(endpoint,)))
         keys = self.keys
         self._subs = [
