@@ -22,6 +22,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Awaitable, Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import zenoh
@@ -202,6 +203,8 @@ class Actor:
         self._closing = False
         self._dispatching = threading.Lock()
         """Held by handlers running on Zenoh's threads, so that shutdown waits for them."""
+        self._results_pool: ThreadPoolExecutor | None = None
+        """An observer's one thread at the base priority (``at_base_priority``); None: the loop's default."""
 
     # --- to override ---------------------------------------------------------------------
 
@@ -439,6 +442,12 @@ class Actor:
             seq += 1
             await asyncio.sleep(self.heartbeat_period_s)
 
+    async def at_base_priority(self, func: Callable[..., Any], *args: Any) -> Any:
+        """func(*args) on a thread at the priority the actor started with (an observer's other
+        threads are niced): for the results a user waits for once the run is over."""
+        assert self.loop is not None
+        return await self.loop.run_in_executor(self._results_pool, func, *args)
+
     def logs_after(self) -> contextlib.AbstractContextManager[None]:
         """A block whose log records are published when it ends (every thread's, in order): the
         controller answers a frame first and logs after, so that a logged decision costs the
@@ -477,7 +486,11 @@ class Actor:
     async def run(self) -> int:
         """Open the session, run main(), and always clean up. Returns the exit status."""
         if self.observer:
-            _nice_every_thread(OBSERVER_NICE)  # before the session: the threads Zenoh starts inherit it
+            # One thread stays at the base priority, for the work a user waits for once the run is
+            # over (an observer's results): a niced thread may not raise its priority again.
+            self._results_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="results")
+            results_tid = self._results_pool.submit(threading.get_native_id).result()
+            _nice_every_thread(OBSERVER_NICE, keep=results_tid)  # before the session: Zenoh's threads inherit it
         self.loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             self.loop.add_signal_handler(sig, self.request_stop)
@@ -602,13 +615,14 @@ _WAKE = b"mp-wake"
 """The attachment of the session-local sample ``Poll.wake`` puts: no message, only a wake-up."""
 
 
-def _nice_every_thread(increment: int) -> None:
-    """Lower the priority of the process by increment: of every thread it has (Linux nice is a
-    thread's; numpy's OpenBLAS starts its workers at import) and so of every thread it starts."""
+def _nice_every_thread(increment: int, *, keep: int | None = None) -> None:
+    """Lower the priority of the process by increment: of every thread it has but ``keep`` (Linux
+    nice is a thread's; numpy's OpenBLAS starts its workers at import) and so of every thread
+    they start."""
     target = min(os.getpriority(os.PRIO_PROCESS, 0) + increment, 19)
     os.setpriority(os.PRIO_PROCESS, 0, target)
     try:
-        tids = [int(tid) for tid in os.listdir("/proc/self/task")]
+        tids = [int(tid) for tid in os.listdir("/proc/self/task") if int(tid) != keep]
     except OSError:  # not Linux: the call above did it for the process
         return
     for tid in tids:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import functools
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -150,8 +151,9 @@ class AgentActor(Actor):
             for drain in self._drains:  # the poses and decisions up to the result
                 drain()
             self.recorder.finish()
-            # In a thread: drawing imports matplotlib, which must not stall the heartbeat.
-            self.record = await asyncio.to_thread(self._write_results, wall_time_s=wall_end - wall_start)
+            # In a thread: drawing imports matplotlib, which must not stall the heartbeat; at the
+            # base priority: the run is over, and at nice +10 beside other work it crawls.
+            self.record = await self.at_base_priority(functools.partial(self._write_results, wall_time_s=wall_end - wall_start))
         return 0 if self.record["solved"] else 1
 
     async def _result_after_abort(self) -> None:

@@ -162,8 +162,9 @@ def _thread_nices(pid: int) -> list[int]:
 
 def test_observers_run_below_the_control_loop_every_thread_of_them(spawn, hub, keys: Keys, tmp_path) -> None:
     """The logger and the agent (observers) and every thread of theirs (Zenoh's, and numpy's,
-    started at import, before the actor runs) are at nice +OBSERVER_NICE; the controller (on the
-    control loop) stays at the nice it was started with."""
+    started at import, before the actor runs) are at nice +OBSERVER_NICE but one, idle until the
+    run is over, for the results; the controller (on the control loop) stays at the nice it was
+    started with."""
     base = os.getpriority(os.PRIO_PROCESS, 0)
     observers = {
         "logger": spawn("actors.logger", "--log-folder", str(tmp_path / "logs"), "--no-echo"),
@@ -175,7 +176,7 @@ def test_observers_run_below_the_control_loop_every_thread_of_them(spawn, hub, k
     for name, proc in observers.items():
         nices = _thread_nices(proc.pid)
         assert len(nices) >= 3, name  # the event loop and Zenoh's threads
-        assert set(nices) == {min(base + OBSERVER_NICE, 19)}, name
+        assert sorted(nices) == [base] + [min(base + OBSERVER_NICE, 19)] * (len(nices) - 1), (name, nices)
     controller_nices = _thread_nices(controller.pid)
     assert len(controller_nices) >= 3
     assert set(controller_nices) == {base}
