@@ -83,8 +83,8 @@ def _descriptors(pid: int, segments: set[str]) -> tuple[int, int, int]:
 
 SEGMENTS_KEPT = 0
 """Zenoh segments the runs may leave in /dev/shm: none, the sessions have shared memory off
-(bridge.session). With it on, each launch left one of 1.3 MB for the next Zenoh process to remove,
-and now and then a 12 KB one of a link's handshake that stayed."""
+(bridge.session). With it on, each launch left one for the next Zenoh process to remove, and
+now and then a small one of a link's handshake stayed (docs/benchmarks.md)."""
 
 
 def segments_left(runs: list[RunFigures]) -> list[str]:

@@ -171,7 +171,7 @@ class Actor:
     observer: bool = False
     """An actor off the control loop (agent, logger, viewers): it runs, Zenoh's threads too, at
     nice +OBSERVER_NICE, so that on a busy machine the body and the controller get the CPU first
-    (Maze_1 on 2 cores: half as many late answers, the run 1.7 % faster; docs/benchmarks.md)."""
+    (on 2 cores fewer late answers and a faster Maze_1 run; docs/benchmarks.md)."""
 
     def __init__(
         self,
@@ -263,8 +263,8 @@ class Actor:
 
         # zenoh-python hands each sample to a Python thread of its own (Callback(indirect=True),
         # the default), so Zenoh's network threads never wait for the GIL or a slow handler.
-        # Calling in from the network thread (indirect=False) measured no faster (Maze_1 whole /
-        # bare 1.145 against 1.141), so the default stays.
+        # Calling in from the network thread (indirect=False) was no faster (docs/benchmarks.md),
+        # so the default stays.
         sub = self.session.declare_subscriber(key, on_sample_here if in_thread else on_sample)
         self._undeclare.append(sub.undeclare)
 

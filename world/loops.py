@@ -89,6 +89,6 @@ def _closed(h: np.ndarray, v: np.ndarray, a: Cell, b: Cell) -> bool:
 
 
 def contest_mazes(count: int = 40, *, size: int = 16) -> list[Maze]:
-    """The acceptance set of issue 10: ``count`` seeded size x size mazes, loops from 5 to 40."""
+    """The acceptance set of mazes with loops: ``count`` seeded size x size mazes, loops from 5 to 40."""
     return [generate_loop_maze(width=size, height=size, loops=5 + (35 * i) // max(count - 1, 1), seed=i)
             for i in range(count)]

@@ -46,7 +46,7 @@ RUN_KEYS: tuple[str, ...] = (
     "strategy",
     "cell_map",
 )
-"""The keys of run.json, in order (issue 10 added strategy and cell_map, null for tree)."""
+"""The keys of run.json, in order (strategy and cell_map are null for the tree strategy)."""
 
 DATA_ANALYSIS_KEYS: tuple[str, ...] = (
     "maze_solved",

@@ -1,6 +1,6 @@
 """The kinematic body's core: exact skid-steer kinematics in a maze world, no physics.
 
-Fast and deterministic, where strategies are developed and tested (issue 3). One ``apply``
+Fast and deterministic, where strategies are developed and tested. One ``apply``
 integrates one control period along the exact arc of the commanded twist (rotation in place
 stays in place). A move that would make the footprint overlap a wall is refused: the robot
 stays at its last free pose and a contact event is counted — never pushed through a wall.

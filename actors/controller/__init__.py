@@ -2,6 +2,6 @@
 
 ``core.Controller`` is fed one body frame per control tick and answers wheel speeds; the policies
 (``policy``), the exploration tree (``tree``), the motion primitives (``motion``) and the
-enumerations (``enums``) know nothing of Zenoh, so they are tested in process and wrapped in an
-actor by the lead.
+enumerations (``enums``) know nothing of Zenoh, so they are tested in process; ``actor`` wraps
+them in an actor.
 """

@@ -1,4 +1,4 @@
-"""Issue 5 acceptance: the physics must not change the decisions.
+"""Acceptance: the physics must not change the decisions.
 
 On 20 generated perfect mazes (sides 4 to 8, every case its own priority order, speeds 5 to
 10, rotation speeds 2 to 4) the controller runs in process on the PyBullet body and on the

@@ -327,7 +327,7 @@ def test_idle_for_1000_periods_does_not_drift(make_sim: Callable[..., PyBulletSi
     for _ in range(1000):
         sim.apply(0.0, 0.0)
     x1, y1, yaw1 = sim.truth()[:3]
-    assert math.hypot(x1 - x0, y1 - y0) < 0.0001 and abs(yaw1 - yaw0) < 0.001  # brief: < 1 mm
+    assert math.hypot(x1 - x0, y1 - y0) < 0.0001 and abs(yaw1 - yaw0) < 0.001  # required: < 1 mm
     assert sim.time_s == pytest.approx(1000 * M.control_period_s)
 
 

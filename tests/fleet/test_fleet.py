@@ -1,4 +1,4 @@
-"""Issue 8 fleet isolation: 3 robots on one Zenoh network, each its own launch (logger, body,
+"""Fleet isolation: 3 robots on one Zenoh network, each its own launch (logger, body,
 controller, agent), each explores its own maze with exactly the tree it has alone.
 
 Robot 0's launch hub listens on endpoint A; robots 1 and 2 listen on their own endpoints and

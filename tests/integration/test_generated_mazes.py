@@ -1,4 +1,4 @@
-"""Issue 4 acceptance: on 50 generated perfect mazes the controller (kinematic body, in process)
+"""Acceptance: on 50 generated perfect mazes the controller (kinematic body, in process)
 always reaches the exit without touching a wall, and each exported tree agrees with its maze.
 
 The 50 cases cover 4x4 to 12x12 mazes, every one of the 24 priority orders (twice, two of them
@@ -139,7 +139,7 @@ def chain_to(name: str, tree: dict[str, Edge]) -> list[str]:
 
 
 def expect(ok: bool, case: Case, trace: Trace, detail: str) -> None:
-    """Fail with what the lead needs to replay it: the case, the maze drawn, the problem, the
+    """Fail with what it takes to replay it: the case, the maze drawn, the problem, the
     cells each node was sensed in and the tree (no traceback of the harness)."""
     if ok:
         return

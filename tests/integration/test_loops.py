@@ -1,4 +1,4 @@
-"""Issue 10 acceptance, in process on the kinematic body: the 40 contest mazes with loops (16x16,
+"""Acceptance of mazes with loops, in process on the kinematic body: the 40 contest mazes with loops (16x16,
 5 to 40 loops, 2x2 centre goal).
 
 - flood fill solves all 40 without touching a wall, and its speed run is at most 5 % over the

@@ -1,4 +1,4 @@
-"""The real Freenove 4WD car as a body (issue 7), and its hardware-free double.
+"""The real Freenove 4WD car as a body, and its hardware-free double.
 
 ``make_freenove_core(world=..., hardware="real")`` on the car's Raspberry Pi drives the
 PCA9685 motors, the HC-SR04 rangers, the MPU6050 (if fitted) and the IR tape sensors;

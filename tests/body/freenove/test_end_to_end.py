@@ -1,7 +1,7 @@
 """The freenove body on its hardware-free double, end to end over Zenoh with real processes.
 
 Needs the ``freenove`` body kind registered and ``--hardware`` on ``python -m actors.body``
-and ``launch.py`` (issue 7). The Maze_1 run takes about 5 minutes of real time: it is marked
+and ``launch.py``. The Maze_1 run takes about 5 minutes of real time: it is marked
 ``slow`` and left out of the default suite (``pytest -m slow tests/body/freenove`` runs it).
 """
 
