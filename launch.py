@@ -277,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_session,
         final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
         remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
-        watchers=(status, tap),
+        watchers=(status, tap), report=lambda message: print(f"launch: {message}", file=sys.stderr, flush=True),
     )
     register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out)
     started = time.time()
@@ -286,8 +286,6 @@ def main(argv: list[str] | None = None) -> int:
     except ConnectionError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
-    if outcome.message:
-        print(f"launch: {outcome.message}", file=sys.stderr)
     run_json = out / "run.json"
     if not run_json.exists() or run_json.stat().st_mtime < started:
         # The agent wrote no results (it died, or was killed writing them): launch heard the

@@ -42,7 +42,7 @@ from bench.suite import LAUNCH, ROOT, RunSpec, robot_name, run_one, suite_mazes
 MAZE_1 = ROOT / "mazes" / "maze_1.txt"
 HOG = "import os\nparent = os.getppid()\nwhile os.getppid() == parent:\n    for _ in range(1_000_000): pass\n"
 """``while True: pass`` that ends when its parent is gone (checked every few ms of spinning)."""
-FALSE_VERDICTS = (" hung (", " died (")
+FALSE_VERDICTS = (" hung (", " died (", " lost (", " silent (")
 """Failure reasons that blame an actor: false under load, where no actor hung or died."""
 FAULT_AFTER_S = 2.0
 SUITE_RUNS = 12

@@ -19,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -93,6 +94,7 @@ class Supervisor:
         remote_timeout_s: float = REMOTE_TIMEOUT_S,
         remote: tuple[str, ...] = (),
         watchers: tuple[Any, ...] = (),
+        report: Callable[[str], None] | None = None,
     ) -> None:
         self.specs = specs
         self.keys = keys
@@ -104,6 +106,8 @@ class Supervisor:
         """Actors started elsewhere (e.g. a body on the car) that must be alive to start."""
         self.watchers = watchers
         """Objects with attach(session)/detach() that watch the run on the hub session."""
+        self.report = report
+        """Told the outcome's one-line message the moment it is known (before the stopping)."""
         self.watch = Watch(timeout_s=hang_timeout_s, remote_timeout_s=remote_timeout_s)
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.alive: set[str] = set()
@@ -267,6 +271,8 @@ class Supervisor:
             for watcher in self.watchers:
                 watcher.attach(session)
             outcome = await self._start_all()
+            if outcome.message and self.report is not None:
+                self.report(outcome.message)
             if outcome.failed_actor is not None and self.final in self.procs:
                 # Tell the final actor (the agent) why the run ends, and let it write its results.
                 session.put(self.keys.topic("stop"), m.encode(m.Abort(reason=outcome.message or "stopped")),
@@ -275,8 +281,8 @@ class Supervisor:
                 if code is not None:
                     outcome.final_status = code
             elif outcome.status == 130 and (final := self.procs.get(self.final)) is not None and final.poll() is None:
-                print("launch: stopping; the results are being written (Ctrl-C again to stop at once)",
-                      file=sys.stderr, flush=True)
+                if self.report is not None:
+                    self.report("the results are being written (Ctrl-C again to stop at once)")
             return outcome
         finally:
             # SIGTERM makes the final actor end the run and write its results: it has the time it needs.

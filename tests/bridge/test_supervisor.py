@@ -7,8 +7,10 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 
 import psutil
+import pytest
 
 from bridge.session import free_loopback_endpoint
 from tests.conftest import ROOT
@@ -72,4 +74,42 @@ def test_the_final_actor_status_ends_the_run(tmp_path) -> None:
     pids = _pids(launch)
     out, _ = launch.communicate(timeout=15)
     assert "final=3 failed=None" in out
+    assert _all_gone(pids)
+
+
+@pytest.fixture
+def hogs() -> Iterator[None]:
+    """Four CPU-bound processes at normal priority (2 cores here): a machine doing other work."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(4)]
+    try:
+        yield
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
+
+
+def test_busy_actors_beside_cpu_hogs_are_never_taken_for_hung(tmp_path, hogs: None) -> None:
+    """Loops with work to do, at the base nice and (the logger) at +10, starved by four hogs for
+    8 s: slow, not hung; the run ends by the final actor's own exit."""
+    launch = _start(tmp_path, "--busy", "--final-exit-after", "8.0")
+    pids = _pids(launch)
+    out, _ = launch.communicate(timeout=120)
+    assert "final=3 failed=None" in out, out
+    assert _all_gone(pids)
+
+
+def test_a_stopped_actor_beside_cpu_hogs_is_named_within_10s(tmp_path, hogs: None) -> None:
+    launch = _start(tmp_path, "--busy")
+    pids = _pids(launch)
+    time.sleep(3.0)  # every actor alive and beating (slowly)
+    os.kill(pids["controller"], signal.SIGSTOP)
+    stopped = time.monotonic()
+    try:
+        out, _ = launch.communicate(timeout=60)
+    finally:
+        if psutil.pid_exists(pids["controller"]):
+            os.kill(pids["controller"], signal.SIGKILL)  # never leave a frozen process behind
+    assert time.monotonic() - stopped < 10.0
+    assert "failed=controller message=controller hung (process stopped" in out, out
     assert _all_gone(pids)

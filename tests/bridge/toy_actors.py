@@ -4,7 +4,8 @@
 - pinger: publishes Frame seq 0..N-1 on the frame topic, waits for each WheelCommand answer;
 - ponger: answers every Frame with a WheelCommand of the same seq (left = seq);
 - chatter: logs N records at each of TRACE/DEBUG/INFO/WARNING, then waits to be stopped;
-- sleeper: does nothing until stopped; with --freeze-after S it blocks its event loop.
+- sleeper: does nothing until stopped; with --freeze-after S it blocks its event loop; with
+  --busy its loop computes 20 ms at a time, yielding between (a loop with work to do).
 - batcher: takes Decision samples in batches (``batch_topic``); on an Abort it drains at once and
   prints what it got: how many, whether in order, on which thread, in how many batches.
 - waiter: waits (``first``, up to --exit-after s) for one Frame and prints its seq or "none";
@@ -83,12 +84,22 @@ class Chatter(Actor):
 
 
 class Sleeper(Actor):
-    def __init__(self, *, freeze_after_s: float | None, exit_after_s: float | None, **kw):
+    def __init__(self, *, freeze_after_s: float | None, exit_after_s: float | None, busy: bool = False, **kw):
         super().__init__(**kw)
         self.freeze_after_s = freeze_after_s
         self.exit_after_s = exit_after_s
+        self.busy = busy
+
+    async def _compute(self) -> None:
+        while True:
+            end = time.thread_time() + 0.02
+            while time.thread_time() < end:
+                pass
+            await asyncio.sleep(0)
 
     async def main(self) -> int:
+        if self.busy:
+            self.spawn(self._compute())
         if self.freeze_after_s is not None:
             await asyncio.sleep(self.freeze_after_s)
             time.sleep(3600)  # a blocked event loop: alive process, no heartbeat
@@ -206,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--count", type=int, default=10)
     parser.add_argument("--freeze-after", type=float, default=None)
     parser.add_argument("--exit-after", type=float, default=None)
+    parser.add_argument("--busy", action="store_true")
     parser.add_argument("--no-logger", action="store_true")
     parser.add_argument("--subscribe-after", type=float, default=1.5)
     add_actor_args(parser)
@@ -228,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.role == "waiter":
         actor = Waiter(timeout_s=args.exit_after or 5.0, **kw)
     else:
-        actor = Sleeper(freeze_after_s=args.freeze_after, exit_after_s=args.exit_after, **kw)
+        actor = Sleeper(freeze_after_s=args.freeze_after, exit_after_s=args.exit_after, busy=args.busy, **kw)
     return run_actor(actor)
 
 

@@ -1,6 +1,6 @@
 """A launch for the supervisor tests: logger + toy actors under bridge.supervisor.
 
-``python -m tests.bridge.toy_launch HUB ROBOT LOGDIR [--final-exit-after S] [--freeze NAME]``
+``python -m tests.bridge.toy_launch HUB ROBOT LOGDIR [--final-exit-after S] [--freeze NAME] [--busy]``
 prints one line per child pid (``pid NAME PID``), then the outcome.
 """
 
@@ -21,15 +21,17 @@ def main() -> int:
     parser.add_argument("logdir")
     parser.add_argument("--final-exit-after", default=None)
     parser.add_argument("--freeze", default=None)
+    parser.add_argument("--busy", action="store_true", help="body, controller and agent loops compute")
     args = parser.parse_args()
     py = sys.executable
     common = ["--robot", args.robot, "--connect", args.hub]
-    final = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", "agent", *common]
+    busy = ["--busy"] if args.busy else []
+    final = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", "agent", *busy, *common]
     if args.final_exit_after:
         final += ["--exit-after", args.final_exit_after]
     specs = [ActorSpec(name="logger", argv=[py, "-m", "actors.logger", "--log-folder", args.logdir, "--no-echo", *common])]
     for name in ("body", "controller"):
-        argv = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", name, *common]
+        argv = [py, "-m", "tests.bridge.toy_actors", "sleeper", "--name", name, *busy, *common]
         if name == args.freeze:
             argv += ["--freeze-after", "1.0"]
         specs.append(ActorSpec(name=name, argv=argv))

@@ -92,18 +92,28 @@ class WatchedLaunch:
     # --- zenoh callbacks (Zenoh's threads) ----------------------------------------------
 
     def _on_log(self, sample: zenoh.Sample) -> None:
-        rec = m.decode(sample.payload.to_bytes(), m.LogRecord)
+        try:
+            rec = m.decode(sample.payload.to_bytes(), m.LogRecord)
+        except m.SchemaError:
+            return  # a hostile test's junk
         self.logs.append((time.time(), rec))  # type: ignore[arg-type]
 
     def _on_truth(self, sample: zenoh.Sample) -> None:
         now = time.monotonic()
-        self.truths.extend((now, truth) for truth in m.decode(sample.payload.to_bytes(), m.TruthBatch).truths)  # type: ignore[attr-defined]
+        try:
+            batch = m.decode(sample.payload.to_bytes(), m.TruthBatch)
+        except m.SchemaError:
+            return
+        self.truths.extend((now, truth) for truth in batch.truths)  # type: ignore[attr-defined]
 
     def _on_wheels(self, sample: zenoh.Sample) -> None:
         self.wheels.append((time.monotonic(), sample.payload.to_bytes()))
 
     def _on_stop(self, sample: zenoh.Sample) -> None:
-        self.stops.append((time.monotonic(), m.decode(sample.payload.to_bytes(), m.Abort)))  # type: ignore[arg-type]
+        try:
+            self.stops.append((time.monotonic(), m.decode(sample.payload.to_bytes(), m.Abort)))  # type: ignore[arg-type]
+        except m.SchemaError:
+            pass
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
         actor = str(sample.key_expr).rsplit("/", 1)[-1]

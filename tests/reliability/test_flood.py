@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -53,3 +54,10 @@ def test_a_flood_on_every_key_changes_nothing(tmp_path: Path) -> None:
     record = json.loads((run.out / "run.json").read_text())
     assert record["solved"] and record["tree_dict"] == reference["tree_dict"]
     assert record["number_of_nodes"] == reference["number_of_nodes"]
+    # The flood reached the actors: each counted what it dropped, in a few lines a second.
+    for actor in ("body", "controller", "agent", "logger"):
+        path = run.out / "logs" / f"{actor}.log"
+        assert path.exists(), (sorted(p.name for p in path.parent.iterdir()), run.stderr[-3000:])
+        text = path.read_text()
+        dropped = sum(int(n or 1) for n in re.findall(r"dropped (?:a message|(\d+) messages)", text))
+        assert dropped >= 100, (actor, dropped)
