@@ -35,8 +35,9 @@ log = logging.getLogger("launch")
 STOP_TIMEOUT_S = 1.5
 """How long an actor other than the final one may take to exit after SIGTERM."""
 RESULTS_TIMEOUT_S = 60.0
-"""How long the final actor may take to write the results and exit after SIGTERM, while its loop
-beats (drawing at nice +10 beside other work is slow); a second Ctrl-C cuts it short."""
+"""How long the final actor (writing the results) and the logger (writing every record) may take
+to exit after SIGTERM while their loops beat, however slow a busy machine makes them; a second
+Ctrl-C cuts it short."""
 DUMP_WAIT_S = 0.3
 """How long a hung actor has to print its threads' stacks before it is killed."""
 ABORT_NOTICE_S = 3.0
@@ -288,7 +289,7 @@ class Supervisor:
             # SIGTERM makes the final actor end the run and write its results: it has the time it needs.
             await self._stop_procs([self.final], timeout_s=RESULTS_TIMEOUT_S)
             await self._stop_procs([n for n in self.procs if n not in (self.final, self.last)])
-            await self._stop_procs([self.last])
+            await self._stop_procs([self.last], timeout_s=RESULTS_TIMEOUT_S)  # it writes every record first
             for watcher in self.watchers:
                 watcher.detach()
             for sub in subs:

@@ -97,3 +97,14 @@ def alive_tokens(session: zenoh.Session, keys: Keys) -> set[str]:
     """Names of the live actors of a robot, from their liveliness tokens."""
     replies = session.liveliness().get(keys.alive_all, timeout=1.0)
     return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
+
+
+SLOWEST_FIRST = ("test_soak.py", "test_pybullet_acceptance.py", "test_loops.py", "test_gui.py", "test_end_to_end.py",
+                 "test_malformed_traffic.py", "test_fleet.py", "test_bench_suite.py")
+"""Test files that take the longest, run first: with two workers (pytest-xdist) the soak's three
+minutes overlap the rest of the suite instead of ending it alone."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    rank = {name: k for k, name in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(SLOWEST_FIRST)))

@@ -168,7 +168,6 @@ def _big_file(tmp_path: Path) -> Path:
     return path
 
 
-NOT_WRITABLE = pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a folder of mode 0555")
 
 # pytest.param(the arguments, made in tmp_path; what the one line must say, {t} standing for tmp_path)
 BAD_INPUTS = [
@@ -184,8 +183,7 @@ BAD_INPUTS = [
     pytest.param(lambda t: ["--out", "/proc/x"], "--out /proc/x: cannot write in /proc", id="out in /proc"),
     pytest.param(lambda t: ["--out", str(_touch(t / "file"))], "{t}/file: exists and is not a folder", id="out a file"),
     pytest.param(lambda t: ["--out", str(_touch(t / "file") / "run")], "{t}/file is not a folder", id="out under a file"),
-    pytest.param(lambda t: ["--out", str(_read_only(t / "ro") / "run")], "cannot write in {t}/ro", id="out not writable",
-                 marks=NOT_WRITABLE),
+    pytest.param(lambda t: ["--out", str(_read_only(t / "ro") / "run")], "cannot write in {ro}", id="out not writable"),
     pytest.param(lambda t: ["--config", str(_config(t, "UTILITY", "log_folder", "/proc/x"))],
                  "[UTILITY] log_folder = /proc/x: cannot write in /proc", id="log folder in /proc"),
     pytest.param(lambda t: ["--config", str(_config(t, "UTILITY", "log_folder", str(_touch(t / "log"))))],
@@ -204,7 +202,14 @@ def _touch(path: Path) -> Path:
     return path
 
 
+READ_ONLY_AS_ROOT = Path("/sys/kernel")
+"""A folder even root cannot make a file in (sysfs), where a mode-0555 folder would not stop root."""
+
+
 def _read_only(path: Path) -> Path:
+    """A folder this process cannot write in: mode 0555, or for root a sysfs folder."""
+    if os.geteuid() == 0:
+        return READ_ONLY_AS_ROOT
     path.mkdir()
     path.chmod(0o555)
     return path
@@ -222,7 +227,8 @@ def test_bad_options_and_folders_are_refused_before_any_actor_starts(
                            "--store", str(tmp_path / "store.jsonl"), *argv],
                           cwd=ROOT, capture_output=True, text=True, timeout=30)
     line = _one_line(done)
-    assert line.startswith("launch: ") and says.format(t=tmp_path) in line, line
+    ro = READ_ONLY_AS_ROOT if os.geteuid() == 0 else tmp_path / "ro"
+    assert line.startswith("launch: ") and says.format(t=tmp_path, ro=ro) in line, line
     # Nothing was made: no run folder, no log folder, no store; so no actor ever started.
     out = Path(argv[argv.index("--out") + 1])
     assert not (out.exists() and out.is_dir() and any(out.iterdir())) and not (tmp_path / "out").exists()
