@@ -97,7 +97,6 @@ class _Local:
     seen_at: float
     threads: Threads | None
     beats: int = 0
-    starved_since: float | None = None
 
 
 @dataclass(kw_only=True)
@@ -118,17 +117,6 @@ class Watch:
         """A Zenoh heartbeat of name arrived (what judges a remote actor)."""
         self._remote[name] = time.monotonic()
 
-    def beats(self, name: str) -> int:
-        """Loop beats a local actor wrote so far."""
-        return self._local[name].beats
-
-    def starving(self, name: str) -> float:
-        """How long a local actor has gone without a beat while not proven hung (0 if it beats)."""
-        watched = self._local.get(name)
-        if watched is None or watched.starved_since is None:
-            return 0.0
-        return time.monotonic() - watched.seen_at
-
     def verdict(self, name: str) -> str | None:
         """Why name is hung (or silent), or None; a local actor is judged only once it has beaten."""
         now = time.monotonic()
@@ -139,7 +127,7 @@ class Watch:
                 return f"silent (no heartbeat for {now - last:.0f} s: hung, or its link is down)"
             return None
         if self._drain(watched):
-            watched.seen_at, watched.threads, watched.starved_since = now, read_threads(watched.pid), None
+            watched.seen_at, watched.threads = now, read_threads(watched.pid)
             return None
         window_s = now - watched.seen_at
         if watched.beats == 0 or window_s < self.timeout_s or watched.threads is None:
@@ -147,10 +135,7 @@ class Watch:
         threads = read_threads(watched.pid)
         if threads is None:
             return None  # gone: the caller sees it exit
-        reason = judge(before=watched.threads, now=threads, window_s=window_s, timeout_s=self.timeout_s)
-        if reason is None and watched.starved_since is None:
-            watched.starved_since = now
-        return reason
+        return judge(before=watched.threads, now=threads, window_s=window_s, timeout_s=self.timeout_s)
 
     def close(self) -> None:
         for watched in self._local.values():
@@ -166,9 +151,7 @@ class Watch:
         while True:
             try:
                 chunk = os.read(watched.beat_fd, 4096)
-            except BlockingIOError:
-                break
-            except OSError:
+            except OSError:  # BlockingIOError: nothing more to read
                 break
             if not chunk:
                 break  # the writer closed (it is exiting)
