@@ -8,8 +8,10 @@ that time (``/proc/<pid>/task/*/schedstat``: on a CPU, waiting in the run queue,
 
 - the process is stopped (SIGSTOP, a debugger): hung;
 - the loop's thread was on a CPU for ``timeout_s`` without beating: hung (the loop is busy);
-- the loop's thread slept through ``timeout_s`` while the other threads neither ran nor waited
-  for a CPU much: hung (the loop is blocked in a call);
+- the loop's thread slept through ``timeout_s`` and sleeps still, while no other thread runs
+  or waits for a CPU now and they neither ran nor waited much meanwhile: hung (the loop is
+  blocked in a call). A thread waiting in the run queue is counted in schedstat only once it
+  runs, so a thread in state R is taken as waiting for a CPU, never as proof;
 - otherwise the process is waiting for a CPU (or for a thread that holds the GIL and does):
   starved, not hung; the verdict waits.
 
@@ -46,21 +48,30 @@ class Threads:
     main_wait_s: float
     others_s: dict[int, float]
     """tid -> CPU plus run-queue time of every other thread."""
+    others_runnable: int = 0
+    """Other threads running or waiting for a CPU now (state R)."""
+
+
+def _state(path: str) -> str:
+    with open(path, "rb") as f:
+        stat = f.read()
+    return stat[stat.rindex(b")") + 2:][:1].decode()
 
 
 def read_threads(pid: int) -> Threads | None:
     """The threads' times of a process, or None if it is gone (or /proc says nothing)."""
     try:
-        with open(f"/proc/{pid}/stat", "rb") as f:
-            stat = f.read()
-        state = stat[stat.rindex(b")") + 2:][:1].decode()
+        state = _state(f"/proc/{pid}/stat")
         others: dict[int, float] = {}
+        runnable = 0
         main_cpu = main_wait = 0.0
         for tid_text in os.listdir(f"/proc/{pid}/task"):
             tid = int(tid_text)
             try:
                 with open(f"/proc/{pid}/task/{tid}/schedstat", "rb") as f:
                     cpu_ns, wait_ns, _ = f.read().split()
+                if tid != pid:
+                    runnable += _state(f"/proc/{pid}/task/{tid}/stat") == "R"
             except (OSError, ValueError):
                 continue  # a thread that has just ended
             if tid == pid:
@@ -69,7 +80,7 @@ def read_threads(pid: int) -> Threads | None:
                 others[tid] = (int(cpu_ns) + int(wait_ns)) / 1e9
     except (OSError, ValueError):
         return None
-    return Threads(state=state, main_cpu_s=main_cpu, main_wait_s=main_wait, others_s=others)
+    return Threads(state=state, main_cpu_s=main_cpu, main_wait_s=main_wait, others_s=others, others_runnable=runnable)
 
 
 def judge(*, before: Threads, now: Threads, window_s: float, timeout_s: float) -> str | None:
@@ -81,8 +92,8 @@ def judge(*, before: Threads, now: Threads, window_s: float, timeout_s: float) -
     cpu_s = now.main_cpu_s - before.main_cpu_s
     if cpu_s >= timeout_s:
         return f"event loop busy: {cpu_s:.1f} s on a CPU without a heartbeat"
-    if now.state == "D":
-        return None  # waiting for a disk: slow, not hung
+    if now.state != "S" or now.others_runnable:
+        return None  # waiting for a CPU (R: its wait is not counted yet), for a disk (D)...
     asleep_s = window_s - cpu_s - (now.main_wait_s - before.main_wait_s)
     others_s = sum(t - before.others_s.get(tid, 0.0) for tid, t in now.others_s.items())
     if asleep_s >= timeout_s and others_s < BLOCKED_SHARE * asleep_s:

@@ -35,8 +35,8 @@ else:  # beating, slowly, as a starved loop would
 """
 
 
-def _threads(*, state: str = "S", cpu: float = 0.0, wait: float = 0.0, others: float = 0.0) -> Threads:
-    return Threads(state=state, main_cpu_s=cpu, main_wait_s=wait, others_s={1: others})
+def _threads(*, state: str = "S", cpu: float = 0.0, wait: float = 0.0, others: float = 0.0, runnable: int = 0) -> Threads:
+    return Threads(state=state, main_cpu_s=cpu, main_wait_s=wait, others_s={1: others}, others_runnable=runnable)
 
 
 BEFORE = _threads()
@@ -56,7 +56,12 @@ def test_each_proven_hang_is_named(now: Threads, says: str) -> None:
     _threads(state="R", cpu=0.3, wait=1.2),  # the loop waits for a CPU
     _threads(state="S", cpu=0.05, wait=0.05, others=1.2),  # it waits for the GIL, held by a thread that runs or waits for a CPU
     _threads(state="D", cpu=0.05),  # it waits for a disk
-], ids=["waiting for a CPU", "GIL held by a starved thread", "waiting for a disk"])
+    # Runnable for over a second and not run yet: schedstat counts that wait only once it runs.
+    _threads(state="R", cpu=0.05),
+    # Asleep on the GIL, whose holder waits for a CPU, not run yet either.
+    _threads(state="S", cpu=0.05, runnable=1),
+], ids=["waiting for a CPU", "GIL held by a starved thread", "waiting for a disk", "runnable, its wait uncounted",
+        "GIL holder runnable, its wait uncounted"])
 def test_waiting_is_never_hung(now: Threads) -> None:
     assert judge(before=BEFORE, now=now, window_s=1.5, timeout_s=1.0) is None
 
@@ -99,9 +104,9 @@ def _verdict_within(watch: Watch, timeout_s: float) -> tuple[str | None, float]:
 @pytest.mark.parametrize(("kind", "says"), [("blocked", "event loop blocked"), ("busy", "event loop busy")])
 def test_a_real_hung_loop_is_named_within_about_the_timeout(child, kind: str, says: str) -> None:  # type: ignore[no-untyped-def]
     _proc, watch = child(kind)
-    reason, after_s = _verdict_within(watch, 10.0)
+    reason, after_s = _verdict_within(watch, 30.0)
     assert reason is not None and says in reason, reason
-    assert after_s < 4.0  # a busy loop needs a second of CPU: slower to prove on a busy machine
+    assert after_s < (2.5 if kind == "blocked" else 15.0)  # busy: a second of CPU, slow to get on a busy machine
 
 
 def test_a_stopped_process_is_named_and_a_beating_one_never(child) -> None:  # type: ignore[no-untyped-def]
