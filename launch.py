@@ -7,6 +7,7 @@ died, 2 bad input (config, maze file, options), 130 interrupted.
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import math
 import sys
@@ -15,9 +16,11 @@ import time
 from pathlib import Path
 
 from actors.agent.console import LiveStatus
+from bridge.access import LaunchSecrets, make_secrets
 from bridge.cli import add_zenoh_args, security_argv, security_from_args
 from bridge.keys import Keys
-from bridge.launches import register_launch
+from bridge.launches import RegistryError, register_launch, registry_dir
+from bridge.security import Security
 from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 from bridge.tap import Tap
@@ -81,9 +84,28 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--remote-timeout", type=float, default=REMOTE_TIMEOUT_S, metavar="S",
                         help="an actor on another machine (--body remote) that sends no heartbeat for S seconds "
                         "ends the run (default %(default)s)")
+    parser.add_argument("--insecure", action="store_true",
+                        help="no per-launch credentials nor access control: any process on this machine can read "
+                        "and steer the run (the behaviour before they existed; see docs/security.md)")
     add_zenoh_args(parser)
     parser.set_defaults(listen=None)
     return parser
+
+
+INSECURE_WARNING = ("launch: --insecure: no authentication, no access control: any process on this machine can "
+                    "read this run, steer the robot and forge its results")
+
+
+def launch_secrets(keys: Keys) -> LaunchSecrets:
+    """This launch's credentials folder, in the launch registry (else the system's temporary
+    folder, if the registry is refused); removed when launch exits. OSError: it cannot be made."""
+    try:
+        parent = registry_dir(create=True)
+    except RegistryError:
+        parent = None
+    secrets = make_secrets(parent=parent, keys=keys)
+    atexit.register(secrets.remove)
+    return secrets
 
 
 def default_out(maze: Path, priority: list[str], *, claim: bool = True) -> Path:
@@ -134,11 +156,13 @@ def folder_fault(path: Path) -> str | None:
     return None
 
 
-def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[ActorSpec]:  # type: ignore[no-untyped-def]
-    """The command lines of the four actors, all connected to the hub."""
+def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: ignore[no-untyped-def]
+                secrets: LaunchSecrets | None = None) -> list[ActorSpec]:
+    """The command lines of the four actors, all connected to the hub; with secrets, each gets
+    its role's files through its environment."""
     py = sys.executable
     common = ["--robot", args.robot, "--namespace", args.namespace, "--connect", hub, "--severity", cfg.severity,
-              *security_argv(security_from_args(args))]
+              *security_argv(security_from_args(args, environ={}))]
     for endpoint in args.connect or ():
         common += ["--connect", endpoint]
     specs = [
@@ -173,7 +197,9 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str) -> list[A
         if value is not None:
             agent += [f"--{opt}", str(value)]
     specs.append(ActorSpec(name="agent", argv=agent))
-    return specs
+    if secrets is None:
+        return specs
+    return [ActorSpec(name=spec.name, argv=spec.argv, env=secrets.environ(spec.name)) for spec in specs]
 
 
 RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
@@ -246,8 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         hub = (args.listen or [DEFAULT_HUB])[0]
         if hub.endswith(":0"):
             raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
-        hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]), connect=tuple(args.connect or ()),
-                                  security=security_from_args(args))
+        explicit = security_from_args(args, environ={})
         check_options(args)
         planned = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list, claim=False)).absolute()
         if (fault := folder_fault(planned)) is not None:
@@ -255,6 +280,34 @@ def main(argv: list[str] | None = None) -> int:
         if (fault := folder_fault(planned / cfg.log_folder)) is not None:
             raise ConfigError(f"{cfg.source}: [UTILITY] log_folder = {cfg.log_folder}: {fault}")
     except (ConfigError, MazeError, ValueError, OSError) as exc:
+        print(f"launch: {exc}", file=sys.stderr)
+        return 2
+    secrets = None
+    if args.insecure:
+        print(INSECURE_WARNING, file=sys.stderr, flush=True)
+    elif explicit is None:
+        try:
+            secrets = launch_secrets(keys)
+        except OSError as exc:
+            print(f"launch: cannot make this launch's credentials folder: {exc.strerror or exc}", file=sys.stderr)
+            return 2
+    try:
+        return _run(args, cfg=cfg, world=world, keys=keys, planned=planned, secrets=secrets,
+                    security=explicit if secrets is None else Security(
+                        credentials=secrets.credentials("launch"), users=secrets.users, access=secrets.access,
+                        zid=secrets.zid("launch")))
+    finally:
+        if secrets is not None:
+            secrets.remove()
+
+
+def _run(args: argparse.Namespace, *, cfg, world, keys: Keys, planned: Path,  # type: ignore[no-untyped-def]
+         secrets: LaunchSecrets | None, security: Security | None) -> int:
+    """Open the hub, run the actors, write what the agent could not; the exit status."""
+    try:
+        hub_endpoints = Endpoints(mode="router", listen=tuple(args.listen or [DEFAULT_HUB]),
+                                  connect=tuple(args.connect or ()), security=security)
+    except ValueError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
     try:  # without --listen, the first free port from 7447: a second launch just works
@@ -274,12 +327,13 @@ def main(argv: list[str] | None = None) -> int:
     status = LiveStatus(keys=keys)
     tap = Tap(keys=keys, topics=RECORDED_TOPICS)
     supervisor = Supervisor(
-        specs=actor_specs(args, cfg=cfg, out=out, hub=hub), keys=keys, hub=hub_session,
+        specs=actor_specs(args, cfg=cfg, out=out, hub=hub, secrets=secrets), keys=keys, hub=hub_session,
         final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
         remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
         watchers=(status, tap), report=lambda message: print(f"launch: {message}", file=sys.stderr, flush=True),
     )
-    register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out)
+    register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out,
+                    secrets=secrets.folder if secrets is not None else None)
     started = time.time()
     try:
         outcome = run_supervisor(supervisor)

@@ -7,7 +7,9 @@ the same wheel commands (``apply`` + ``sense`` only) and of the in-process Contr
 loop that recorded them; then the ratios to the bare loop. Each is measured REPEATS times,
 interleaved: the overhead is given as the ratio of the best times (the machine may be shared)
 and as the median of each whole-system run over the bare loop measured just before it (a
-machine that slows down or speeds up for a while moves both of a pair). Asserts nothing.
+machine that slows down or speeds up for a while moves both of a pair). Each whole-system run
+is paired with one of ``launch.py --insecure`` (no authentication nor access control), and the
+default's cost over it is printed the same two ways. Asserts nothing.
 
     python -m bench.maze1_pybullet [--speed 8] [--repeat 3]
 """
@@ -45,6 +47,10 @@ TARGET_RATIO = 1.15
 REPEATS = 3
 
 
+TARGET_SECURE = 1.02
+"""A default launch (authentication and access control on every link) may cost 2 % over --insecure."""
+
+
 def in_process(world: World, config: ControllerConfig) -> tuple[list[tuple[float, float]], float, bool]:
     """Controller + PyBulletSim in one lockstep loop until the run ends: the commands applied, wall s, solved."""
     sim = get_body("pybullet").make(world=world, noise_sigma_m=0.0, seed=0, gui=False)
@@ -75,11 +81,13 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
     return wall_s, gate
 
 
-def whole_system(priority: str, speed: float, out: Path) -> tuple[dict, float, int]:
-    """``launch.py --body pybullet`` as a subprocess: run.json, launch wall s, exit status."""
+def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[dict, float, int]:
+    """``launch.py --body pybullet`` as a subprocess (insecure: ``--insecure``, no authentication
+    nor access control): run.json, launch wall s, exit status."""
     argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--maze", str(MAZE_1), "--priority", priority,
             "--speed", f"{speed:g}", "--listen", free_loopback_endpoint(), "--out", str(out),
-            "--store", str(out.parent / "store.jsonl")]  # not the user's run store
+            "--store", str(out.parent / "store.jsonl"),  # not the user's run store
+            *(["--insecure"] if insecure else [])]
     t0 = time.perf_counter()
     proc = subprocess.run(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                           timeout=1800)
@@ -99,7 +107,7 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
     config = app.robot
     world = build_world(load_maze(app.maze_file), corridor_m=app.corridor_m, wall_m=app.wall_m)
     commands, _, ctl_solved = in_process(world, config)
-    bare, ctl, system, launch = [], [], [], []
+    bare, ctl, system, launch, insecure = [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="maze1_pybullet_") as tmp:
         for k in range(repeat):
             bare_s, bare_gate = bare_loop(world, commands)
@@ -110,9 +118,15 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
                 raise SystemExit(f"the whole-system run {k + 1} failed: {run['failure']}")
             system.append(run["wall_time_s"])
             launch.append(launch_s)
+            open_run, _, _ = whole_system(priority, config.speed, Path(tmp) / f"open{k}", insecure=True)
+            if not open_run["solved"]:
+                raise SystemExit(f"the --insecure run {k + 1} failed: {open_run['failure']}")
+            insecure.append(open_run["wall_time_s"])
     return {"ref": ref, "priority": priority, "config": config, "maze": app.maze_file.name, "run": run,
             "status": status, "steps": len(commands), "ctl_solved": ctl_solved, "bare_gate": bare_gate,
-            "bare": bare, "ctl": ctl, "system": system, "launch": launch,
+            "bare": bare, "ctl": ctl, "system": system, "launch": launch, "insecure": insecure,
+            "secure_ratio": min(system) / min(insecure),
+            "secure_paired": statistics.median(s / o for s, o in zip(system, insecure)),
             "ratio": min(system) / min(bare),
             "paired": statistics.median(whole / base for whole, base in zip(system, bare))}
 
@@ -144,6 +158,11 @@ def report(fig: dict[str, Any]) -> None:
           f"the {len(fig['bare'])} pairs (target <= {TARGET_RATIO:g}: "
           f"{_met(fig['ratio'])} / {_met(fig['paired'])})")
     print(f"in-process controller / bare loop: {ctl_wall_s / bare_wall_s:.3f}")
+    print(f"whole system --insecure          : {min(fig['insecure']):.2f} s{_samples(fig['insecure'])}")
+    print(f"default (auth + access) / open   : {fig['secure_ratio']:.3f} of the best times, "
+          f"{fig['secure_paired']:.3f} median of the {len(fig['insecure'])} pairs (target <= {TARGET_SECURE:g}: "
+          f"{'met' if fig['secure_ratio'] <= TARGET_SECURE else 'NOT met'} / "
+          f"{'met' if fig['secure_paired'] <= TARGET_SECURE else 'NOT met'})")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,7 +2,10 @@
 
 Prints median and p99 in microseconds for the actor runtime (typed messages, the lockstep hot
 path exactly as the body and controller use it: handlers on Zenoh's thread) and, as the baseline measured in the same run, for bare Zenoh
-callbacks with raw bytes in two plain processes; and the ratio of the two.
+callbacks with raw bytes in two plain processes; and the ratio of the two. Then the actor round
+trip again with what a default launch adds (bridge.access: user/password authentication on every
+link and the access control on every session, the body and controller in their roles), and its
+ratio to the open one, measured in the same run (target: at most 2 % more).
 
     python -m bench.roundtrip [--count 3000]
 """
@@ -14,13 +17,16 @@ import asyncio
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
 
+from bridge.access import LaunchSecrets, make_secrets
 from bridge.actor import Actor, run_actor
 from bridge.keys import Keys
 from bridge.messages import Frame, WheelCommand
+from bridge.security import Security
 from bridge.session import Endpoints, free_loopback_endpoint, open_session
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,6 +110,31 @@ def raw_probe(endpoint: str, key: str, count: int) -> list[float]:
     return out
 
 
+def secured(folder: str | None, role: str) -> Security | None:
+    """The role's files of a launch folder (None: open, as --insecure)."""
+    if folder is None:
+        return None
+    secrets = LaunchSecrets(folder=Path(folder))
+    return Security(credentials=secrets.credentials(role), users=secrets.users, access=secrets.access,
+                    zid=secrets.zid(role))
+
+
+def actor_roundtrip(hub_endpoint: str, count: int, *, secrets: str | None) -> list[float]:
+    """The Echo actor in a process and the Probe here, both joining the hub (with their roles'
+    files of a launch folder, or open)."""
+    argv = [sys.executable, "-m", "bench.roundtrip", "--role", "echo", "--hub", hub_endpoint]
+    echo = subprocess.Popen(argv + (["--secrets", secrets] if secrets else []), cwd=ROOT)
+    try:
+        time.sleep(1.0)
+        probe = Probe(count=count, keys=Keys(robot="bench"),
+                      endpoints=Endpoints(connect=(hub_endpoint,), security=secured(secrets, "body")))
+        run_actor(probe)
+    finally:
+        echo.terminate()
+        echo.wait()
+    return probe.samples_us
+
+
 def stats(samples: list[float]) -> tuple[float, float]:
     ordered = sorted(samples)
     return statistics.median(ordered), ordered[int(0.99 * (len(ordered) - 1))]
@@ -116,9 +147,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--role", choices=("echo", "raw-echo"), default=None, help=argparse.SUPPRESS)
     parser.add_argument("--hub", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--robot", default="bench", help=argparse.SUPPRESS)
+    parser.add_argument("--secrets", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role == "echo":
-        return run_actor(Echo(keys=Keys(robot=args.robot), endpoints=Endpoints(connect=(args.hub,))))
+        return run_actor(Echo(keys=Keys(robot=args.robot),
+                              endpoints=Endpoints(connect=(args.hub,), security=secured(args.secrets, "controller"))))
     if args.role == "raw-echo":
         raw_echo(args.hub, f"bench/{args.robot}")
         return 0
@@ -131,20 +164,28 @@ def main(argv: list[str] | None = None) -> int:
         raw = raw_probe(hub_endpoint, "bench/bench", args.count)
         echo.terminate()
         echo.wait()
-        echo = subprocess.Popen([sys.executable, "-m", "bench.roundtrip", "--role", "echo", "--hub", hub_endpoint], cwd=ROOT)
-        time.sleep(1.0)
-        probe = Probe(count=args.count, keys=Keys(robot="bench"), endpoints=Endpoints(connect=(hub_endpoint,)))
-        run_actor(probe)
-        echo.terminate()
-        echo.wait()
+        open_us = actor_roundtrip(hub_endpoint, args.count, secrets=None)
     finally:
         hub.close()
+    with tempfile.TemporaryDirectory(prefix="roundtrip_") as tmp:
+        secrets = make_secrets(parent=Path(tmp), keys=Keys(robot="bench"))
+        secure_hub_endpoint = free_loopback_endpoint()
+        hub = open_session(Endpoints(mode="router", listen=(secure_hub_endpoint,),
+                                     security=secured(str(secrets.folder), "launch")))
+        try:
+            secure_us = actor_roundtrip(secure_hub_endpoint, args.count, secrets=str(secrets.folder))
+        finally:
+            hub.close()
     raw_med, raw_p99 = stats(raw)
-    act_med, act_p99 = stats(probe.samples_us)
+    act_med, act_p99 = stats(open_us)
     print(f"baseline  bare zenoh callbacks, raw bytes : median {raw_med:7.1f} us   p99 {raw_p99:7.1f} us   (n={len(raw)})")
-    print(f"actors    frame -> wheel command, typed   : median {act_med:7.1f} us   p99 {act_p99:7.1f} us   (n={len(probe.samples_us)})")
+    print(f"actors    frame -> wheel command, typed   : median {act_med:7.1f} us   p99 {act_p99:7.1f} us   (n={len(open_us)})")
     print(f"ratio     actors / baseline               : median {act_med / raw_med:5.2f}x   p99 {act_p99 / raw_p99:5.2f}x")
     print(f"target    median under 300 us             : {'met' if act_med < 300 else 'NOT met'}")
+    sec_med, sec_p99 = stats(secure_us)
+    print(f"secured   authentication + access control : median {sec_med:7.1f} us   p99 {sec_p99:7.1f} us   (n={len(secure_us)})")
+    print(f"ratio     secured / open actors           : median {sec_med / act_med:5.3f}x   p99 {sec_p99 / act_p99:5.3f}x"
+          f"   (target median <= 1.02: {'met' if sec_med / act_med <= 1.02 else 'NOT met'})")
     return 0
 
 

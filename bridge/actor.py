@@ -13,6 +13,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import faulthandler
+import functools
 import gc
 import logging
 import os
@@ -243,8 +244,10 @@ class Actor:
         """A publisher on one of the robot's named topics (bridge.keys.TOPICS)."""
         return self.publisher(self.keys.topic(topic), block=block)
 
-    def subscribe(self, key: str, msg_type: object, handler: Handler, *, in_thread: bool = False) -> None:
-        """Call handler(msg) for every valid msg_type sample on key.
+    def subscribe(self, key: str, msg_type: object, handler: Handler, *, in_thread: bool = False,
+                  keyed: bool = False) -> None:
+        """Call handler(msg) for every valid msg_type sample on key (keyed: handler(key, msg), the
+        key the sample came on, which the access control vouches for and a payload cannot).
 
         By default the handler runs on the event loop (the sample is handed over with
         call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's callback thread instead:
@@ -259,10 +262,11 @@ class Actor:
             key = str(sample.key_expr)
             msg = self._decode(key, sample.payload.to_bytes(), msg_type)
             if msg is not None:
-                self._to_loop(self._handle, key, msg, handler)
+                self._to_loop(self._handle, key, msg, functools.partial(handler, key) if keyed else handler)
 
         def on_sample_here(sample: zenoh.Sample) -> None:
-            self._dispatch_here(str(sample.key_expr), sample, msg_type, handler)
+            key = str(sample.key_expr)
+            self._dispatch_here(key, sample, msg_type, functools.partial(handler, key) if keyed else handler)
 
         # zenoh-python hands each sample to a Python thread of its own (Callback(indirect=True),
         # the default), so Zenoh's network threads never wait for the GIL or a slow handler.
@@ -508,7 +512,7 @@ class Actor:
                 return 1
             token = self.session.liveliness().declare_token(self.keys.alive(self.name))
             self._undeclare.insert(0, token.undeclare)
-            self.serve(f"{self.keys.root}/info/{self.name}", lambda: m.msgspec.json.encode(self.info()))
+            self.serve(self.keys.info(self.name), lambda: m.msgspec.json.encode(self.info()))
             self.spawn(self._heartbeat())
             if self.needs_logger:
                 try:

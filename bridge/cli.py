@@ -8,13 +8,15 @@ such a mistake into one line on stderr and exit status 2.
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import NoReturn
 
+from bridge.access import ACCESS_FILE, ENV_ACCESS, ENV_CREDENTIALS, ENV_USERS, ENV_ZID, USERS_FILE, credentials_file
 from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
-from bridge.launches import attach
+from bridge.launches import LaunchEntry, attach, launch_of_hub
 from bridge.logs import SEVERITIES
 from bridge.security import OPTIONS, Security, check_tls_files
 from bridge.session import EPHEMERAL_LOOPBACK, Endpoints
@@ -24,11 +26,12 @@ SECURITY_OPTIONS: dict[str, str] = OPTIONS
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
-                   attach: bool = False) -> None:
+                   attach: bool = False, role: str = "tools") -> None:
     """--robot, --namespace, --connect, --listen, --mode.
 
     With attach, no --connect means the hub of the newest running launch (bridge.launches), and
-    default_connect only when none runs.
+    default_connect only when none runs. A session that joins a registered launch without
+    security options of its own takes that launch's files of role (bridge.access).
     """
     group = parser.add_argument_group("zenoh")
     default = ", ".join(default_connect) or "none"
@@ -56,25 +59,39 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
                         help="file of one line user:password: who this session is to its peers")
     secure.add_argument("--users", type=Path, default=None, metavar="FILE",
                         help="file of user:password lines: the only peers this session admits")
-    parser.set_defaults(_default_connect=default_connect, _attach=attach, _prog=parser.prog)
+    parser.set_defaults(_default_connect=default_connect, _attach=attach, _prog=parser.prog, _role=role)
 
 
 def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
-                   attach: bool = False) -> None:
+                   attach: bool = False, role: str = "tools") -> None:
     """Zenoh options plus --severity for an actor process."""
-    add_zenoh_args(parser, default_connect=default_connect, attach=attach)
+    add_zenoh_args(parser, default_connect=default_connect, attach=attach, role=role)
     parser.add_argument("--severity", default="mid", choices=SEVERITIES, help="log severity (default %(default)s)")
 
 
-def security_from_args(args: argparse.Namespace) -> Security | None:
-    """The Security the parsed options describe, None if no security option was given; its TLS
-    files are checked (bridge.security.check_tls_files). ValueError: a bad file, in one line."""
+def security_from_args(args: argparse.Namespace, *, environ: Mapping[str, str] = os.environ) -> Security | None:
+    """The Security the parsed options describe, else the one the environment names (launch hands
+    its actors their files so, bridge.access), else None; its TLS files are checked
+    (bridge.security.check_tls_files). ValueError: a bad file, in one line."""
     given = {field: getattr(args, field, None) for field in SECURITY_OPTIONS}
     if all(v is None for v in given.values()):
-        return None
+        named = {field: environ.get(var) for field, var in
+                 (("credentials", ENV_CREDENTIALS), ("users", ENV_USERS), ("access", ENV_ACCESS))}
+        if not any(named.values()):
+            return None
+        return Security(**{field: Path(value) for field, value in named.items() if value},
+                        zid=environ.get(ENV_ZID) or None)
     security = Security(**given)
     check_tls_files(security)
     return security
+
+
+def launch_security(entry: LaunchEntry, *, role: str) -> Security | None:
+    """The files of role in a registered launch's folder (None: it runs without)."""
+    if not entry.secrets:
+        return None
+    folder = Path(entry.secrets)
+    return Security(credentials=credentials_file(folder, role), users=folder / USERS_FILE, access=folder / ACCESS_FILE)
 
 
 def security_argv(security: Security | None) -> list[str]:
@@ -99,14 +116,22 @@ def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
     connect = tuple(args.connect) if args.connect else tuple(args._default_connect)
     listen = tuple(args.listen) if args.listen else (EPHEMERAL_LOOPBACK,)
     try:
-        endpoints = Endpoints(mode=args.mode, listen=listen, connect=connect, security=security_from_args(args))
+        security = security_from_args(args)
+        endpoints = Endpoints(mode=args.mode, listen=listen, connect=connect, security=security)
+        entry = None
+        if not args.connect and getattr(args, "_attach", False):
+            # Only once the options are good: a tool says which running launch it attaches to.
+            entry = attach(prog=prog)
+            if entry is not None:
+                connect = (entry.hub,)
+        elif security is None and args.connect:
+            entry = launch_of_hub(connect)  # --connect to a registered launch's hub: its files too
+        if entry is not None and security is None:
+            security = launch_security(entry, role=getattr(args, "_role", "tools"))
+        if entry is not None:
+            endpoints = Endpoints(mode=args.mode, listen=listen, connect=connect, security=security)
     except ValueError as exc:
         _exit_bad_input(prog, exc)
-    if not args.connect and getattr(args, "_attach", False):
-        # Only once the options are good: a tool says which running launch it attaches to.
-        hub = attach(prog=prog)
-        if hub is not None:
-            return dataclasses.replace(endpoints, connect=hub)
     return endpoints
 
 

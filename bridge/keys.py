@@ -88,6 +88,10 @@ class Keys:
     def alive_all(self) -> str:
         return f"{self.root}/alive/*"
 
+    def info(self, actor: str) -> str:
+        """An actor's queryable: what it tells about itself (pid, counters)."""
+        return f"{self.root}/info/{check_name('actor', actor)}"
+
 
 def actor_of(key: str) -> str:
     """The last chunk of a per-actor key (alive/heartbeat/log)."""

@@ -6,7 +6,7 @@ when XDG_RUNTIME_DIR is unset, ``/tmp/metalphoenix-<uid>/``; the folder is made 
 files 0600. A folder that is not the user's own, or that group or others may write, is refused:
 anyone who can write there could steer the user's tools to another hub. A launch removes its file
 when it ends (at exit: every way out but SIGKILL); readers ignore and delete the files of pids
-that are gone.
+that are gone, and their credentials folders (bridge.access).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import atexit
 import json
 import os
+import shutil
 import stat
 import sys
 import time
@@ -39,6 +40,9 @@ class LaunchEntry:
     out: str
     started: float
     """Wall-clock start time (time.time()): the newest launch is the one tools attach to."""
+    secrets: str = ""
+    """The launch's folder of credentials (bridge.access), "" when it runs without (--insecure or
+    credentials of the user's own): the tools that attach take the ``tools`` files from it."""
 
 
 def registry_dir(*, create: bool, environ: Mapping[str, str] = os.environ) -> Path | None:
@@ -83,7 +87,8 @@ def _read(path: Path) -> LaunchEntry | None:
     try:
         data = json.loads(path.read_text())
         entry = LaunchEntry(pid=int(data["pid"]), hub=str(data["hub"]), robot=str(data["robot"]),
-                            namespace=str(data["namespace"]), out=str(data["out"]), started=float(data["started"]))
+                            namespace=str(data["namespace"]), out=str(data["out"]), started=float(data["started"]),
+                            secrets=str(data.get("secrets", "")))
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return entry
@@ -104,6 +109,9 @@ def live_launches(*, environ: Mapping[str, str] = os.environ) -> list[LaunchEntr
             continue  # not one of ours, or unreadable: ignored, never deleted
         if not _alive(entry.pid):
             path.unlink(missing_ok=True)
+            secrets = Path(entry.secrets) if entry.secrets else None
+            if secrets is not None and secrets.parent == folder:  # a launch killed before it could remove them
+                shutil.rmtree(secrets, ignore_errors=True)
             continue
         entries.append(entry)
     return sorted(entries, key=lambda e: (e.started, e.pid), reverse=True)
@@ -130,10 +138,12 @@ def register(entry: LaunchEntry, *, environ: Mapping[str, str] = os.environ) -> 
     return path
 
 
-def register_launch(*, prog: str, hub: str, robot: str, namespace: str, out: Path) -> Path | None:
+def register_launch(*, prog: str, hub: str, robot: str, namespace: str, out: Path,
+                    secrets: Path | None = None) -> Path | None:
     """Register this process as a running launch; a refused registry is one warning line on stderr
     (the run goes on: only tools without --connect cannot find it)."""
-    entry = LaunchEntry(pid=os.getpid(), hub=hub, robot=robot, namespace=namespace, out=str(out), started=time.time())
+    entry = LaunchEntry(pid=os.getpid(), hub=hub, robot=robot, namespace=namespace, out=str(out), started=time.time(),
+                        secrets=str(secrets) if secrets is not None else "")
     try:
         return register(entry)
     except RegistryError as exc:
@@ -147,9 +157,9 @@ def _shown(out: str) -> str:
     return rel if not rel.startswith("..") else out
 
 
-def attach(*, prog: str) -> tuple[str, ...] | None:
-    """The hub of the newest running launch, said on stderr with the others that run; None when
-    none is registered (or the registry is refused, said in one line)."""
+def attach(*, prog: str) -> LaunchEntry | None:
+    """The newest running launch, said on stderr with the others that run; None when none is
+    registered (or the registry is refused, said in one line)."""
     try:
         running = live_launches()
     except RegistryError as exc:
@@ -164,4 +174,13 @@ def attach(*, prog: str) -> tuple[str, ...] | None:
         line += f"; {len(others)} other{'s' if len(others) > 1 else ''} running: " + ", ".join(
             f"--connect {e.hub}" for e in others)
     print(line, file=sys.stderr, flush=True)
-    return (newest.hub,)
+    return newest
+
+
+def launch_of_hub(hubs: tuple[str, ...]) -> LaunchEntry | None:
+    """The running launch whose hub is one of hubs (None: none, or the registry is refused)."""
+    try:
+        running = live_launches()
+    except RegistryError:
+        return None
+    return next((entry for entry in running if entry.hub in hubs), None)

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import zenoh
 
+from bridge.access import read_access
+
 LOOPBACK_HOSTS = frozenset({"localhost", "127.0.0.1", "::1"})
 OPTIONS: dict[str, str] = {
     "tls_ca": "--tls-ca",
@@ -54,12 +56,20 @@ class Security:
     """A file of one line ``user:password``: who this session is to the peers it connects to."""
     users: Path | None = None
     """dictionary_file: ``user:password`` lines, the only peers this session admits."""
+    access: Path | None = None
+    """A launch's access file (bridge.access): the access control this session applies to what it
+    receives."""
+    zid: str | None = None
+    """The Zenoh id launch drew for this session's role (bridge.access): how the access control
+    knows it on the links it dials itself. None: a random one (tools, sessions of the user's own)."""
 
     def __post_init__(self) -> None:
         for field, option in OPTIONS.items():
             path = getattr(self, field)
             if path is not None and not Path(path).is_file():
                 raise ValueError(f"{option} {path}: no such file")
+        if self.access is not None:
+            read_access(self.access, user=None)  # a bad access file is one line, before Zenoh reads it
         if (self.tls_certificate is None) != (self.tls_private_key is None):
             raise ValueError("a TLS certificate needs its private key and the other way round (--tls-cert with --tls-key)")
         if (self.credentials is None) != (self.users is None):
@@ -204,8 +214,8 @@ def check_tls_files(security: Security | None) -> None:
 
 
 def apply_security(cfg: zenoh.Config, security: Security) -> None:
-    """Insert the TLS and user/password settings of security into a Zenoh config (with
-    user/password, also how authenticating peers dial each other)."""
+    """Insert the TLS, user/password and access-control settings of security into a Zenoh config
+    (with user/password, also how authenticating peers dial each other)."""
     tls = {
         "root_ca_certificate": security.tls_ca,
         "listen_certificate": security.tls_certificate,
@@ -225,6 +235,10 @@ def apply_security(cfg: zenoh.Config, security: Security) -> None:
                          json.dumps({"peer": {"to_router": "always", "to_peer": "greater-zid"}}))
     if security.users is not None:
         cfg.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(str(Path(security.users).resolve())))
+    if security.access is not None:
+        cfg.insert_json5("access_control", json.dumps(read_access(security.access, user=None).access_control))
+    if security.zid is not None:
+        cfg.insert_json5("id", json.dumps(security.zid))
 
 
 def endpoint_host(endpoint: str) -> str:

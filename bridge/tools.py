@@ -156,7 +156,7 @@ def actors_main(argv: list[str] | None = None) -> int:
         print(f"no live actors under {keys.root}")
     for name in names:
         info = {}
-        for reply in session.get(f"{keys.root}/info/{name}", timeout=args.wait):
+        for reply in session.get(keys.info(name), timeout=args.wait):
             if reply.ok is not None:
                 info = msgspec.json.decode(reply.ok.payload.to_bytes())
         extra = " ".join(f"{k}={v}" for k, v in info.items() if k != "actor")

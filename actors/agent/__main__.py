@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strategy", default=None)
     parser.add_argument("--store", type=Path, default=DEFAULT_STORE,
                         help="store of solved runs, intelligence high learns from it (default %(default)s)")
-    add_actor_args(parser, default_connect=(DEFAULT_HUB,))
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="agent")
     args = parser.parse_args(argv)
     try:
         from world.geometry import build_world

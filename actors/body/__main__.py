@@ -9,9 +9,11 @@ ca.pem --credentials laptop.txt --users users.txt`` (docs/security.md).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
+from bridge.access import peer_body_access, write_access_file
 from bridge.actor import run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
@@ -37,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="freenove body: the car's hardware (default) or its hardware-free double")
     parser.add_argument("--car", type=Path, default=None,
                         help="freenove body: car file, wiring and calibration (default ~/.config/metalphoenix/freenove.json)")
-    add_actor_args(parser, default_connect=(DEFAULT_HUB,))
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="body")
     args = parser.parse_args(argv)
     kind = get_body(args.kind)
     try:
@@ -57,9 +59,16 @@ def main(argv: list[str] | None = None) -> int:
                          hardware=args.hardware, car_file=args.car)
         return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core
 
+    keys = keys_from_args(args)
+    endpoints = endpoints_from_args(args)
+    security = endpoints.security
+    if security is not None and security.users is not None and security.access is None:
+        # Alone with the user's users file (the car): what its peers may put on it, by key.
+        access = write_access_file(peer_body_access(keys))
+        endpoints = dataclasses.replace(endpoints, security=dataclasses.replace(security, access=access))
     actor = BodyActor(
         make_core=make_core, kind=args.kind, lockstep=kind.lockstep and not args.realtime,
-        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity,
+        keys=keys, endpoints=endpoints, severity=args.severity,
     )
     return run_actor(actor)
 

@@ -13,7 +13,7 @@ from actors.controller.actor import ControllerActor
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m actors.controller", description=__doc__)
-    add_actor_args(parser, default_connect=(DEFAULT_HUB,))
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="controller")
     args = parser.parse_args(argv)
     actor = ControllerActor(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
     return run_actor(actor)

@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
     parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="websocket port on 127.0.0.1 (default %(default)s; 0: any free port)")
-    add_actor_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,), attach=True, role="foxglove")
     args = parser.parse_args(argv)
     try:
         from world.geometry import build_world

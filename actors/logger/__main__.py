@@ -17,7 +17,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--log-folder", type=Path, default=Path("logs"), help="folder of the log files (default %(default)s)")
     parser.add_argument("--ext", default="log", help="log file extension (default %(default)s)")
     parser.add_argument("--echo", action=argparse.BooleanOptionalAction, default=None, help="echo records to the console (default: when it is a terminal)")
-    add_actor_args(parser, default_connect=(DEFAULT_HUB,))
+    add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="logger")
     args = parser.parse_args(argv)
     actor = LoggerActor(
         folder=args.log_folder, ext=args.ext, echo=args.echo,

@@ -19,8 +19,10 @@ import sys
 from pathlib import Path
 from typing import IO, Any
 
+import msgspec
+
 from bridge.actor import Actor, Publisher, Rejected
-from bridge.keys import check_name
+from bridge.keys import actor_of, check_name
 from bridge.logs import passes
 from bridge.messages import Abort, LogRecord
 from actors.logger.format import colour_line, format_line
@@ -29,6 +31,9 @@ DRAIN_QUIET_S = 0.15
 DRAIN_MAX_S = 0.6
 MAX_TIME_S = 2.0**33
 """Log times are seconds since the epoch; beyond this (the year 2242) a record is refused."""
+MAX_MESSAGE_CHARS = 64 * 1024
+"""The longest message a record writes (a traceback is a few kilobytes); the rest is cut, said so
+in the line: no peer fills a log file or the disk with one record."""
 
 
 class LoggerActor(Actor):
@@ -66,7 +71,7 @@ class LoggerActor(Actor):
     def declare(self) -> None:
         # Before the token: every actor publishes the records it held once it sees the token.
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.subscribe(self.keys.logs, LogRecord, self._on_record)
+        self.subscribe(self.keys.logs, LogRecord, self._on_record, keyed=True)
 
     async def main(self) -> int:
         self._stop_pub = self.topic_publisher("stop", block=True)
@@ -110,17 +115,24 @@ class LoggerActor(Actor):
         if len(self.unwritable) == 1 and self._stop_pub is not None:
             self._stop_pub.put(Abort(reason=f"log file not writable: {path}: {reason}"))
 
-    def _on_record(self, rec: LogRecord) -> None:
+    def _on_record(self, key: str, rec: LogRecord) -> None:
+        """A record of the component its key names (log/<component>: what the access control lets
+        only that actor put), never the one its payload claims."""
         assert self.loop is not None
         self._last_rx = self.loop.time()
-        comp = rec.component
-        for field, text in (("component", comp), ("levelname", rec.levelname)):
+        comp = actor_of(key)
+        for field, text in (("component", comp), ("component", rec.component), ("levelname", rec.levelname)):
             try:
                 check_name(field, text)  # the component names a file: never a path
             except ValueError:
                 raise Rejected(f"bad {field}: {text!r} (letters, digits, '_' or '-' only)") from None
+        if rec.component != comp:
+            raise Rejected(f"bad component: {rec.component!r} on the key of {comp!r}")
         if not (math.isfinite(rec.time_s) and 0.0 <= rec.time_s < MAX_TIME_S):
             raise Rejected(f"out of range time_s: {rec.time_s!r} (seconds since the epoch)")
+        if len(rec.message) > MAX_MESSAGE_CHARS:
+            cut = len(rec.message) - MAX_MESSAGE_CHARS
+            rec = msgspec.structs.replace(rec, message=f"{rec.message[:MAX_MESSAGE_CHARS]} [... {cut} characters cut]")
         self.received[comp] = self.received.get(comp, 0) + 1
         last = self._last_seq.get(comp)
         if last is not None and rec.seq > last + 1:

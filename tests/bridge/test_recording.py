@@ -41,7 +41,9 @@ class Recording:
 
 @pytest.fixture(scope="module")
 def maze_1_recording(tmp_path_factory: pytest.TempPathFactory) -> Recording:
-    """mp-record on the hub of a real launch run of Maze_1 with the kinematic body."""
+    """mp-record on the hub of a real launch run of Maze_1 with the kinematic body, listening
+    before the launch starts: so the launch is --insecure (a default one has no credentials to
+    give before it starts)."""
     tmp = tmp_path_factory.mktemp("recording")
     keys = Keys(robot=f"t{os.getpid()}_recording")
     endpoint = free_loopback_endpoint()
@@ -51,7 +53,7 @@ def maze_1_recording(tmp_path_factory: pytest.TempPathFactory) -> Recording:
     try:
         assert "recording" in recorder.stderr.readline()
         run = subprocess.run([sys.executable, "launch.py", "--body", "kinematic", "--maze", str(MAZE_1), "--listen", endpoint,
-                              "--robot", keys.robot, "--out", str(tmp / "run")], cwd=ROOT, capture_output=True, text=True, timeout=60)
+                              "--robot", keys.robot, "--out", str(tmp / "run"), "--insecure"], cwd=ROOT, capture_output=True, text=True, timeout=60)
         assert run.returncode == 0, run.stderr
     finally:
         recorder.send_signal(2)  # Ctrl-C: the recorder finishes the file

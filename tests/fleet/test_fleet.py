@@ -4,6 +4,8 @@ controller, agent), each explores its own maze with exactly the tree it has alon
 Robot 0's launch hub listens on endpoint A; robots 1 and 2 listen on their own endpoints and
 ``--connect`` A, so every actor of every robot is on one network. A spy session connected to
 A only hears the three robots' results: the network is shared, and the keys keep them apart.
+The launches are ``--insecure``: each default launch admits only its own sessions, so launches
+that share a network share credentials of the user's own (``--credentials``/``--users``) or none.
 """
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ def fleet(tmp_path_factory: pytest.TempPathFactory) -> list[dict]:
             listen = hub if k == 0 else free_loopback_endpoint()
             argv = [sys.executable, "launch.py", "--body", "kinematic", "--maze", str(maze_file), "--priority", priority,
                     "--robot", keys.robot, "--listen", listen, "--out", str(base / f"out_{k}"),
-                    "--store", str(base / f"store_{k}.jsonl")]
+                    "--store", str(base / f"store_{k}.jsonl"), "--insecure"]
             if k > 0:
                 argv += ["--connect", hub]
             robots.append({"keys": keys, "maze": maze_file, "priority": priority, "out": base / f"out_{k}"})

@@ -60,3 +60,32 @@ def test_the_logger_listens_before_it_is_seen_alive(spawn, hub, keys: Keys, tmp_
     tokens.undeclare()
     record_pub.undeclare()
     assert matching_when_alive == [True]
+
+
+def test_a_record_goes_to_the_file_of_its_key_and_a_huge_one_is_cut(spawn, hub, keys: Keys, tmp_path) -> None:
+    """The key names the file (only its actor may put there); a record claiming another
+    component is refused; a message beyond MAX_MESSAGE_CHARS is cut, and says so."""
+    import time
+
+    from actors.logger.actor import MAX_MESSAGE_CHARS
+    from bridge import messages as m
+
+    logger = spawn("actors.logger", "--log-folder", str(tmp_path), "--no-echo")
+    assert wait_for(lambda: "logger" in alive_tokens(hub, keys))
+
+    def record(component: str, message: str, seq: int) -> bytes:
+        return m.encode(m.LogRecord(component=component, level=40, levelname="ERROR", time_s=time.time(),
+                                    message=message, seq=seq))
+
+    hub.put(keys.log("controller"), record("agent", "claims to be the agent", 1))
+    hub.put(keys.log("controller"), record("controller", "y" * (3 * MAX_MESSAGE_CHARS), 2))
+    hub.put(keys.log("controller"), record("controller", "the last one", 3))
+    assert wait_for(lambda: "the last one" in ((tmp_path / "controller.log").read_text()
+                                              if (tmp_path / "controller.log").exists() else ""), timeout_s=10)
+    logger.send_signal(signal.SIGTERM)
+    logger.wait(5)
+    assert not (tmp_path / "agent.log").exists()
+    text = (tmp_path / "controller.log").read_text()
+    assert "claims to be the agent" not in text
+    assert f"[... {2 * MAX_MESSAGE_CHARS} characters cut]" in text
+    assert max(len(line) for line in text.splitlines()) < MAX_MESSAGE_CHARS + 200

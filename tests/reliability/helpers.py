@@ -1,9 +1,11 @@
 """Helpers of the reliability tests: a watched launch.py run, actor processes, log files, a PKI.
 
-``WatchedLaunch`` starts ``launch.py --body kinematic`` connected to a Zenoh session of the test
-(launch's hub and every actor connect to it, so it sees every sample from the first one on) and
-records, with arrival times, every log record, ground truth, wheel command, stop request and
-liveliness change of the robot. Imported by package path (``tests.reliability.helpers``).
+``WatchedLaunch`` starts ``launch.py --body kinematic``, connects a Zenoh session of the test to
+its hub as soon as the launch is registered (with the launch's ``tools`` credentials, or those of
+another role, read from the registry as a tool does; the actors are still starting then, so it
+sees the run from its first frame) and records, with arrival times, every log record, ground
+truth, wheel command, stop request and liveliness change of the robot. Imported by package path
+(``tests.reliability.helpers``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,9 @@ import zenoh
 
 from actors.logger.format import format_line
 from bridge import messages as m
+from bridge.cli import launch_security
 from bridge.keys import Keys
+from bridge.launches import LaunchEntry, live_launches
 from bridge.session import Endpoints, free_loopback_endpoint, open_session
 from tests.conftest import MAZE_1, ROOT, wait_for
 
@@ -49,6 +53,22 @@ def actor_processes(parent_pid: int) -> dict[str, psutil.Process]:
     return found
 
 
+def registered(proc: subprocess.Popen[str], *, timeout_s: float = 30.0) -> LaunchEntry:
+    """The registry entry of a launch process, once it has written it."""
+    found: list[LaunchEntry] = []
+
+    def entry() -> bool:
+        found[:] = [e for e in live_launches() if e.pid == proc.pid]
+        return bool(found) or proc.poll() is not None
+
+    wait_for(entry, timeout_s=timeout_s, period_s=0.005)
+    if not found:
+        proc.kill()
+        _, err = proc.communicate()
+        raise AssertionError(f"launch never registered (exit {proc.returncode}): {err}")
+    return found[0]
+
+
 def gone(proc: psutil.Process) -> bool:
     """Whether a process has exited (a zombie waiting for its parent counts as gone)."""
     try:
@@ -60,7 +80,8 @@ def gone(proc: psutil.Process) -> bool:
 class WatchedLaunch:
     """One launch.py run of the kinematic body, and everything the robot published during it."""
 
-    def __init__(self, *, out: Path, robot: str, extra: tuple[str, ...] = (), maze: Path = MAZE_1) -> None:
+    def __init__(self, *, out: Path, robot: str, extra: tuple[str, ...] = (), maze: Path = MAZE_1,
+                 role: str = "tools") -> None:
         self.out = out
         self.keys = Keys(robot=robot)
         self.logs: list[tuple[float, m.LogRecord]] = []
@@ -71,9 +92,18 @@ class WatchedLaunch:
         self.stops: list[tuple[float, m.Abort]] = []
         self.alive: list[tuple[float, str, bool]] = []
         self._lock = threading.Lock()
-        endpoint = self.endpoint = free_loopback_endpoint()
-        """Where the test's session listens (launch's hub and so every actor connect to it)."""
-        self.session = open_session(Endpoints(mode="peer", listen=(endpoint,)))
+        self.hub = free_loopback_endpoint()
+        """Where launch's hub listens."""
+        self.proc = subprocess.Popen(
+            [sys.executable, "launch.py", "--listen", self.hub, "--robot", robot, "--body", "kinematic",
+             "--maze", str(maze), "--out", str(out), *extra],
+            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.stdout = ""
+        self.stderr = ""
+        self.entry = registered(self.proc)
+        self.security = launch_security(self.entry, role=role)
+        """The files the test's session joins with (None: the launch runs --insecure)."""
+        self.session = open_session(Endpoints(mode="peer", connect=(self.hub,), security=self.security))
         keys = self.keys
         self._subs = [
             self.session.declare_subscriber(keys.logs, self._on_log),
@@ -82,12 +112,6 @@ class WatchedLaunch:
             self.session.declare_subscriber(keys.topic("stop"), self._on_stop),
             self.session.liveliness().declare_subscriber(keys.alive_all, self._on_alive, history=True),
         ]
-        self.proc = subprocess.Popen(
-            [sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--connect", endpoint,
-             "--robot", robot, "--body", "kinematic", "--maze", str(maze), "--out", str(out), *extra],
-            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.stdout = ""
-        self.stderr = ""
 
     # --- zenoh callbacks (Zenoh's threads) ----------------------------------------------
 

@@ -1,5 +1,6 @@
 """A flood of 10,000 messages a second over every key of the robot, from another process, during
-a run: no actor is taken for hung, no actor dies, and the run is the quiet run exactly."""
+a run: no actor is taken for hung, no actor dies, and the run is the quiet run exactly. The run
+is ``--insecure``, so that the flood reaches the actors, as it could before access control."""
 
 from __future__ import annotations
 
@@ -38,8 +39,8 @@ while True:
 def test_a_flood_on_every_key_changes_nothing(tmp_path: Path) -> None:
     reference = json.loads(REFERENCE.read_text())["Maze_1_NWES_0"]
     run = WatchedLaunch(out=tmp_path / "out", robot=f"flood{os.getpid()}",
-                        extra=("--priority", "NWES", "--speed", "8", "--store", str(tmp_path / "store.jsonl")))
-    flood = subprocess.Popen([sys.executable, "-c", FLOOD, run.endpoint, run.keys.root, "10000"], cwd=ROOT,
+                        extra=("--insecure", "--priority", "NWES", "--speed", "8", "--store", str(tmp_path / "store.jsonl")))
+    flood = subprocess.Popen([sys.executable, "-c", FLOOD, run.hub, run.keys.root, "10000"], cwd=ROOT,
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert flood.stdout is not None and flood.stdout.readline().strip() == "flooding", flood.stderr

@@ -4,6 +4,8 @@
 10 MB of junk go out on every topic, log and heartbeat key of the robot while the kinematic body
 explores Maze_1. Every subscriber drops them (too deep, too large: one line a key, never a
 traceback), no actor dies, and the run solves with exactly the published tree.
+The run is ``--insecure``: the payloads come from a session it admits, as any could before access
+control (a default run refuses them on the hub: tests/reliability/test_secure_default.py).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ SUBSCRIBED = {"controller/wheels": "body", "body/frame": "controller", "controll
 def test_deep_and_huge_payloads_on_every_key_leave_the_run_exactly_as_it_was(tmp_path: Path) -> None:
     reference = json.loads(REFERENCE.read_text())["Maze_1_NWES_0"]
     run = WatchedLaunch(out=tmp_path / "out", robot=f"hostile{time.monotonic_ns() % 10**9}",
-                        extra=("--priority", "NWES", "--speed", "8", "--severity", "mid",
+                        extra=("--insecure", "--priority", "NWES", "--speed", "8", "--severity", "mid",
                                "--store", str(tmp_path / "store.jsonl")))
     root = run.keys.root
     suffixes = [suffix for suffix, _ in TOPICS.values()]
