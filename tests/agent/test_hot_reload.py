@@ -14,9 +14,11 @@ from pathlib import Path
 import zenoh
 
 from bridge import messages as m
+from bridge.cli import launch_security
 from bridge.keys import Keys
 from bridge.session import Endpoints, free_loopback_endpoint, open_session
 from tests.conftest import MAZE_1, ROOT, wait_for
+from tests.reliability.helpers import registered
 
 
 def _config(tmp_path: Path) -> Path:
@@ -39,7 +41,8 @@ def test_speed_edit_changes_wheel_commands_within_two_cycles_and_bad_edits_are_i
                                "--listen", endpoint, "--robot", keys.robot, "--out", str(tmp_path / "run"),
                                "--store", str(tmp_path / "store.jsonl")],
                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    session = open_session(Endpoints(connect=(endpoint,)))
+    # The launch's tools credentials, from the registry (a session without them could not join).
+    session = open_session(Endpoints(connect=(endpoint,), security=launch_security(registered(launch), role="tools")))
     lock = threading.Lock()
     wheels: list[tuple[float, m.WheelCommand]] = []
     configures: list[tuple[float, m.Configure]] = []

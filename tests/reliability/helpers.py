@@ -10,6 +10,7 @@ truth, wheel command, stop request and liveliness change of the robot. Imported 
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import ipaddress
 import signal
@@ -81,7 +82,7 @@ class WatchedLaunch:
     """One launch.py run of the kinematic body, and everything the robot published during it."""
 
     def __init__(self, *, out: Path, robot: str, extra: tuple[str, ...] = (), maze: Path = MAZE_1,
-                 role: str = "tools") -> None:
+                 role: str = "tools", zid: str | None = None) -> None:
         self.out = out
         self.keys = Keys(robot=robot)
         self.logs: list[tuple[float, m.LogRecord]] = []
@@ -101,7 +102,8 @@ class WatchedLaunch:
         self.stdout = ""
         self.stderr = ""
         self.entry = registered(self.proc)
-        self.security = launch_security(self.entry, role=role)
+        security = launch_security(self.entry, role=role)
+        self.security = dataclasses.replace(security, zid=zid) if security is not None and zid else security
         """The files the test's session joins with (None: the launch runs --insecure)."""
         self.session = open_session(Endpoints(mode="peer", connect=(self.hub,), security=self.security))
         keys = self.keys

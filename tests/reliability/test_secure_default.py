@@ -5,11 +5,15 @@ session without credentials tries every attack a local process could make before
 commands, Abort on agent/control and launch/stop, a Configure, fake frames, severity none, a
 forged RunResult, a 1 MiB log record): it never connects, receives nothing, and the run is the
 published one exactly. A session with the launch's ``tools`` credentials reads the frames, but
-what it puts changes nothing; one with the body's cannot put on controller/wheels either.
+what it puts changes nothing; one with the body's cannot put on controller/wheels either. Both
+link directly with the actors, not only through the hub: the tools session has the least Zenoh
+id, so every actor dials it (and must know it by id), the body one the greatest, so it dials
+every actor (which know it by user).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -30,6 +34,9 @@ OPTIONS = ("--priority", "NWES", "--speed", "8")
 FORGED_SPEED = -9.5
 """The wheel speed of every forged command: no honest controller sends it."""
 FORGED_NODES = 999
+LEAST_ZID = "1"
+GREATEST_ZID = "f" * 32
+"""Zenoh ids that make a session dialled by every peer (the least) or dial every peer (the greatest)."""
 
 
 def _forged_result() -> m.RunResult:
@@ -144,10 +151,14 @@ def test_a_session_without_credentials_cannot_join_and_the_run_is_exactly_the_pu
 def test_the_tools_credentials_read_the_run_but_what_they_put_changes_nothing(tmp_path: Path) -> None:
     run = WatchedLaunch(out=tmp_path / "out", robot=f"tools{os.getpid()}",
                         extra=(*OPTIONS, "--store", str(tmp_path / "store.jsonl")))
+    assert run.security is not None
     tools = Attacker(run=run, session=open_session(Endpoints(
-        mode="peer", listen=(free_loopback_endpoint(),), connect=(run.hub,), security=run.security)))
+        mode="peer", listen=(free_loopback_endpoint(),), connect=(run.hub,),
+        security=dataclasses.replace(run.security, zid=LEAST_ZID))))
     try:
         run.wait_mid_run(seq=100)
+        assert wait_for(lambda: len(list(tools.session.info.peers_zid())) >= 4, timeout_s=10), \
+            "the actors did not dial the tools session"
         # A tool attaches with no option: the launch's tools files come from the registry.
         echo = subprocess.run([str(Path(sys.executable).parent / "mp-echo"), run.keys.topic("frame"), "--count", "3",
                                "--robot", run.keys.robot], cwd=ROOT, capture_output=True, text=True, timeout=30)
@@ -162,7 +173,7 @@ def test_the_tools_credentials_read_the_run_but_what_they_put_changes_nothing(tm
 
 
 def test_the_body_credentials_cannot_put_wheel_commands(tmp_path: Path) -> None:
-    run = WatchedLaunch(out=tmp_path / "out", robot=f"asbody{os.getpid()}", role="body",
+    run = WatchedLaunch(out=tmp_path / "out", robot=f"asbody{os.getpid()}", role="body", zid=GREATEST_ZID,
                         extra=(*OPTIONS, "--store", str(tmp_path / "store.jsonl")))
     observer_security = launch_security(run.entry, role="tools")
     observer = open_session(Endpoints(mode="peer", connect=(run.hub,), security=observer_security))
@@ -171,6 +182,8 @@ def test_the_body_credentials_cannot_put_wheel_commands(tmp_path: Path) -> None:
     forged = m.encode(m.WheelCommand(seq=1, left_rad_s=FORGED_SPEED, right_rad_s=-FORGED_SPEED))
     try:
         run.wait_mid_run(seq=100)
+        assert wait_for(lambda: len(list(run.session.info.peers_zid())) >= 4, timeout_s=10), \
+            "the body-credentials session did not dial the actors"
         assert wait_for(lambda: len(seen) > 10, timeout_s=10), "the observer hears no wheel command"
         for _ in range(200):
             run.session.put(run.keys.topic("wheels"), forged, allowed_destination=zenoh.Locality.REMOTE)
