@@ -30,6 +30,8 @@ from bridge.security import Security
 from bridge.session import Endpoints, free_loopback_endpoint, open_session
 
 ROOT = Path(__file__).resolve().parents[1]
+ROUNDS = 2
+"""Open and secured actor round trips alternate this many times (count / ROUNDS samples each)."""
 
 
 class Echo(Actor):
@@ -164,18 +166,20 @@ def main(argv: list[str] | None = None) -> int:
         raw = raw_probe(hub_endpoint, "bench/bench", args.count)
         echo.terminate()
         echo.wait()
-        open_us = actor_roundtrip(hub_endpoint, args.count, secrets=None)
     finally:
         hub.close()
+    open_us: list[float] = []
+    secure_us: list[float] = []
     with tempfile.TemporaryDirectory(prefix="roundtrip_") as tmp:
         secrets = make_secrets(parent=Path(tmp), keys=Keys(robot="bench"))
-        secure_hub_endpoint = free_loopback_endpoint()
-        hub = open_session(Endpoints(mode="router", listen=(secure_hub_endpoint,),
-                                     security=secured(str(secrets.folder), "launch")))
-        try:
-            secure_us = actor_roundtrip(secure_hub_endpoint, args.count, secrets=str(secrets.folder))
-        finally:
-            hub.close()
+        for _ in range(ROUNDS):  # interleaved, so that a machine that changes speed moves both
+            open_hub, secure_hub = free_loopback_endpoint(), free_loopback_endpoint()
+            for endpoint, folder, samples in ((open_hub, None, open_us), (secure_hub, str(secrets.folder), secure_us)):
+                hub = open_session(Endpoints(mode="router", listen=(endpoint,), security=secured(folder, "launch")))
+                try:
+                    samples += actor_roundtrip(endpoint, args.count // ROUNDS, secrets=folder)
+                finally:
+                    hub.close()
     raw_med, raw_p99 = stats(raw)
     act_med, act_p99 = stats(open_us)
     print(f"baseline  bare zenoh callbacks, raw bytes : median {raw_med:7.1f} us   p99 {raw_p99:7.1f} us   (n={len(raw)})")
