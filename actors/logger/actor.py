@@ -4,6 +4,11 @@ It is started first and stopped last by launch; a record it received is on disk 
 exits (files are flushed after every batch of records and on shutdown). Gaps in a component's
 sequence numbers are reported, so a lost record never goes unnoticed.
 
+The logger's own records go straight into its own file, never over Zenoh: a record put on a
+key the logger itself subscribes to could wait, on the very thread that drains that key, for
+room in its own full queue (a flood of junk on the log keys fills it), and the logger would
+then hear nothing more.
+
 A file that cannot be written (a full disk, a folder gone) is reported once, in one line naming
 it and the OS error; from then on its records are dropped and counted (the count is said once, at
 the end), and the logger asks for the run to stop: a run whose records are lost is no run.
@@ -16,6 +21,7 @@ import contextlib
 import logging
 import math
 import sys
+import threading
 from pathlib import Path
 from typing import IO, Any
 
@@ -23,7 +29,7 @@ import msgspec
 
 from bridge.actor import Actor, Publisher, Rejected
 from bridge.keys import actor_of, check_name
-from bridge.logs import passes
+from bridge.logs import OwnRecordsOnly, passes
 from bridge.messages import Abort, LogRecord
 from actors.logger.format import colour_line, format_line
 
@@ -63,14 +69,51 @@ class LoggerActor(Actor):
         self._flush_scheduled = False
         self._last_rx = 0.0
         self._stop_pub: Publisher | None = None
+        self._io = threading.RLock()
+        """Held by every file operation: the logger's own records are written on the thread that
+        makes them."""
+        self._early: list[LogRecord] | None = []
+        """The logger's own records made before its folder exists (None once it does)."""
 
     def info(self) -> dict[str, Any]:
         return {**super().info(), "folder": str(self.folder), "received": self.received, "written": self.written,
                 "dropped": self.dropped}
 
+    def _setup_logging(self) -> None:
+        super()._setup_logging()
+        root = logging.getLogger()
+        if self._log_handler is not None:  # the logger's records are not published: see the module's doc
+            root.removeHandler(self._log_handler)
+            self._log_handler.close()
+            self._log_handler = None
+        root.addHandler(OwnRecords(logger=self))
+
+    def write_own(self, rec: LogRecord) -> None:
+        """One of the logger's own records, into its own file at once (any thread)."""
+        if not passes(self.severity, rec.level):
+            return
+        with self._io:
+            if self._early is not None:
+                self._early.append(rec)
+                return
+            if self._write(rec.component, format_line(rec) + "\n"):
+                self.written[rec.component] = self.written.get(rec.component, 0) + 1
+                f = self._files.get(rec.component)
+                try:
+                    if f is not None:
+                        f.flush()
+                except OSError as exc:
+                    self._failed(rec.component, exc)
+                else:
+                    self._unflushed[rec.component] = 0
+
     def declare(self) -> None:
         # Before the token: every actor publishes the records it held once it sees the token.
         self.folder.mkdir(parents=True, exist_ok=True)
+        with self._io:
+            early, self._early = self._early or [], None
+        for rec in early:
+            self.write_own(rec)
         self.subscribe(self.keys.logs, LogRecord, self._on_record, keyed=True)
 
     async def main(self) -> int:
@@ -140,9 +183,10 @@ class LoggerActor(Actor):
         self._last_seq[comp] = max(rec.seq, last or 0)
         if not passes(self.severity, rec.level):
             return
-        if not self._write(comp, format_line(rec) + "\n"):
-            return
-        self.written[comp] = self.written.get(comp, 0) + 1
+        with self._io:
+            if not self._write(comp, format_line(rec) + "\n"):
+                return
+            self.written[comp] = self.written.get(comp, 0) + 1
         if self.echo and rec.level >= logging.INFO:
             print(colour_line(rec), file=sys.stderr)
         if not self._flush_scheduled:
@@ -151,13 +195,14 @@ class LoggerActor(Actor):
 
     def _flush(self) -> None:
         self._flush_scheduled = False
-        for component, f in list(self._files.items()):
-            try:
-                f.flush()
-            except OSError as exc:
-                self._failed(component, exc)
-            else:
-                self._unflushed[component] = 0
+        with self._io:
+            for component, f in list(self._files.items()):
+                try:
+                    f.flush()
+                except OSError as exc:
+                    self._failed(component, exc)
+                else:
+                    self._unflushed[component] = 0
 
     async def on_stop(self) -> None:
         """Drain: keep receiving until the stream has been quiet a moment, then flush."""
@@ -166,10 +211,33 @@ class LoggerActor(Actor):
         while self.loop.time() - start < DRAIN_MAX_S and self.loop.time() - self._last_rx < DRAIN_QUIET_S:
             await asyncio.sleep(0.02)
         self._flush()
-        for f in self._files.values():
-            with contextlib.suppress(OSError):  # flushed just above: nothing is left to fail
-                f.close()
-        self._files.clear()
         if self.dropped:
             self.log.error("log records dropped, their files could not be written: %s",
                            ", ".join(f"{comp} {n}" for comp, n in sorted(self.dropped.items())))
+        with self._io:
+            for f in self._files.values():
+                with contextlib.suppress(OSError):  # flushed just above: nothing is left to fail
+                    f.close()
+            self._files.clear()
+
+
+class OwnRecords(logging.Handler):
+    """The logger's own records, numbered like a published component's, written by the logger."""
+
+    def __init__(self, *, logger: LoggerActor) -> None:
+        super().__init__(level=logging.NOTSET)
+        self.addFilter(OwnRecordsOnly())
+        self._logger = logger
+        self._seq = 0
+        self._lock = threading.Lock()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+        except Exception:  # a bad format string must not kill the logger
+            text = str(record.msg)
+        with self._lock:
+            self._seq += 1
+            seq = self._seq
+        self._logger.write_own(LogRecord(component=self._logger.name, level=record.levelno,
+                                         levelname=record.levelname, time_s=record.created, message=text, seq=seq))

@@ -45,7 +45,7 @@ def test_a_flood_on_every_key_changes_nothing(tmp_path: Path) -> None:
     try:
         assert flood.stdout is not None and flood.stdout.readline().strip() == "flooding", flood.stderr
         run.wait_mid_run(seq=50)
-        status = run.finish(timeout_s=120)
+        status = run.finish(timeout_s=300)  # a safety net, not a bound: drawing beside a load of 30 takes minutes
     finally:
         flood.kill()
         flood.wait()
