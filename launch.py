@@ -43,9 +43,17 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"launch: {message} (see --help)\n")
 
 
+def choices_help(described: dict[str, str], *, default: str | None = None) -> str:
+    """``name (default): description; ...`` for an option's help, from a registry."""
+    return "; ".join(f"{name}{' (default)' if name == default else ''}: {text.rstrip('.')}"
+                     for name, text in described.items())
+
+
 def build_parser() -> argparse.ArgumentParser:
     from actors.body.registry import body_kinds
+    from actors.controller.strategies import strategies
 
+    ways = strategies()
     parser = OneLineParser(
         prog="python launch.py",
         description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
@@ -63,8 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--speed", default=None, help="wheel speed override, rad/s (5-10)")
     parser.add_argument("--intelligence", default=None, choices=("low", "mid", "high"), help="intelligence override")
     parser.add_argument("--seed", type=int, default=None, help="seed for intelligence mid and sensor noise")
-    parser.add_argument("--strategy", default=None, choices=("tree", "tremaux", "floodfill"),
-                        help="strategy override: the report's tree search, or tremaux / floodfill for mazes with loops")
+    parser.add_argument("--strategy", default=None, choices=tuple(ways),
+                        help="[ROBOT] strategy override (docs/strategies.md): "
+                        + choices_help({name: way.description for name, way in ways.items()}))
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a sensor fault into a simulated body (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "

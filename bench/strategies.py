@@ -1,16 +1,16 @@
-"""Strategies compared: distance driven ÷ shortest path, tree vs Trémaux vs flood fill.
+"""Strategies compared: distance driven ÷ shortest path, every registered strategy.
 
-- tree (the report's search) on 20 perfect 16x16 mazes, where it is at home;
-- Trémaux and flood fill on the 40 contest mazes with loops (16x16, 5 to 40 loops, 2x2 centre
-  goal; world.loops.contest_mazes), also counting how many of them tree ends on with the loop
-  message;
-- flood fill's search run (start to the first goal cell), its whole run (search, return, speed
-  run) and its speed run alone; the speed run's target is at most 1.05 on the mazes where the
-  explored map holds a shortest path.
+- a strategy for perfect mazes only (tree, the report's search) on 20 perfect 16x16 mazes, where
+  it is at home, and on the contest mazes, counting how many it ends on with the loop message;
+- a strategy for mazes with loops (Trémaux, flood fill) on the 40 contest mazes with loops
+  (16x16, 5 to 40 loops, 2x2 centre goal; world.loops.contest_mazes);
+- of a strategy with a speed run (flood fill): its search run (start to the first goal cell), its
+  whole run (search, return, speed run) and its speed run alone; the speed run's target is at
+  most 1.05 on the mazes where the explored map holds a shortest path.
 
 Everything runs in process on the kinematic body, over two processes. ``--pybullet N`` also runs
-Trémaux and flood fill on the first N contest mazes with the PyBullet body (about 5 to 30 s of wall
-time a run). Prints the median and mean of each ratio and every failure; asserts nothing. A ratio
+the strategies for mazes with loops on the first N contest mazes with the PyBullet body (about 5
+to 30 s of wall time a run). Prints the median and mean of each ratio and every failure; asserts nothing. A ratio
 can be under 1: the shortest path is counted centre to centre, and the gate sees the robot's nose.
 
     python -m bench.strategies [--pybullet 10]
@@ -28,9 +28,9 @@ from dataclasses import dataclass
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
 from actors.controller.cell_controller import CellController
-from actors.controller.core import Controller
 from actors.controller.enums import Compass
 from actors.controller.localisation import LOOP_FAILURE
+from actors.controller.strategies import make_controller, strategies
 from actors.controller.strategies.floodfill import shortest_known_path
 from bridge.messages import ControllerConfig, Decision
 from world.generator import generate_maze
@@ -71,7 +71,7 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
     sim = get_body(body).make(world=world, noise_sigma_m=0.0, seed=0)
     config = ControllerConfig(strategy=strategy, speed=10.0, rot_speed=4.0, priority_list=PRIORITY,
                               start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
-    ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
+    ctl = make_controller(config)
     marks: dict[str, float] = {}
     delayed = DelayedWheels(core=sim)
     t0 = time.perf_counter()
@@ -113,9 +113,9 @@ def report(outcomes: list[Outcome]) -> None:
     for body in sorted({o.body for o in outcomes}, reverse=True):
         mine = [o for o in outcomes if o.body == body]
         print(f"\n{body} body")
-        for strategy, where in (("tree", "perfect mazes"), ("tremaux", "mazes with loops"),
-                                ("floodfill", "mazes with loops")):
-            runs = [o for o in mine if o.strategy == strategy and o.maze.startswith("gen_") == (where == "perfect mazes")]
+        for strategy, cls in strategies().items():
+            where = "mazes with loops" if cls.loops else "perfect mazes"
+            runs = [o for o in mine if o.strategy == strategy and o.maze.startswith("gen_") == (not cls.loops)]
             if not runs:
                 continue
             solved = [o for o in runs if o.solved]
@@ -123,7 +123,7 @@ def report(outcomes: list[Outcome]) -> None:
                   f"{sum(o.contacts for o in runs)} contacts, {sum(o.map_errors for o in runs)} map errors, "
                   f"{sum(o.robot_s for o in runs):.0f} s robot time, {sum(o.wall_s for o in runs):.0f} s wall")
             print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
-            if strategy == "floodfill":
+            if any(o.search_m is not None for o in runs):
                 print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
                 held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest]
                 print(_stats("speed run / shortest path (map holds it)", held))
@@ -133,24 +133,28 @@ def report(outcomes: list[Outcome]) -> None:
             for o in runs:
                 if not o.solved:
                     print(f"  FAILED {o.maze}: {o.failure}")
-        loops = [o for o in mine if o.strategy == "tree" and o.maze.startswith("loops_")]
-        if loops:
-            ended = sum(o.failure == LOOP_FAILURE for o in loops)
-            print(f"tree on the {len(loops)} mazes with loops: {ended} ended with \"{LOOP_FAILURE}\", "
-                  f"{sum(o.solved for o in loops)} solved before any revisit, "
-                  f"{len(loops) - ended - sum(o.solved for o in loops)} other endings")
+        for strategy, cls in strategies().items():
+            loops = [o for o in mine if o.strategy == strategy and not cls.loops and o.maze.startswith("loops_")]
+            if loops:
+                ended = sum(o.failure == LOOP_FAILURE for o in loops)
+                print(f"{strategy} on the {len(loops)} mazes with loops: {ended} ended with \"{LOOP_FAILURE}\", "
+                      f"{sum(o.solved for o in loops)} solved before any revisit, "
+                      f"{len(loops) - ended - sum(o.solved for o in loops)} other endings")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench.strategies", description=__doc__.split("\n")[0])
     parser.add_argument("--pybullet", type=int, default=0, metavar="N",
-                        help="also run Trémaux and flood fill on the first N contest mazes with the PyBullet body")
+                        help="also run the strategies for mazes with loops on the first N contest mazes with the "
+                        "PyBullet body")
     args = parser.parse_args(argv)
     loops = contest_mazes()
     perfect = [generate_maze(width=16, height=16, seed=seed) for seed in range(20)]
-    jobs = [(m, s, "kinematic") for s in ("tremaux", "floodfill", "tree") for m in loops]
-    jobs += [(m, "tree", "kinematic") for m in perfect]
-    jobs = [(m, s, "pybullet") for s in ("tremaux", "floodfill") for m in loops[:args.pybullet]] + jobs
+    with_loops = [name for name, cls in strategies().items() if cls.loops]
+    perfect_only = [name for name, cls in strategies().items() if not cls.loops]
+    jobs = [(m, s, "kinematic") for s in with_loops + perfect_only for m in loops]
+    jobs += [(m, s, "kinematic") for s in perfect_only for m in perfect]
+    jobs = [(m, s, "pybullet") for s in with_loops for m in loops[:args.pybullet]] + jobs
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(2) as pool:
         outcomes = list(pool.imap_unordered(run, jobs))

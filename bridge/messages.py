@@ -141,11 +141,11 @@ class RunResult(Message, frozen=True):
     balance_events: int
     cycles: int
     cell_map: dict[str, list[list[int | str]]] | None = None
-    """Cell-map strategies: the sensed map at the end (CellMap.to_dict); None for tree."""
+    """Cell-map strategies: the sensed map at the end (CellMap.to_dict); None for the others."""
 
 
 class CellMapSnapshot(Message, frozen=True):
-    """The cell map of a cell-map strategy (tremaux, floodfill), sent when it changes.
+    """The cell map of a cell-map strategy (Trémaux, flood fill...), sent when it changes.
 
     Cells are (column, row) from the south-west; each sensed side appears once, as the N or E side
     of its south or west cell; a side in neither list is unknown."""
@@ -183,8 +183,9 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """Robot-time budget; exceeding it ends the run cleanly as a failure."""
     route: list[str] = msgspec.field(default_factory=list)
     """Intelligence high: the compass actions of a known root -> FINAL branch (empty: explore)."""
-    strategy: Literal["tree", "tremaux", "floodfill"] = "tree"
-    """tree: the report's algorithm; tremaux / floodfill: cell-map strategies for mazes with loops."""
+    strategy: str = "tree"
+    """A registered strategy's name (actors.controller.strategies; tree: the report's algorithm):
+    the agent's configuration refuses any other, and so does the controller at Start."""
     cell_pitch_m: float = 0.57
     """Corridor plus wall: the distance between cell centres, for dead reckoning on the cell grid."""
     start_cell: tuple[int, int] = (0, 0)

@@ -14,10 +14,12 @@ import psutil
 import pytest
 
 from actors.agent.config import apply_overrides, load_config
+from actors.body.registry import body_kinds
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
+from actors.controller.strategies import strategy_names
 from bridge.session import free_loopback_endpoint
 from tests.conftest import MAZE_1, REFERENCE, ROOT, wait_for
 from world.geometry import build_world
@@ -81,7 +83,7 @@ def test_help_documents_every_option() -> None:
     done = subprocess.run([sys.executable, "launch.py", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=30)
     assert done.returncode == 0
     for option in ("--config", "--maze", "--body", "--robot", "--out", "--gui", "--realtime", "--connect", "--listen",
-                   "--priority", "--speed", "--intelligence", "--seed", "kinematic", "pybullet"):
+                   "--priority", "--speed", "--intelligence", "--seed", "--strategy", *body_kinds(), *strategy_names()):
         assert option in done.stdout
 
 

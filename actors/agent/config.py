@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import msgspec
 
+from actors.controller.strategies import strategy_names
 from bridge.keys import check_name
 from bridge.logs import SEVERITIES
 from bridge.messages import ControllerConfig
@@ -144,7 +145,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "intelligence"): Spec(kind="choice", choices=("low", "mid", "high")),
     ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
     ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
-    ("ROBOT", "strategy"): Spec(kind="choice", choices=("tree", "tremaux", "floodfill")),
+    ("ROBOT", "strategy"): Spec(kind="choice", choices=strategy_names()),
     ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=0.45, hi=0.50, fmt=".2f"),

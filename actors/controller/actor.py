@@ -17,9 +17,8 @@ from bridge.actor import Actor, Rejected
 from bridge.messages import (
     Abort, CellMapSnapshot, Configure, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
 )
-from actors.controller.cell_controller import CellController
-from actors.controller.core import Controller
 from actors.controller.guard import frame_fault
+from actors.controller.strategies import RunController, make_controller
 
 
 class ControllerActor(Actor):
@@ -29,7 +28,7 @@ class ControllerActor(Actor):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self.controller: Controller | CellController | None = None
+        self.controller: RunController | None = None
         self.run_id: str | None = None
         self._last: WheelCommand | None = None
         self._unanswered: Frame | None = None
@@ -64,8 +63,7 @@ class ControllerActor(Actor):
             if cmd.run_id == self.run_id:
                 return  # the agent repeats Start until it sees us answer
             try:
-                kind = Controller if cmd.config.strategy == "tree" else CellController
-                self.controller = kind(config=cmd.config)
+                self.controller = make_controller(cmd.config)
             except ValueError as exc:
                 self.log.error("cannot start run %s: %s", cmd.run_id, exc)
                 self._results.put(RunResult(

@@ -30,7 +30,7 @@ from actors.controller.enums import Command, Compass, ControllerFailure, Pair, p
 from actors.controller.localisation import DeadReckoning
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.base import ControllerBase, snapshot_due
-from actors.controller.strategies import Strategy, make_strategy
+from actors.controller.strategies.registry import CellDecider, make_strategy, strategy_class
 from actors.controller.strategies.visit_tree import VisitTree
 from world.maze_file import Cell
 
@@ -53,7 +53,7 @@ class CellController(ControllerBase):
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, _ = check_config(config)
         super().__init__(model=model, config=config)
-        self.strategy: Strategy = make_strategy(config, self.priority)
+        self.strategy: CellDecider = make_strategy(config, self.priority)
         self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))
         self.cell_map = CellMap()
         self.odometry = DeadReckoning(cell=self.start, pitch_m=config.cell_pitch_m, model=model)
@@ -109,7 +109,8 @@ class CellController(ControllerBase):
         motion = self._motion
         heading = Compass.nearest(motion.frame.yaw_deg)
         cell = self.odometry.snap()
-        goal = sorted(tuple(c) for c in self.config.goal_cells) if self.config.strategy == "floodfill" else None
+        knows_goal = strategy_class(self.config.strategy).knows_goal
+        goal = sorted(tuple(c) for c in self.config.goal_cells) if knows_goal else None
         log.info("cell controller started: strategy %s, start %s facing %s, goal %s, speed %g, priority %s",
                  self.config.strategy, cell, heading.name, goal or "the exit gate (unknown)",
                  self.config.speed, ", ".join(c.name for c in self.priority))

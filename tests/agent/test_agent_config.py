@@ -39,6 +39,10 @@ MALFORMED = {
 """A malformed value for each kind, and the words its message must hold (besides the value)."""
 
 
+LISTED_BY = {("ROBOT", "strategy"): "python -m actors.controller.strategies"}
+"""Keys whose choices a registry holds: the shipped file names the command that lists them."""
+
+
 def allowed_text(section: str, key: str) -> str:
     """What a message about this key must state as allowed."""
     spec = SPECS[section, key]
@@ -135,7 +139,9 @@ def test_shipped_comments_document_the_table_range(section: str, key: str) -> No
     if spec.kind in ("int", "float"):
         fmt = "d" if spec.kind == "int" else spec.fmt
         assert f"[Min, Max] = [{spec.lo:{fmt}}, {spec.hi:{fmt}}]" in text
-    if spec.kind == "choice":
+    if (section, key) in LISTED_BY:
+        assert f"`{LISTED_BY[section, key]}` lists" in text
+    elif spec.kind == "choice":
         assert f"[{', '.join(spec.choices)}]" in text
 
 

@@ -13,7 +13,8 @@ import pytest
 
 from actors.controller.cellmap import SIDES, CellMap, Side, neighbour
 from actors.controller.enums import Compass, ControllerFailure
-from actors.controller.strategies import by_priority, make_strategy
+from actors.controller.strategies import make_strategy
+from actors.controller.strategies.cell import by_priority
 from actors.controller.strategies.floodfill import Floodfill, flood, shortest_known_path
 from actors.controller.strategies.tremaux import Tremaux
 from actors.controller.strategies.visit_tree import VisitTree

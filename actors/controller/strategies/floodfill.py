@@ -21,6 +21,8 @@ from collections import deque
 
 from actors.controller.cellmap import SIDES, CellMap, Side, neighbour, side_toward
 from actors.controller.enums import Compass, ControllerFailure
+from actors.controller.strategies.cell import CellStrategy
+from bridge.messages import ControllerConfig
 from world.maze_file import MAX_SIDE, Cell
 
 log = logging.getLogger("controller")
@@ -71,11 +73,17 @@ def shortest_known_path(cmap: CellMap, start: Cell, heading: Compass,
     return None
 
 
-class Floodfill:
-    """The three phases of a micromouse run: search, return to the start, speed run."""
+class Floodfill(CellStrategy):
+    """Micromouse flood fill to the G cells, back to the start, then a speed run ending at the gate.
+
+    It keeps the three phases of a micromouse run: search, return to the start, speed run.
+    """
+
+    name = "floodfill"
+    knows_goal = True
 
     def __init__(self, *, priority: list[Compass], start: Cell, goals: frozenset[Cell]) -> None:
-        self.priority = priority
+        super().__init__(priority=priority)
         self.start = start
         self.goals = goals
         self.mode = SEARCH
@@ -85,6 +93,17 @@ class Floodfill:
         self._size = (0, 0)
         """The flood's extent: it only grows."""
         self._dist: dict[Cell, int] = {}
+
+    @classmethod
+    def for_cells(cls, *, config: ControllerConfig, priority: list[Compass]) -> Floodfill:
+        """The run's flood fill: ValueError (one line) without goal cells or with the start in them."""
+        if not config.goal_cells:
+            raise ValueError(f"strategy {cls.name} needs goal_cells (the G cells of a micromouse maze file)")
+        start = (int(config.start_cell[0]), int(config.start_cell[1]))
+        goals = frozenset((int(cell[0]), int(cell[1])) for cell in config.goal_cells)
+        if start in goals:
+            raise ValueError(f"start_cell {start} is one of the goal_cells")
+        return cls(priority=priority, start=start, goals=goals)
 
     @property
     def final(self) -> bool:

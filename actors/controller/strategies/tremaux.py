@@ -15,22 +15,24 @@ import logging
 
 from actors.controller.cellmap import CellMap, neighbour
 from actors.controller.enums import Compass, ControllerFailure
-from actors.controller.strategies import by_priority
+from actors.controller.strategies.cell import CellStrategy, by_priority
 from world.maze_file import Cell
 
 log = logging.getLogger("controller")
 
 
-class Tremaux:
-    """Passage marks and the visited cells of one run."""
+class Tremaux(CellStrategy):
+    """Depth-first search with passage marks: any maze, the exit unknown; the run ends at the gate.
 
-    final = True
+    It keeps the passage marks and the visited cells of one run.
+    """
+
+    name = "tremaux"
 
     def __init__(self, *, priority: list[Compass]) -> None:
-        self.priority = priority
+        super().__init__(priority=priority)
         self.marks: dict[frozenset[Cell], int] = {}
         self.seen: set[Cell] = set()
-        self.mode = "EXPLORING"
 
     def _marks(self, cell: Cell, side: Compass) -> int:
         return self.marks.get(frozenset((cell, neighbour(cell, side))), 0)
