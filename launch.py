@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from actors.agent.console import LiveStatus
+from actors.body.registry import bodies, get_body
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.cli import add_zenoh_args, security_argv, security_from_args
 from bridge.keys import Keys
@@ -50,10 +51,10 @@ def choices_help(described: dict[str, str], *, default: str | None = None) -> st
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from actors.body.registry import body_kinds
+    from actors.body.registry import DEFAULT_BODY
     from actors.controller.strategies import strategies
 
-    ways = strategies()
+    kinds, ways = bodies(), strategies()
     parser = OneLineParser(
         prog="python launch.py",
         description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
@@ -63,8 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="config file (default: config.conf beside launch.py)")
     parser.add_argument("--maze", type=Path, default=None, help="maze file in the micromouse text format (default: [MAZE] file of the config)")
     parser.add_argument(
-        "--body", default="pybullet", choices=(*body_kinds(), "remote"),
-        help="body kind (default %(default)s); 'remote' starts no body and waits for one started elsewhere, e.g. on the car",
+        "--body", default=DEFAULT_BODY, choices=tuple(kinds),
+        help="body kind: " + choices_help({name: kind.description for name, kind in kinds.items()}, default=DEFAULT_BODY),
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
     parser.add_argument("--priority", default=None, help="priority list override: SWEN or SOUTH,WEST,EAST,NORTH")
@@ -81,7 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
-                        help="freenove body: the car's hardware (default) or its hardware-free double")
+                        help=f"{' or '.join(n for n, k in kinds.items() if k.hardware)} body: the car's hardware "
+                        "(default) or its hardware-free double")
     parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
     parser.add_argument("--severity", default=None, choices=("none", "low", "mid", "high"), help="log severity override")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
@@ -174,6 +176,7 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: 
               *security_argv(security_from_args(args, environ={}))]
     for endpoint in args.connect or ():
         common += ["--connect", endpoint]
+    kind = get_body(args.body)
     specs = [
         ActorSpec(
             name="logger",
@@ -182,7 +185,7 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: 
         ),
         ActorSpec(name="controller", argv=[py, "-m", "actors.controller", *common]),
     ]
-    if args.body != "remote":
+    if kind.local:
         body = [py, "-m", "actors.body", "--kind", args.body, "--maze", str(cfg.maze_file),
                 "--corridor-m", str(cfg.corridor_m), "--wall-m", str(cfg.wall_m),
                 "--noise", str(args.noise), "--seed", str(cfg.robot.seed), *common]
@@ -192,7 +195,7 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: 
             body.append("--realtime")
         for fault in args.fault:
             body += ["--fault", fault]
-        if args.body == "freenove":
+        if kind.hardware:
             body += ["--hardware", args.hardware]
         specs.append(ActorSpec(name="body", argv=body))
     if args.foxglove:
@@ -273,8 +276,9 @@ def main(argv: list[str] | None = None) -> int:
 
             cfg = dataclasses.replace(cfg, severity=args.severity)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
-        if args.fault and args.body in ("remote", "freenove"):
-            raise ValueError(f"--fault needs a simulated body (kinematic, pybullet), not --body {args.body}")
+        if args.fault and not get_body(args.body).simulated:
+            simulated = ", ".join(name for name, kind in bodies().items() if kind.simulated)
+            raise ValueError(f"--fault needs a simulated body ({simulated}), not --body {args.body}")
         for fault in args.fault:
             parse_fault(fault)
         keys = Keys(robot=args.robot, namespace=args.namespace)
@@ -338,7 +342,7 @@ def _run(args: argparse.Namespace, *, cfg, world, keys: Keys, planned: Path,  # 
     supervisor = Supervisor(
         specs=actor_specs(args, cfg=cfg, out=out, hub=hub, secrets=secrets), keys=keys, hub=hub_session,
         final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
-        remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
+        remote_timeout_s=args.remote_timeout, remote=() if get_body(args.body).local else ("body",),
         watchers=(status, tap), report=lambda message: print(f"launch: {message}", file=sys.stderr, flush=True),
     )
     register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out,

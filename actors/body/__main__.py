@@ -18,13 +18,15 @@ from bridge.actor import run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.body.actor import BodyActor
-from actors.body.registry import body_kinds, get_body
+from actors.body.registry import DEFAULT_BODY, bodies, get_body
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m actors.body", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--kind", default="pybullet", choices=body_kinds(), help="body kind (default %(default)s)")
+    local = {name: kind for name, kind in bodies().items() if kind.local}
+    parser.add_argument("--kind", default=DEFAULT_BODY, choices=tuple(local), help="body kind (default %(default)s): "
+                        + "; ".join(f"{name}: {kind.description.rstrip('.')}" for name, kind in local.items()))
     parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file (simulated bodies)")
     parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
     parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
@@ -35,10 +37,11 @@ def main(argv: list[str] | None = None) -> int:
                         "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:left,right=0.01")
     parser.add_argument("--gui", action="store_true", help="PyBullet window")
     parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
+    cars = " or ".join(name for name, kind in local.items() if kind.hardware)
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
-                        help="freenove body: the car's hardware (default) or its hardware-free double")
+                        help=f"{cars} body: the car's hardware (default) or its hardware-free double")
     parser.add_argument("--car", type=Path, default=None,
-                        help="freenove body: car file, wiring and calibration (default ~/.config/metalphoenix/freenove.json)")
+                        help=f"{cars} body: car file, wiring and calibration (default ~/.config/metalphoenix/freenove.json)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="body")
     args = parser.parse_args(argv)
     kind = get_body(args.kind)

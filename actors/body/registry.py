@@ -1,9 +1,12 @@
 """The registry of body kinds: every body speaks the same keys and messages.
 
-A kind is a name and a factory for the body's simulation (or hardware) core, an object with
-``dt_s``, ``time_s``, ``sense()``, ``apply(left_rad_s, right_rad_s)``, ``truth()`` and
-``close()``. ``python -m actors.body --kind NAME`` runs any of them; tests are parametrised
-over ``body_kinds()``.
+A kind is a subclass of ``BodyKind`` with a ``name``, registered when it is defined: its
+docstring's first line describes it, its class attributes tell launch how to start it (here or
+elsewhere, simulated or the car's hardware, in lockstep or not) and its ``make`` builds the
+body's simulation (or hardware) core, an object with ``dt_s``, ``time_s``, ``sense()``,
+``apply(left_rad_s, right_rad_s)``, ``truth()`` and ``close()``. ``--body`` (launch) and
+``--kind`` (``python -m actors.body``) offer every kind; tests are parametrised over
+``body_kinds()``.
 """
 
 from __future__ import annotations
@@ -12,9 +15,16 @@ import contextlib
 import ctypes
 import os
 import sys
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
-from typing import Any, Protocol
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+
+from actors.registry import register
+
+if TYPE_CHECKING:
+    from world.geometry import World
+
+DEFAULT_BODY = "pybullet"
 
 
 class BodyCore(Protocol):
@@ -35,25 +45,41 @@ class BodyCore(Protocol):
     def close(self) -> None: ...
 
 
-@dataclass(frozen=True, kw_only=True)
 class BodyKind:
-    """A registered body: how to build its core and whether it can run in lockstep."""
+    """A kind of body; a subclass with a ``name`` is registered under it."""
 
-    name: str
-    make: Callable[..., BodyCore]
-    """make(world=World, noise_sigma_m=float, seed=int, gui=bool, hardware=str, car_file=Path) -> BodyCore."""
-    lockstep: bool = True
-    description: str = ""
+    name: ClassVar[str]
+    """What ``--body`` and ``--kind`` call it."""
+    description: ClassVar[str]
+    """Its docstring's first paragraph (set on registration)."""
+    local: ClassVar[bool] = True
+    """launch starts it on this machine; False: it is started elsewhere (e.g. on the car) and
+    launch waits for it, watching it as a remote actor."""
+    simulated: ClassVar[bool] = True
+    """A simulation: ``--fault`` can inject sensor faults into it."""
+    hardware: ClassVar[bool] = False
+    """Drives the car's hardware, or its hardware-free double: ``--hardware real|fake`` chooses."""
+    lockstep: ClassVar[bool] = True
+    """It can run tick by tick with the controller (else in real time only)."""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        register(cls, _REGISTRY, what="body kind")
+
+    @classmethod
+    def make(cls, *, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False,
+             hardware: str = "real", car_file: Path | None = None) -> BodyCore:
+        """The body's core: in world (a simulation's maze), noise and seed for simulated
+        sensors, gui for a window, hardware and car_file for the car."""
+        raise NotImplementedError
 
 
-_REGISTRY: dict[str, BodyKind] = {}
+_REGISTRY: dict[str, type[BodyKind]] = {}
 
 
-def register(kind: BodyKind) -> None:
-    """Add a body kind (a name can be registered once)."""
-    if kind.name in _REGISTRY:
-        raise ValueError(f"body kind {kind.name!r} is already registered")
-    _REGISTRY[kind.name] = kind
+def bodies() -> dict[str, type[BodyKind]]:
+    """Every registered body kind by name, in the order they were defined."""
+    return dict(_REGISTRY)
 
 
 def body_kinds() -> tuple[str, ...]:
@@ -61,7 +87,7 @@ def body_kinds() -> tuple[str, ...]:
     return tuple(_REGISTRY)
 
 
-def get_body(name: str) -> BodyKind:
+def get_body(name: str) -> type[BodyKind]:
     """The body kind called name; a one-line error lists the known kinds."""
     try:
         return _REGISTRY[name]
@@ -69,23 +95,68 @@ def get_body(name: str) -> BodyKind:
         raise ValueError(f"unknown body kind {name!r}; known: {', '.join(_REGISTRY)}") from None
 
 
-def _kinematic(*, world: Any, noise_sigma_m: float = 0.0, seed: int = 0, **_: Any) -> BodyCore:
-    from actors.body.kinematic_sim import KinematicSim
+class PyBullet(BodyKind):
+    """PyBullet physics of the Freenove 4WD."""
 
-    return KinematicSim(world=world, noise_sigma_m=noise_sigma_m, seed=seed)
+    name = "pybullet"
+
+    @classmethod
+    def make(cls, *, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False,
+             hardware: str = "real", car_file: Path | None = None) -> BodyCore:
+        with _quiet_stderr():  # pybullet prints its build time from C on import
+            from actors.body.pybullet_sim import PyBulletSim
+
+        return PyBulletSim(world=_maze(world, cls.name), noise_sigma_m=noise_sigma_m, seed=seed, gui=gui)
 
 
-def _pybullet(*, world: Any, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False, **_: Any) -> BodyCore:
-    with _quiet_stderr():  # pybullet prints its build time from C on import
-        from actors.body.pybullet_sim import PyBulletSim
+class Kinematic(BodyKind):
+    """Exact skid-steer kinematics, no physics: fast, deterministic."""
 
-    return PyBulletSim(world=world, noise_sigma_m=noise_sigma_m, seed=seed, gui=gui)
+    name = "kinematic"
+
+    @classmethod
+    def make(cls, *, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False,
+             hardware: str = "real", car_file: Path | None = None) -> BodyCore:
+        from actors.body.kinematic_sim import KinematicSim
+
+        return KinematicSim(world=_maze(world, cls.name), noise_sigma_m=noise_sigma_m, seed=seed)
 
 
-def _freenove(**kw: Any) -> BodyCore:
-    from actors.body.freenove import make_freenove_core
+class Freenove(BodyKind):
+    """The real Freenove 4WD car, real time only (--hardware fake: its hardware-free double)."""
 
-    return make_freenove_core(**kw)
+    name = "freenove"
+    simulated = False
+    hardware = True
+    lockstep = False
+
+    @classmethod
+    def make(cls, *, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False,
+             hardware: str = "real", car_file: Path | None = None) -> BodyCore:
+        from actors.body.freenove import make_freenove_core
+
+        return make_freenove_core(world=world, noise_sigma_m=noise_sigma_m, seed=seed, gui=gui, hardware=hardware,
+                                  car_file=car_file)
+
+
+class Remote(BodyKind):
+    """No body started here: launch waits for one started elsewhere, e.g. on the car."""
+
+    name = "remote"
+    local = False
+    simulated = False
+    lockstep = False
+
+    @classmethod
+    def make(cls, *, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0, gui: bool = False,
+             hardware: str = "real", car_file: Path | None = None) -> BodyCore:
+        raise ValueError(f"body kind {cls.name!r} is made on the other machine, with the kind it has there")
+
+
+def _maze(world: World | None, kind: str) -> World:
+    if world is None:
+        raise ValueError(f"body kind {kind!r} needs a maze to simulate")
+    return world
 
 
 @contextlib.contextmanager
@@ -100,9 +171,3 @@ def _quiet_stderr() -> Iterator[None]:
         ctypes.CDLL(None).fflush(None)  # C stdio buffers too, before stderr comes back
         os.dup2(saved, 2)
         os.close(saved)
-
-
-register(BodyKind(name="pybullet", make=_pybullet, description="PyBullet physics of the Freenove 4WD (default)"))
-register(BodyKind(name="kinematic", make=_kinematic, description="exact skid-steer kinematics, no physics: fast, deterministic"))
-register(BodyKind(name="freenove", make=_freenove, lockstep=False,
-                  description="the real Freenove 4WD car, real time only (--hardware fake: its hardware-free double)"))
