@@ -18,7 +18,7 @@ from bridge.messages import (
     Abort, CellMapSnapshot, Configure, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
 )
 from actors.controller.guard import frame_fault
-from actors.controller.strategies import RunController, make_controller
+from actors.controller.strategies import RunController, make_controller, strategy_class
 
 
 class ControllerActor(Actor):
@@ -83,6 +83,7 @@ class ControllerActor(Actor):
             self.log.warning("%s ignored: no run started", type(cmd).__name__)
         elif isinstance(cmd, Configure):
             try:
+                strategy_class(cmd.config.strategy)  # an unregistered name is refused, as at Start
                 self.controller.configure(cmd.config)
             except ValueError as exc:
                 self.log.error("configuration refused, keeping the running one: %s", exc)

@@ -54,3 +54,40 @@ def test_a_frame_is_answered_before_the_records_logged_while_answering_it(spawn,
     messages = [str(what) for kind, what in after_start if kind == "log"]
     assert messages[0].startswith("controller started: speed"), messages
     assert messages[1].startswith("performing [START, None]"), messages
+
+
+def test_a_strategy_no_module_registers_is_refused_at_start_and_on_reload(spawn, hub, keys: Keys) -> None:
+    """The wire format's strategy is any text: the controller refuses an unregistered one, at Start
+    with a failed result naming the registered ones, on a reload keeping the running run."""
+    from actors.controller.strategies import strategy_names
+
+    results: list[m.RunResult] = []
+    logs: list[str] = []
+    subs = [
+        hub.declare_subscriber(keys.topic("result"), lambda s: results.append(m.decode(s.payload.to_bytes(), m.RunResult))),
+        hub.declare_subscriber(keys.log("controller"), lambda s: logs.append(m.decode(s.payload.to_bytes(), m.LogRecord).message)),
+    ]
+    logger_token = hub.liveliness().declare_token(keys.alive("logger"))
+    control = hub.declare_publisher(keys.topic("control"))
+    spawn("actors.controller", "--severity", "mid")
+    bogus = m.ControllerConfig(strategy="bogus")
+    refused = f"unknown strategy 'bogus' (registered: {', '.join(strategy_names())})"
+
+    def answered() -> bool:
+        control.put(m.encode(m.Start(config=bogus, run_id="bogus")))
+        return bool(results)
+
+    assert wait_for(answered, period_s=0.1)
+    assert (results[0].solved, results[0].failure) == (False, refused)
+
+    def started() -> bool:
+        control.put(m.encode(m.Start(config=m.ControllerConfig(), run_id="tree")))
+        return any("run tree started" in line for line in logs)
+
+    assert wait_for(started, period_s=0.1)
+    control.put(m.encode(m.Configure(config=bogus)))
+    assert wait_for(lambda: any(line == f"configuration refused, keeping the running one: {refused}" for line in logs))
+    assert {(r.solved, r.failure) for r in results} == {(False, refused)}  # one per Start sent; none since
+    logger_token.undeclare()
+    for sub in subs:
+        sub.undeclare()
