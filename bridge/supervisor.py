@@ -162,7 +162,9 @@ class Supervisor:
         return None
 
     async def _wait_alive(self, names: set[str]) -> Outcome | None:
-        deadline = time.monotonic() + self.startup_timeout_s
+        """None once every actor of names is alive. An actor has startup_timeout_s of its own
+        time to get there: the time its threads waited for a CPU (a busy machine) is not counted."""
+        started = time.monotonic()
         while not names <= self.alive:
             if self._stop.is_set():
                 return Outcome(status=130, message="interrupted")
@@ -173,9 +175,17 @@ class Supervisor:
             hung = self._hung()
             if hung is not None:
                 return hung
-            if time.monotonic() > deadline:
-                missing = ", ".join(sorted(names - self.alive))
-                return Outcome(status=1, failed_actor=missing, message=f"{missing} not alive after {self.startup_timeout_s:.0f} s")
+            elapsed_s = time.monotonic() - started
+            if elapsed_s > self.startup_timeout_s:
+                # One actor may wait for another (the agent for the body): while any is still
+                # within its own time, the others may be waiting for it.
+                missing_own = {name: self.watch.own_time_s(name) for name in names - self.alive}
+                late = sorted(missing_own)
+                if all((own if own is not None else elapsed_s) > self.startup_timeout_s
+                       for own in missing_own.values()):
+                    missing = ", ".join(late)
+                    return Outcome(status=1, failed_actor=missing,
+                                   message=f"{missing} not alive after {self.startup_timeout_s:.0f} s")
             self._changed.clear()
             try:
                 await asyncio.wait_for(self._changed.wait(), 0.05)

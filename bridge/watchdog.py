@@ -50,6 +50,8 @@ class Threads:
     """tid -> CPU plus run-queue time of every other thread."""
     others_runnable: int = 0
     """Other threads running or waiting for a CPU now (state R)."""
+    queued_s: float = 0.0
+    """The run-queue time of all the threads together: how long the machine kept them waiting."""
 
 
 def _state(path: str) -> str:
@@ -64,7 +66,7 @@ def read_threads(pid: int) -> Threads | None:
         state = _state(f"/proc/{pid}/stat")
         others: dict[int, float] = {}
         runnable = 0
-        main_cpu = main_wait = 0.0
+        main_cpu = main_wait = queued = 0.0
         for tid_text in os.listdir(f"/proc/{pid}/task"):
             tid = int(tid_text)
             try:
@@ -74,13 +76,15 @@ def read_threads(pid: int) -> Threads | None:
                     runnable += _state(f"/proc/{pid}/task/{tid}/stat") == "R"
             except (OSError, ValueError):
                 continue  # a thread that has just ended
+            queued += int(wait_ns) / 1e9
             if tid == pid:
                 main_cpu, main_wait = int(cpu_ns) / 1e9, int(wait_ns) / 1e9
             else:
                 others[tid] = (int(cpu_ns) + int(wait_ns)) / 1e9
     except (OSError, ValueError):
         return None
-    return Threads(state=state, main_cpu_s=main_cpu, main_wait_s=main_wait, others_s=others, others_runnable=runnable)
+    return Threads(state=state, main_cpu_s=main_cpu, main_wait_s=main_wait, others_s=others, others_runnable=runnable,
+                   queued_s=queued)
 
 
 def judge(*, before: Threads, now: Threads, window_s: float, timeout_s: float) -> str | None:
@@ -105,6 +109,7 @@ def judge(*, before: Threads, now: Threads, window_s: float, timeout_s: float) -
 class _Local:
     pid: int
     beat_fd: int
+    started_at: float
     seen_at: float
     threads: Threads | None
     beats: int = 0
@@ -122,7 +127,8 @@ class Watch:
     def add_local(self, name: str, *, pid: int, beat_fd: int) -> None:
         """Watch a child process by the read end of its beat pipe (made non-blocking here)."""
         os.set_blocking(beat_fd, False)
-        self._local[name] = _Local(pid=pid, beat_fd=beat_fd, seen_at=time.monotonic(), threads=read_threads(pid))
+        now = time.monotonic()
+        self._local[name] = _Local(pid=pid, beat_fd=beat_fd, started_at=now, seen_at=now, threads=read_threads(pid))
 
     def beat(self, name: str) -> None:
         """A Zenoh heartbeat of name arrived (what judges a remote actor)."""
@@ -147,6 +153,16 @@ class Watch:
         if threads is None:
             return None  # gone: the caller sees it exit
         return judge(before=watched.threads, now=threads, window_s=window_s, timeout_s=self.timeout_s)
+
+    def own_time_s(self, name: str) -> float | None:
+        """Seconds since a local actor was started, less the time its threads waited for a CPU
+        (None if it is not local or is gone): the start-up time the actor took, not the machine.
+        A process stuck for good queues for nothing, so this clock then runs at the wall's pace."""
+        watched = self._local.get(name)
+        threads = read_threads(watched.pid) if watched is not None else None
+        if watched is None or threads is None:
+            return None
+        return time.monotonic() - watched.started_at - threads.queued_s
 
     def close(self) -> None:
         for watched in self._local.values():

@@ -34,6 +34,15 @@ def _pids(proc: subprocess.Popen[str], n: int = 4) -> dict[str, int]:
     return pids
 
 
+def _all_alive(proc: subprocess.Popen[str]) -> None:
+    """Wait for the toy launch to say every actor is alive."""
+    while True:
+        line = proc.stdout.readline()  # type: ignore[union-attr]
+        assert line, "launch ended before every actor was alive"
+        if line.strip() == "all alive":
+            return
+
+
 def _all_gone(pids: dict[str, int]) -> bool:
     return not any(psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE for p in pids.values())
 
@@ -41,7 +50,8 @@ def _all_gone(pids: dict[str, int]) -> bool:
 def test_sigint_stops_every_actor_within_2s_and_leaves_no_process(tmp_path) -> None:
     launch = _start(tmp_path)
     pids = _pids(launch)
-    time.sleep(1.5)  # every actor alive and running
+    _all_alive(launch)
+    time.sleep(0.5)  # running
     t0 = time.monotonic()
     launch.send_signal(signal.SIGINT)
     out, _ = launch.communicate(timeout=10)
@@ -53,7 +63,8 @@ def test_sigint_stops_every_actor_within_2s_and_leaves_no_process(tmp_path) -> N
 def test_a_killed_actor_is_reported_by_name(tmp_path) -> None:
     launch = _start(tmp_path)
     pids = _pids(launch)
-    time.sleep(1.5)
+    _all_alive(launch)
+    time.sleep(0.5)
     os.kill(pids["controller"], signal.SIGKILL)
     out, _ = launch.communicate(timeout=15)
     assert "failed=controller message=controller died (killed by SIGKILL)" in out
@@ -102,7 +113,8 @@ def test_busy_actors_beside_cpu_hogs_are_never_taken_for_hung(tmp_path, hogs: No
 def test_a_stopped_actor_beside_cpu_hogs_is_named_within_10s(tmp_path, hogs: None) -> None:
     launch = _start(tmp_path, "--busy")
     pids = _pids(launch)
-    time.sleep(3.0)  # every actor alive and beating (slowly)
+    _all_alive(launch)
+    time.sleep(1.0)  # beating (slowly)
     os.kill(pids["controller"], signal.SIGSTOP)
     stopped = time.monotonic()
     try:
@@ -112,4 +124,30 @@ def test_a_stopped_actor_beside_cpu_hogs_is_named_within_10s(tmp_path, hogs: Non
             os.kill(pids["controller"], signal.SIGKILL)  # never leave a frozen process behind
     assert time.monotonic() - stopped < 10.0
     assert "failed=controller message=controller hung (process stopped" in out, out
+    assert _all_gone(pids)
+
+
+def test_an_actor_that_never_comes_alive_is_named_after_the_start_up_time_out(tmp_path) -> None:
+    launch = _start(tmp_path, "--startup-timeout", "2", "--body-sleep-first", "60")
+    pids = _pids(launch)
+    out, _ = launch.communicate(timeout=30)
+    assert "failed=body message=body not alive after 2 s" in out, out
+    assert launch.returncode == 1
+    assert _all_gone(pids)
+
+
+def test_a_start_up_slowed_by_cpu_hogs_is_not_a_failure(tmp_path, hogs: None) -> None:
+    """The body needs 1.5 s of CPU to start: beside four hogs that takes more wall time than the
+    3 s start-up time-out, but its own time stays under it: every actor comes alive."""
+    launch = _start(tmp_path, "--startup-timeout", "3", "--body-spin-first", "1.5")
+    pids = _pids(launch)
+    t0 = time.monotonic()
+    try:
+        _all_alive(launch)
+        took_s = time.monotonic() - t0
+    finally:
+        launch.send_signal(signal.SIGINT)
+        out, _ = launch.communicate(timeout=60)
+    assert took_s > 3.0, "the hogs did not slow the start-up: nothing was shown"
+    assert "not alive" not in out, out
     assert _all_gone(pids)

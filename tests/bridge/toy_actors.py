@@ -220,8 +220,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--busy", action="store_true")
     parser.add_argument("--no-logger", action="store_true")
     parser.add_argument("--subscribe-after", type=float, default=1.5)
+    parser.add_argument("--spin-first", type=float, default=0.0, help="CPU seconds burnt before starting")
+    parser.add_argument("--sleep-first", type=float, default=0.0, help="seconds slept before starting")
     add_actor_args(parser)
     args = parser.parse_args(argv)
+    time.sleep(args.sleep_first)
+    spin_until = time.thread_time() + args.spin_first
+    while time.thread_time() < spin_until:
+        pass
     kw = dict(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity,
               name=args.name or args.role, logger_wait_s=0.0 if args.no_logger else 5.0)
     actor: Actor
