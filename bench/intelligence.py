@@ -35,7 +35,7 @@ def run_in_process(maze: Maze, config: ControllerConfig) -> tuple[RunResult, flo
     ctl = Controller(config=config, model=FREENOVE_4WD)
     result = run_lockstep(sim, ctl)
     assert result is not None
-    return result, sim.truth()[3]
+    return result, sim.truth().distance_m
 
 
 def main(argv: list[str] | None = None) -> int:

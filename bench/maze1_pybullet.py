@@ -75,7 +75,7 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
     for left, right in commands:
         sim.sense()
         sim.apply(left, right)
-    gate = sim.sense()[4]
+    gate = sim.sense().gate
     wall_s = time.perf_counter() - t0
     sim.close()
     return wall_s, gate

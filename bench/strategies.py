@@ -80,7 +80,7 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
             wheels = ctl.step(frame_of(sim, seq))
             for event in ctl.drain_events():
                 if isinstance(event, Decision) and event.mode not in marks:
-                    marks[event.mode] = sim.truth()[3]
+                    marks[event.mode] = sim.truth().distance_m
             delayed.step(wheels)
             if ctl.finished:
                 break
@@ -93,12 +93,12 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
         extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
         if "SPEED_RUN" in marks:
             known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
-            extra.update(search_m=marks["RETURNING"], speed_run_m=truth[3] - marks["SPEED_RUN"],
+            extra.update(search_m=marks["RETURNING"], speed_run_m=truth.distance_m - marks["SPEED_RUN"],
                          map_holds_shortest=known is not None and len(known) == len(world.shortest_path_cells()))
     return Outcome(maze=maze.name, strategy=strategy, body=body,
                    solved=result is not None and result.solved,
                    failure=result.failure if result is not None else f"not finished in {MAX_PERIODS} periods",
-                   contacts=truth[4], shortest_m=world.shortest_path_m(), distance_m=truth[3],
+                   contacts=truth.contacts, shortest_m=world.shortest_path_m(), distance_m=truth.distance_m,
                    robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
 
 

@@ -41,7 +41,7 @@ def distance_at_result(priority: str, speed: str | None) -> float:
     ctl = Controller(config=config, model=FREENOVE_4WD)
     wheels, seq, distance_m = DelayedWheels(core=sim), 0, 0.0
     while not ctl.finished:
-        distance_m = sim.truth()[3]
+        distance_m = sim.truth().distance_m
         wheels.step(ctl.step(frame_of(sim, seq)))
         ctl.drain_events()
         seq += 1

@@ -129,9 +129,8 @@ class BodyActor(Actor):
         truth = self.core.truth()
         if truth is None:
             return None
-        x, y, yaw, dist, contacts, in_contact = truth
-        return Truth(seq=seq, t_s=self.core.time_s, x_m=x, y_m=y, yaw_deg=yaw, distance_m=dist,
-                     contacts=contacts, in_contact=in_contact)
+        return Truth(seq=seq, t_s=self.core.time_s, x_m=truth.x_m, y_m=truth.y_m, yaw_deg=truth.yaw_deg,
+                     distance_m=truth.distance_m, contacts=truth.contacts, in_contact=truth.in_contact)
 
     async def main(self) -> int:
         # In a thread: building a large physics world must not stall the heartbeat.

@@ -16,11 +16,12 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
 
+from actors.body.readings import GroundTruth, SensorReading
 from actors.body.registry import BodyCore
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 
@@ -120,17 +121,17 @@ class FaultyBody:
     def time_s(self) -> float:
         return self._core.time_s
 
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
-        """The wrapped core's frame with the active faults applied to front, left and right."""
-        front, left, right, yaw_deg, gate = self._core.sense()
-        readings = {"front": front, "left": left, "right": right}
+    def sense(self) -> SensorReading:
+        """The wrapped core's reading with the active faults applied to front, left and right."""
+        reading = self._core.sense()
+        ranges = {"front": reading.front_m, "left": reading.left_m, "right": reading.right_m}
         t_s = self._core.time_s
         for k, fault in enumerate(self._faults):
             if not fault.active(t_s):
                 continue
             for name in fault.sensors:
-                readings[name] = self._faulty(k, fault, name, readings[name])
-        return readings["front"], readings["left"], readings["right"], yaw_deg, gate
+                ranges[name] = self._faulty(k, fault, name, ranges[name])
+        return replace(reading, front_m=ranges["front"], left_m=ranges["left"], right_m=ranges["right"])
 
     def _faulty(self, k: int, fault: Fault, name: str, reading: float | None) -> float | None:
         if fault.kind == "dropout":
@@ -149,7 +150,7 @@ class FaultyBody:
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         self._core.apply(left_rad_s, right_rad_s)
 
-    def truth(self) -> tuple[float, float, float, float, int, bool] | None:
+    def truth(self) -> GroundTruth | None:
         return self._core.truth()
 
     def close(self) -> None:

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
@@ -23,7 +24,7 @@ _CACHE_MOVE_M = 0.5
 it was gathered; it holds every box that a sensor or the footprint can reach meanwhile."""
 
 
-class KinematicSim:
+class KinematicSim(ControlClock):
     """A robot of ``model`` in ``world``: sense, apply wheel speeds, read the ground truth."""
 
     def __init__(
@@ -41,7 +42,7 @@ class KinematicSim:
         self._sigma = noise_sigma_m
         self._rng = np.random.default_rng(seed)
         self._x, self._y, self._yaw = world.start_pose
-        self._steps = 0
+        self._periods = 0
         self._distance_m = 0.0
         self._contacts = 0
         self._in_contact = False
@@ -57,18 +58,8 @@ class KinematicSim:
         self._near_radius_m = max(reach, body_radius_m) + _CACHE_MOVE_M
         self._refresh_boxes()
 
-    @property
-    def dt_s(self) -> float:
-        """One control period: the time every ``apply`` integrates."""
-        return self._model.control_period_s
-
-    @property
-    def time_s(self) -> float:
-        """Robot time: applied steps times the control period."""
-        return self._steps * self._model.control_period_s
-
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
-        """(front_m, left_m, right_m, yaw_deg, gate) at the current pose."""
+    def sense(self) -> SensorReading:
+        """The sensors at the current pose."""
         c, s = math.cos(self._yaw), math.sin(self._yaw)
         origins = np.column_stack(
             (
@@ -83,7 +74,7 @@ class KinematicSim:
         front, left, right = (float(dist[k]) if lo <= dist[k] <= hi else None for k in self._order)
         footprint = self._corners(self._x, self._y, self._yaw)
         gate = bool(rect_overlaps(self._world.gate_box, footprint)[0])
-        return front, left, right, _wrap_deg(self._yaw), gate
+        return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=_wrap_deg(self._yaw), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Integrate one control period of these wheel speeds; refuse a move into a wall."""
@@ -94,7 +85,7 @@ class KinematicSim:
         x = self._x + chord * math.cos(self._yaw + half)
         y = self._y + chord * math.sin(self._yaw + half)
         yaw = math.remainder(self._yaw + w * dt, math.tau)
-        self._steps += 1
+        self._periods += 1
         if rect_overlaps(self._near, self._corners(x, y, yaw)).any():
             if not self._in_contact:
                 self._contacts += 1
@@ -106,10 +97,10 @@ class KinematicSim:
         if math.hypot(x - self._near_at[0], y - self._near_at[1]) > _CACHE_MOVE_M:
             self._refresh_boxes()
 
-    def truth(self) -> tuple[float, float, float, float, int, bool]:
-        """(x_m, y_m, yaw_deg, distance_m travelled, contact events, in_contact now)."""
-        yaw_deg = _wrap_deg(self._yaw)
-        return self._x, self._y, yaw_deg, self._distance_m, self._contacts, self._in_contact
+    def truth(self) -> GroundTruth:
+        """The pose now, the distance travelled and the wall contacts."""
+        return GroundTruth(x_m=self._x, y_m=self._y, yaw_deg=_wrap_deg(self._yaw), distance_m=self._distance_m,
+                           contacts=self._contacts, in_contact=self._in_contact)
 
     def close(self) -> None:
         """Nothing to release (the BodyCore protocol of actors.body.registry)."""

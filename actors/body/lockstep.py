@@ -14,7 +14,7 @@ the same run, bit for bit.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 from bridge.messages import Frame, RunResult
 from actors.body.registry import BodyCore
@@ -23,10 +23,25 @@ Wheels = tuple[float, float]
 """Left and right wheel speed, rad/s."""
 
 
+class Stepped(Protocol):
+    """What ``run_lockstep`` drives: a controller fed one frame per tick."""
+
+    @property
+    def finished(self) -> bool: ...
+
+    @property
+    def result(self) -> RunResult | None: ...
+
+    def step(self, frame: Frame) -> Wheels: ...
+
+    def drain_events(self) -> list[Any]: ...
+
+
 def frame_of(core: BodyCore, seq: int) -> Frame:
     """The sensor frame a body core gives now, numbered seq."""
-    front, left, right, yaw, gate = core.sense()
-    return Frame(seq=seq, t_s=core.time_s, front_m=front, left_m=left, right_m=right, yaw_deg=yaw, gate=gate)
+    reading = core.sense()
+    return Frame(seq=seq, t_s=core.time_s, front_m=reading.front_m, left_m=reading.left_m, right_m=reading.right_m,
+                 yaw_deg=reading.yaw_deg, gate=reading.gate)
 
 
 class DelayedWheels:
@@ -51,7 +66,7 @@ class DelayedWheels:
         self.answer(wheels)
 
 
-def run_lockstep(core: BodyCore, controller: Any, *, on_events: Callable[[list[Any]], None] | None = None,
+def run_lockstep(core: BodyCore, controller: Stepped, *, on_events: Callable[[list[Any]], None] | None = None,
                  max_steps: int | None = None) -> RunResult | None:
     """Step controller and core until the run ends (or max_steps); returns the controller's result.
 

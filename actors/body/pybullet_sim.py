@@ -29,8 +29,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
+import pybullet as p  # type: ignore[import-not-found]  # a C extension without type hints
 
+from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import footprint_corners, rect_overlaps
@@ -75,7 +76,7 @@ _CAMERA_DISTANCE_M = 1.0
 _CAMERA_PITCH_DEG = -55.0
 
 
-class PyBulletSim:
+class PyBulletSim(ControlClock):
     """A Freenove 4WD in ``world`` under PyBullet physics: sense, apply wheel speeds, truth."""
 
     def __init__(
@@ -101,7 +102,7 @@ class PyBulletSim:
         self._gui = gui
         self._sigma = noise_sigma_m
         self._rng = np.random.default_rng(seed)
-        self._cid = p.connect(p.GUI if gui else p.DIRECT)
+        self._cid: int = p.connect(p.GUI if gui else p.DIRECT)
         if self._cid < 0:
             raise RuntimeError("pybullet could not connect (only one GUI connection per process)")
         try:
@@ -138,16 +139,6 @@ class PyBulletSim:
     # --- the BodyCore interface -----------------------------------------------------------
 
     @property
-    def dt_s(self) -> float:
-        """One control period: the time every ``apply`` simulates."""
-        return self._model.control_period_s
-
-    @property
-    def time_s(self) -> float:
-        """Robot time: applied control periods times the period."""
-        return self._periods * self._model.control_period_s
-
-    @property
     def client_id(self) -> int:
         """The PyBullet physics client of this simulation (for inspection tools and tests)."""
         return self._cid
@@ -168,8 +159,8 @@ class PyBulletSim:
         """
         return self._wall_rows
 
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
-        """(front_m, left_m, right_m, yaw_deg, gate) at the current pose."""
+    def sense(self) -> SensorReading:
+        """The sensors at the current pose."""
         # computeForwardKinematics: the cached link frames lag the base by one physics step
         states = p.getLinkStates(self._robot, self._sensor_links, computeForwardKinematics=1, physicsClientId=self._cid)
         froms, tos = [], []
@@ -190,7 +181,7 @@ class PyBulletSim:
         x, y, yaw = self._pose()
         corners = footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
         gate = bool(rect_overlaps(self._world.gate_box, corners)[0])
-        return front, left, right, _wrap_deg(yaw), gate
+        return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=_wrap_deg(yaw), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Run one control period (an integer number of physics steps) at these wheel speeds."""
@@ -211,9 +202,10 @@ class PyBulletSim:
                 physicsClientId=self._cid,
             )
 
-    def truth(self) -> tuple[float, float, float, float, int, bool]:
-        """(x_m, y_m, yaw_deg, distance_m travelled, contact events, in_contact now)."""
-        return self._x, self._y, _wrap_deg(self._yaw), self._distance_m, self._contacts, self._in_contact
+    def truth(self) -> GroundTruth:
+        """The pose now, the distance travelled and the wall contacts."""
+        return GroundTruth(x_m=self._x, y_m=self._y, yaw_deg=_wrap_deg(self._yaw), distance_m=self._distance_m,
+                           contacts=self._contacts, in_contact=self._in_contact)
 
     def close(self) -> None:
         """Disconnect from the physics server (idempotent)."""
@@ -248,7 +240,7 @@ class PyBulletSim:
             p.GEOM_BOX, halfExtents=(half[0], half[1], 0.001), rgbaColor=_FLOOR_RGBA,
             visualFramePosition=(centre[0], centre[1], -0.001), physicsClientId=self._cid,
         )
-        floor = p.createMultiBody(0.0, col, vis, physicsClientId=self._cid)
+        floor: int = p.createMultiBody(0.0, col, vis, physicsClientId=self._cid)
         p.changeDynamics(floor, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
                          physicsClientId=self._cid)
         p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
@@ -375,7 +367,7 @@ class PyBulletSim:
             pos = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=cid)[4]
             radius = p.getCollisionShapeData(self._robot, link, physicsClientId=cid)[0][3][0]
             facts += [("wheel radius", radius, m.wheel_radius_m), ("half track", abs(pos[1]), m.track_m / 2.0)]
-        heights = []
+        heights: list[float] = []
         for name, link in zip(("front", "left", "right"), self._sensor_links):
             pos, orn = p.getLinkState(self._robot, link, computeForwardKinematics=1, physicsClientId=cid)[4:6]
             mount = m.sensor(name)

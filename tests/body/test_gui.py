@@ -31,19 +31,19 @@ MAZE_1 = ROOT / "mazes" / "maze_1.txt"
 WIDTH_PX, HEIGHT_PX = 320, 240
 
 GUI_CHILD = """
-import json, math, sys, time
+import dataclasses, json, math, sys, time
 import pybullet as p
 from actors.body.pybullet_sim import PyBulletSim
 from world.geometry import build_world
 from world.maze_file import load_maze
 sim = PyBulletSim(world=build_world(load_maze(sys.argv[1])), gui=True)
-start = sim.truth()
+start = dataclasses.asdict(sim.truth())
 for _ in range(10):
     sim.apply(5.0, 5.0)
-end = sim.truth()
+end = dataclasses.asdict(sim.truth())
 for _ in range(200):  # the window's own thread takes the camera update when it gets to it
     camera = p.getDebugVisualizerCamera(physicsClientId=sim.client_id)
-    if math.hypot(camera[11][0] - end[0], camera[11][1] - end[1]) < 1e-3:
+    if math.hypot(camera[11][0] - end["x_m"], camera[11][1] - end["y_m"]) < 1e-3:
         break
     time.sleep(0.05)
 info = p.getConnectionInfo(physicsClientId=sim.client_id)
@@ -117,9 +117,9 @@ def test_gui_window_follows_the_robot_under_xvfb(xvfb_display: str) -> None:
     (seen,) = [json.loads(line) for line in child.stdout.splitlines() if line.startswith('{"method"')]
     assert seen["method"] == p.GUI
     start, end = seen["start"], seen["end"]
-    assert end[3] > 0.05 and end[4] == 0  # drove ahead (5 rad/s for 0.5 s: 0.08 m), no contact
-    assert abs(end[2] - start[2]) < 1.0  # straight on
-    assert np.hypot(seen["target"][0] - end[0], seen["target"][1] - end[1]) < 1e-3  # the camera follows
+    assert end["distance_m"] > 0.05 and end["contacts"] == 0  # drove ahead (5 rad/s for 0.5 s: 0.08 m), no contact
+    assert abs(end["yaw_deg"] - start["yaw_deg"]) < 1.0  # straight on
+    assert np.hypot(seen["target"][0] - end["x_m"], seen["target"][1] - end["y_m"]) < 1e-3  # the camera follows
 
 
 def test_launch_gui_solves_a_maze_end_to_end_under_xvfb(xvfb_display: str, tmp_path: Path) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.readings import GroundTruth, SensorReading
 from actors.body.robot_model import FREENOVE_4WD as MODEL
 from world.geometry import World, build_world
 from world.maze_file import HEADING_DEG, STEP, load_maze
@@ -24,8 +25,8 @@ def world() -> World:
 
 
 def _overlaps_wall(world: World, sim: KinematicSim) -> bool:
-    x, y, yaw_deg, *_ = sim.truth()
-    corners = footprint_corners(x, y, math.radians(yaw_deg), MODEL.length_m, MODEL.width_m)
+    pose = sim.truth()
+    corners = footprint_corners(pose.x_m, pose.y_m, math.radians(pose.yaw_deg), MODEL.length_m, MODEL.width_m)
     return bool(rect_overlaps(world.wall_boxes, corners).any())
 
 
@@ -44,11 +45,12 @@ def _forward(sim: KinematicSim, distance_m: float) -> None:
 
 def test_start_readings_match_the_start_cell(world: World) -> None:
     sim = KinematicSim(world=world)
-    front, left, right, yaw_deg, gate = sim.sense()
+    reading = sim.sense()
     side = world.corridor_m / 2 - 0.04  # side walls of (7,0) seen from the mounts at +-0.04 m
-    assert front is None and yaw_deg == 90.0 and not gate
-    assert left == pytest.approx(side, abs=1e-12) and right == pytest.approx(side, abs=1e-12)
-    assert sim.truth() == (*world.start_pose[:2], 90.0, 0.0, 0, False)
+    assert reading.front_m is None and reading.yaw_deg == 90.0 and not reading.gate
+    assert reading.left_m == pytest.approx(side, abs=1e-12) and reading.right_m == pytest.approx(side, abs=1e-12)
+    x_m, y_m, _ = world.start_pose
+    assert sim.truth() == GroundTruth(x_m=x_m, y_m=y_m, yaw_deg=90.0, distance_m=0.0, contacts=0, in_contact=False)
     assert sim.dt_s == DT and sim.time_s == 0.0
 
 
@@ -65,11 +67,11 @@ def test_front_stops_being_open_where_the_geometry_says(world: World) -> None:
     expected_step = math.ceil(crossing_m / step_m)
     for k in range(1, 200):
         sim.apply(5.0, 5.0)
-        front = sim.sense()[0]
+        front = sim.sense().front_m
         if front is not None:
             break
     assert k == expected_step == 36
-    travelled = sim.truth()[3]
+    travelled = sim.truth().distance_m
     assert 0.0 <= travelled - crossing_m < step_m
     assert front == pytest.approx(wall_y - (y0 + k * step_m) - front_x, abs=1e-9)
     assert MODEL.sensor_max_m - step_m < front <= MODEL.sensor_max_m
@@ -79,15 +81,15 @@ def test_front_stops_being_open_where_the_geometry_says(world: World) -> None:
 @pytest.mark.parametrize("steps", [1, 7, 20])
 def test_spin_of_90_degrees_is_exact_and_in_place(world: World, steps: int) -> None:
     sim = KinematicSim(world=world)
-    x0, y0, *_ = sim.truth()
+    start = sim.truth()
     _spin(sim, 90.0, steps)
-    x, y, yaw_deg, distance, contacts, _ = sim.truth()
-    assert yaw_deg == pytest.approx(180.0, abs=1e-9)
-    assert (x, y, distance, contacts) == (x0, y0, 0.0, 0)
+    pose = sim.truth()
+    assert pose.yaw_deg == pytest.approx(180.0, abs=1e-9)
+    assert (pose.x_m, pose.y_m, pose.distance_m, pose.contacts) == (start.x_m, start.y_m, 0.0, 0)
     _spin(sim, 90.0, steps)
-    assert sim.sense()[3] == pytest.approx(-90.0, abs=1e-9)  # wrapped to (-180, 180]
+    assert sim.sense().yaw_deg == pytest.approx(-90.0, abs=1e-9)  # wrapped to (-180, 180]
     _spin(sim, -180.0, steps)
-    assert sim.sense()[3] == pytest.approx(90.0, abs=1e-9)
+    assert sim.sense().yaw_deg == pytest.approx(90.0, abs=1e-9)
 
 
 def test_driving_into_a_wall_is_one_contact_and_never_overlaps(world: World) -> None:
@@ -96,16 +98,18 @@ def test_driving_into_a_wall_is_one_contact_and_never_overlaps(world: World) -> 
     for _ in range(150):
         sim.apply(5.0, 5.0)
         assert not _overlaps_wall(world, sim)
-    x, y, _, distance, contacts, in_contact = sim.truth()
-    assert (contacts, in_contact) == (1, True)
-    gap = wall_y - (y + MODEL.length_m / 2)
+    pose = sim.truth()
+    assert (pose.contacts, pose.in_contact) == (1, True)
+    gap = wall_y - (pose.y_m + MODEL.length_m / 2)
     assert 0.0 <= gap < MODEL.linear_speed_m_s(5.0) * DT
-    assert distance == pytest.approx(y - world.start_pose[1])
+    assert pose.distance_m == pytest.approx(pose.y_m - world.start_pose[1])
     sim.apply(-5.0, -5.0)  # backing off ends the contact; pushing again is a second event
-    assert sim.truth()[4:] == (1, False)
+    pose = sim.truth()
+    assert (pose.contacts, pose.in_contact) == (1, False)
     sim.apply(5.0, 5.0)
     sim.apply(5.0, 5.0)
-    assert sim.truth()[4:] == (2, True)
+    pose = sim.truth()
+    assert (pose.contacts, pose.in_contact) == (2, True)
     assert not _overlaps_wall(world, sim)
 
 
@@ -114,24 +118,24 @@ def test_gate_fires_when_driving_out_through_the_exit(world: World) -> None:
     path = world.shortest_path_cells()
     for a, b in zip(path, path[1:]):
         side = next(s for s, d in STEP.items() if (a[0] + d[0], a[1] + d[1]) == b)
-        _spin(sim, (HEADING_DEG[side] - sim.sense()[3] + 180.0) % 360.0 - 180.0)
+        _spin(sim, (HEADING_DEG[side] - sim.sense().yaw_deg + 180.0) % 360.0 - 180.0)
         _forward(sim, world.pitch_m)
-        assert not sim.sense()[4]
-    x, y, *_ = sim.truth()
-    assert (x, y) == pytest.approx(world.cell_center(path[-1]), abs=1e-9)
-    _spin(sim, 90.0 - sim.sense()[3])
+        assert not sim.sense().gate
+    pose = sim.truth()
+    assert (pose.x_m, pose.y_m) == pytest.approx(world.cell_center(path[-1]), abs=1e-9)
+    _spin(sim, 90.0 - sim.sense().yaw_deg)
     fired_at = None
     for _ in range(40):
         sim.apply(5.0, 5.0)
-        if sim.sense()[4]:
-            fired_at = sim.truth()[1]
+        if sim.sense().gate:
+            fired_at = sim.truth().y_m
             break
     assert fired_at is not None
     assert 0.0 < fired_at + MODEL.length_m / 2 - world.gate_box[1] <= MODEL.linear_speed_m_s(5.0) * DT
-    assert sim.truth()[4] == 0
+    assert sim.truth().contacts == 0
 
 
-def _run(world: World, seed: int) -> list[tuple]:
+def _run(world: World, seed: int) -> list[tuple[SensorReading, GroundTruth]]:
     sim = KinematicSim(world=world, noise_sigma_m=0.01, seed=seed)
     commands = np.random.default_rng(99).uniform(-6.0, 8.0, size=(400, 2))
     out = []
@@ -145,7 +149,7 @@ def test_identical_runs_are_bit_for_bit_identical(world: World) -> None:
     first = _run(world, seed=3)
     assert first == _run(world, seed=3)
     assert first != _run(world, seed=4)  # the noise comes from the seed
-    assert any(t[4] > 0 for _, t in first)  # the random drive did touch walls
+    assert any(t.contacts > 0 for _, t in first)  # the random drive did touch walls
 
 
 def test_negative_noise_is_refused(world: World) -> None:

@@ -103,13 +103,13 @@ def explore(job: tuple[Case, str]) -> tuple[str, str, Run]:
     try:
         for seq in range(MAX_PERIODS):
             wheels = ctl.step(frame_of(sim, seq))
-            cell = world.cell_at(*sim.truth()[:2])
+            cell = world.cell_at((pose := sim.truth()).x_m, pose.y_m)
             sensing += [(e.t_s, cell, e.mode, e.position, e.candidates, e.chosen, e.node)
                         for e in ctl.drain_events() if isinstance(e, Decision) and e.state == "SENSING"]
             delayed.step(wheels)
             if ctl.finished:
                 break
-        contacts = sim.truth()[4]
+        contacts = sim.truth().contacts
     finally:
         sim.close()
     result = ctl.result

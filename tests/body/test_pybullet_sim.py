@@ -55,8 +55,8 @@ def _wrap(deg: float) -> float:
 
 def _geometric_front_m(world: World, sim: PyBulletSim) -> float:
     """Front distance the maze geometry gives for the sim's true pose (mount of the model)."""
-    x, y, yaw_deg = sim.truth()[:3]
-    yaw = math.radians(yaw_deg)
+    pose = sim.truth()
+    x, y, yaw = pose.x_m, pose.y_m, math.radians(pose.yaw_deg)
     mount = M.sensor("front")
     origin = np.array([[x + mount.x_m * math.cos(yaw), y + mount.x_m * math.sin(yaw)]])
     return float(cast_rays(world.wall_boxes, origin, np.array([yaw]), 10.0)[0])
@@ -65,7 +65,7 @@ def _geometric_front_m(world: World, sim: PyBulletSim) -> float:
 def _rotate_to(sim: PyBulletSim, target_deg: float, rot_rad_s: float = 2.0) -> int:
     """Closed-loop spin on sense() yaw: fast, slow under 6 degrees, stop within 0.8; periods used."""
     for periods in range(400):
-        err = _wrap(target_deg - sim.sense()[3])
+        err = _wrap(target_deg - sim.sense().yaw_deg)
         if abs(err) <= 0.8:
             return periods
         w = rot_rad_s if abs(err) > 6.0 else rot_rad_s / 2.0
@@ -214,21 +214,22 @@ def test_a_model_the_urdf_does_not_match_is_refused(make_sim: Callable[..., PyBu
 
 def test_start_pose_and_side_readings(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
     sim = make_sim()
-    x, y, yaw, dist, contacts, in_contact = sim.truth()
-    assert (x, y) == pytest.approx(world.start_pose[:2], abs=1e-4)
-    assert yaw == pytest.approx(90.0, abs=0.01)
-    assert (dist, contacts, in_contact, sim.time_s) == (0.0, 0, False, 0.0)
-    front, left, right, yaw_deg, gate = sim.sense()
+    pose = sim.truth()
+    assert (pose.x_m, pose.y_m) == pytest.approx(world.start_pose[:2], abs=1e-4)
+    assert pose.yaw_deg == pytest.approx(90.0, abs=0.01)
+    assert (pose.distance_m, pose.contacts, pose.in_contact, sim.time_s) == (0.0, 0, False, 0.0)
+    reading = sim.sense()
     half_free = world.corridor_m / 2.0
-    assert left == pytest.approx(half_free - 0.04, abs=1e-4) and right == pytest.approx(half_free - 0.04, abs=1e-4)
-    assert front is None and not gate and yaw_deg == pytest.approx(90.0, abs=0.01)
+    assert reading.left_m == pytest.approx(half_free - 0.04, abs=1e-4)
+    assert reading.right_m == pytest.approx(half_free - 0.04, abs=1e-4)
+    assert reading.front_m is None and not reading.gate and reading.yaw_deg == pytest.approx(90.0, abs=0.01)
 
 
 def test_front_reading_appears_where_the_geometry_says(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
     sim = make_sim()
     seen = False
     for _ in range(70):
-        front = sim.sense()[0]
+        front = sim.sense().front_m
         geometric = _geometric_front_m(world, sim)
         if geometric < M.sensor_max_m - 0.01:
             assert front is not None and front == pytest.approx(geometric, abs=0.01)
@@ -236,28 +237,28 @@ def test_front_reading_appears_where_the_geometry_says(world: World, make_sim: C
         elif geometric > M.sensor_max_m + 0.01:
             assert front is None
         sim.apply(5.0, 5.0)
-    assert seen and sim.truth()[4] == 0
+    assert seen and sim.truth().contacts == 0
 
 
 def test_straight_speed_matches_the_report(make_sim: Callable[..., PyBulletSim]) -> None:
     sim = make_sim()
     for _ in range(10):
         sim.apply(5.0, 5.0)
-    x0, y0, yaw0 = sim.truth()[:3]
+    start = sim.truth()
     for _ in range(20):
         sim.apply(5.0, 5.0)
-    x1, y1, yaw1 = sim.truth()[:3]
-    assert (y1 - y0) / 1.0 == pytest.approx(M.linear_speed_m_s(5.0), rel=0.01)  # 0.17 m/s
-    assert abs(x1 - x0) < 1e-4 and abs(yaw1 - yaw0) < 0.01
+    end = sim.truth()
+    assert (end.y_m - start.y_m) / 1.0 == pytest.approx(M.linear_speed_m_s(5.0), rel=0.01)  # 0.17 m/s
+    assert abs(end.x_m - start.x_m) < 1e-4 and abs(end.yaw_deg - start.yaw_deg) < 0.01
 
 
 def test_spin_rate_is_close_to_the_kinematic_model(make_sim: Callable[..., PyBulletSim]) -> None:
     sim = make_sim()
-    prev = sim.sense()[3]
+    prev = sim.sense().yaw_deg
     turned = 0.0
     for _ in range(40):
         sim.apply(-2.0, 2.0)
-        now = sim.sense()[3]
+        now = sim.sense().yaw_deg
         turned += _wrap(now - prev)
         prev = now
     expected = math.degrees(M.body_twist(-2.0, 2.0)[1]) * 40 * sim.dt_s
@@ -269,11 +270,11 @@ def test_closed_loop_spin_reaches_plus_90(world: World, make_sim: Callable[..., 
     periods = _rotate_to(sim, 180.0)
     for _ in range(10):
         sim.apply(0.0, 0.0)
-    x, y, yaw = sim.truth()[:3]
-    assert abs(_wrap(sim.sense()[3] - 180.0)) <= 2.0 and abs(_wrap(yaw - 180.0)) <= 2.0
+    pose = sim.truth()
+    assert abs(_wrap(sim.sense().yaw_deg - 180.0)) <= 2.0 and abs(_wrap(pose.yaw_deg - 180.0)) <= 2.0
     assert periods < 60  # about 1.8 s for 90 degrees at rot_speed 2
-    assert math.hypot(x - world.start_pose[0], y - world.start_pose[1]) < 0.005  # in place
-    assert sim.truth()[4] == 0
+    assert math.hypot(pose.x_m - world.start_pose[0], pose.y_m - world.start_pose[1]) < 0.005  # in place
+    assert sim.truth().contacts == 0
 
 
 def test_driving_into_a_wall_counts_one_contact_and_does_not_pass(
@@ -282,13 +283,14 @@ def test_driving_into_a_wall_counts_one_contact_and_does_not_pass(
     sim = make_sim()
     for _ in range(100):
         sim.apply(5.0, 5.0)
-    x, y, yaw, dist, contacts, in_contact = sim.truth()
+    pose = sim.truth()
     wall_face_y = 2 * world.pitch_m  # the wall north of the start's neighbour cell
-    assert contacts == 1 and in_contact
-    assert wall_face_y - 0.01 < y + M.length_m / 2.0 < wall_face_y + 0.005
+    assert pose.contacts == 1 and pose.in_contact
+    assert wall_face_y - 0.01 < pose.y_m + M.length_m / 2.0 < wall_face_y + 0.005
     for _ in range(20):
         sim.apply(-5.0, -5.0)
-    assert sim.truth()[4:] == (1, False)
+    pose = sim.truth()
+    assert (pose.contacts, pose.in_contact) == (1, False)
 
 
 def test_identical_runs_are_identical_bit_for_bit(make_sim: Callable[..., PyBulletSim]) -> None:
@@ -309,42 +311,43 @@ def test_gate_fires_when_the_robot_drives_through_the_exit(world: World, make_si
     exit_cell = (int((gate[0] + gate[2]) / 2.0 // world.pitch_m), world.maze.height - 1)
     x, y = world.cell_center(exit_cell)
     sim = make_sim(world=dataclasses.replace(world, start_pose=(x, y, math.pi / 2.0)))
-    assert sim.sense()[4] is False
+    assert sim.sense().gate is False
     fired_at = None
     for k in range(40):
         sim.apply(5.0, 5.0)
-        if sim.sense()[4]:
+        if sim.sense().gate:
             fired_at = k
             break
     assert fired_at is not None
-    assert sim.truth()[1] + M.length_m / 2.0 > gate[1]  # the body reached the gap's region
-    assert sim.truth()[4] == 0
+    assert sim.truth().y_m + M.length_m / 2.0 > gate[1]  # the body reached the gap's region
+    assert sim.truth().contacts == 0
 
 
 def test_idle_for_1000_periods_does_not_drift(make_sim: Callable[..., PyBulletSim]) -> None:
     sim = make_sim()
-    x0, y0, yaw0 = sim.truth()[:3]
+    start = sim.truth()
     for _ in range(1000):
         sim.apply(0.0, 0.0)
-    x1, y1, yaw1 = sim.truth()[:3]
-    assert math.hypot(x1 - x0, y1 - y0) < 0.0001 and abs(yaw1 - yaw0) < 0.001  # required: < 1 mm
+    end = sim.truth()
+    assert math.hypot(end.x_m - start.x_m, end.y_m - start.y_m) < 0.0001  # required: < 1 mm
+    assert abs(end.yaw_deg - start.yaw_deg) < 0.001
     assert sim.time_s == pytest.approx(1000 * M.control_period_s)
 
 
 def test_noise_is_seeded_gaussian(make_sim: Callable[..., PyBulletSim]) -> None:
-    quiet = make_sim().sense()[1]
+    quiet = make_sim().sense().left_m
     noisy = make_sim(noise_sigma_m=0.005, seed=3)
-    left = np.array([noisy.sense()[1] for _ in range(400)])
+    left = np.array([noisy.sense().left_m for _ in range(400)])
     assert left.mean() == pytest.approx(quiet, abs=0.001) and left.std() == pytest.approx(0.005, rel=0.15)
     again = make_sim(noise_sigma_m=0.005, seed=3)
-    assert [again.sense()[1] for _ in range(5)] == left[:5].tolist()
+    assert [again.sense().left_m for _ in range(5)] == left[:5].tolist()
 
 
 def test_ray_cone_reads_the_nearest_ray(world: World, make_sim: Callable[..., PyBulletSim]) -> None:
     x, y, _ = world.start_pose
     skewed = dataclasses.replace(world, start_pose=(x, y, math.radians(110.0)))
     one, cone = make_sim(world=skewed), make_sim(world=skewed, rays_per_sensor=5)
-    left_one, left_cone = one.sense()[1], cone.sense()[1]
+    left_one, left_cone = one.sense().left_m, cone.sense().left_m
     assert left_one is not None and left_cone is not None
     # the side wall is 20 degrees off the beam, the cone's edge ray 12.5 degrees: nearer
     assert left_cone < left_one - 0.005

@@ -31,7 +31,7 @@ def run_kinematic(maze_path: Path | str | Maze, config: ControllerConfig, *,
     reached); ``events``, if given, collects every drained Decision and TreeSnapshot.
     """
     result, sim = run_kinematic_sim(maze_path, config, world=world, events=events)
-    return result, sim.truth()[4]
+    return result, sim.truth().contacts
 
 
 def run_kinematic_sim(maze_path: Path | str | Maze, config: ControllerConfig, *,
@@ -39,7 +39,7 @@ def run_kinematic_sim(maze_path: Path | str | Maze, config: ControllerConfig, *,
                       events: list[Decision | TreeSnapshot] | None = None
                       ) -> tuple[RunResult, KinematicSim]:
     """``run_kinematic`` that returns the body itself, for its ground truth (e.g. the distance
-    travelled, ``sim.truth()[3]``)."""
+    travelled, ``sim.truth().distance_m``)."""
     maze = maze_path if isinstance(maze_path, Maze) else load_maze(maze_path)
     sim = KinematicSim(world=world or build_world(maze), model=FREENOVE_4WD)
     ctl = Controller(config=config, model=FREENOVE_4WD)

@@ -31,7 +31,7 @@ def run_cell(maze: Maze, config: ControllerConfig, *, world: World | None = None
     ctl = CellController(config=config)
     events: list = []
     result = run_lockstep(sim, ctl, on_events=lambda evs: events.extend(
-        (e, world.cell_at(*sim.truth()[:2])) for e in evs), max_steps=100_000)
+        (e, world.cell_at((pose := sim.truth()).x_m, pose.y_m)) for e in evs), max_steps=100_000)
     assert result is not None, f"{maze.name}: not finished"
     return result, sim, ctl, events
 
@@ -50,7 +50,7 @@ def test_tremaux_on_maze_1_reproduces_the_published_runs(priority, reference_run
     assert result.tree_dict == ref["tree_dict"]
     assert (result.number_of_nodes, result.number_of_dead_end) == (ref["number_of_nodes"], ref["number_of_dead_end"])
     assert result.trajectory == ref["trajectory"]
-    assert sim.truth()[4] == 0 and ctl.cell_map.mismatches(maze) == []
+    assert sim.truth().contacts == 0 and ctl.cell_map.mismatches(maze) == []
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -61,7 +61,7 @@ def test_tremaux_on_perfect_mazes_makes_the_reports_moves(seed: int) -> None:
     tree, nodes, dead, trajectory = oracle_run(maze, priority)
     assert result.solved and result.tree_dict == tree and result.trajectory == trajectory
     assert (result.number_of_nodes, result.number_of_dead_end) == (nodes, dead)
-    assert sim.truth()[4] == 0 and ctl.cell_map.mismatches(maze) == []
+    assert sim.truth().contacts == 0 and ctl.cell_map.mismatches(maze) == []
 
 
 def _is_corridor(maze: Maze, cell) -> bool:
@@ -72,7 +72,7 @@ def _is_corridor(maze: Maze, cell) -> bool:
 def test_sensing_decisions_are_at_node_cells_and_running_ones_in_corridors() -> None:
     maze = generate_loop_maze(width=8, height=8, loops=6, seed=4)
     result, sim, ctl, events = run_cell(maze, _config(maze, "tremaux"))
-    assert result.solved and sim.truth()[4] == 0
+    assert result.solved and sim.truth().contacts == 0
     decisions = [(e, cell) for e, cell in events if isinstance(e, Decision)]
     assert decisions[0][0].state == "SENSING" and decisions[0][1] == maze.start
     assert result.cycles == len(decisions)
@@ -107,14 +107,14 @@ def test_floodfill_passes_the_gate_searching_and_ends_at_it_on_the_speed_run() -
 
     def watch(events) -> None:
         modes.extend(e.mode for e in events if isinstance(e, Decision) and (not modes or modes[-1] != e.mode))
-        if sim.sense()[4]:
+        if sim.sense().gate:
             gate_seen_in.add(modes[-1])
 
     result = run_lockstep(sim, ctl, on_events=watch)
     assert result is not None and (result.solved, result.failure) == (True, None)
     assert modes == ["EXPLORING", "RETURNING", "SPEED_RUN"]
     assert gate_seen_in >= {"EXPLORING", "SPEED_RUN"}  # passed searching, and the run went on
-    assert sim.truth()[4] == 0 and ctl.cell_map.mismatches(maze) == []
+    assert sim.truth().contacts == 0 and ctl.cell_map.mismatches(maze) == []
     path = ctl.strategy.path  # type: ignore[attr-defined]
     assert path[0] == maze.start and path[-1] in maze.goal_cells
     assert len(path) == len(world.shortest_path_cells())  # the map holds a shortest path here
@@ -173,7 +173,7 @@ def test_a_start_too_close_to_a_side_wall_balances_first() -> None:
     x, y, yaw = world.start_pose
     shifted = dataclasses.replace(world, start_pose=(x + 0.08, y, yaw))  # right reading 0.115 m
     result, sim, ctl, _ = run_cell(maze, _config(maze, "tremaux"), world=shifted)
-    assert result.solved and result.balance_events == 1 and sim.truth()[4] == 0
+    assert result.solved and result.balance_events == 1 and sim.truth().contacts == 0
     assert result.performed_com_actions[:2] == [("START", None), ("BALANCE", None)]
 
 

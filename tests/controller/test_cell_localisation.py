@@ -43,17 +43,15 @@ def test_dead_reckoning_matches_the_kinematic_body_that_obeys_the_wheels_exactly
     rng = np.random.default_rng(3)
     half = world.wall_m + world.corridor_m / 2
     for _ in range(400):
-        _, _, _, yaw, _ = sim.sense()
-        odo.advance(sim.time_s, yaw)
+        odo.advance(sim.time_s, sim.sense().yaw_deg)
         wheels = tuple(float(w) for w in rng.uniform(-3.0, 9.0, size=2))
         odo.command(wheels)
         sim.apply(*wheels)
-    _, _, _, yaw, _ = sim.sense()
-    odo.advance(sim.time_s, yaw)
-    x, y, _, distance_m, contacts, _ = sim.truth()
-    assert contacts == 0 and distance_m > 2.0
-    assert (odo.x_m + half, odo.y_m + half) == pytest.approx((x, y), abs=1e-9)
-    assert odo.distance_m == pytest.approx(distance_m, abs=1e-9)
+    odo.advance(sim.time_s, sim.sense().yaw_deg)
+    pose = sim.truth()
+    assert pose.contacts == 0 and pose.distance_m > 2.0
+    assert (odo.x_m + half, odo.y_m + half) == pytest.approx((pose.x_m, pose.y_m), abs=1e-9)
+    assert odo.distance_m == pytest.approx(pose.distance_m, abs=1e-9)
 
 
 def test_the_cell_changes_half_a_pitch_out_and_a_stop_snaps_to_the_centre() -> None:

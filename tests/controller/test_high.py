@@ -54,7 +54,7 @@ def test_high_follows_the_known_route_straight_to_the_exit(swen_route) -> None:
                for kids in result.tree_dict.values() for label in kids.values())  # no OBSERVED
     assert final_route(result.tree_dict) == swen_route
     shortest_m = build_world(load_maze(MAZE_1)).shortest_path_m()
-    distance_m, contacts = sim.truth()[3], sim.truth()[4]
+    distance_m, contacts = sim.truth().distance_m, sim.truth().contacts
     # No detour: at most 5% over the centre-to-centre shortest path. The robot drives a little
     # less than that path: at a corner it stops at safe_dist, under CORNER_CUT_M before the
     # cell centre, and the gate sees its nose, under GATE_LEAD_M before the path's end.

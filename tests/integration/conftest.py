@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.lockstep import DelayedWheels
+from actors.body.lockstep import DelayedWheels, frame_of
 from actors.controller.core import Controller
-from bridge.messages import ControllerConfig, Decision, Frame, RunResult
+from bridge.messages import ControllerConfig, Decision, RunResult
 from world.geometry import World, build_world
 from world.maze_file import Cell, Maze
 
@@ -48,13 +48,12 @@ def trace_run(maze: Maze, config: ControllerConfig, *, max_steps: int = 200_000)
     current = "root"
     delayed = DelayedWheels(core=sim)
     for seq in range(max_steps):
-        front, left, right, yaw, gate = sim.sense()
-        x, y = sim.truth()[:2]
-        cell = world.cell_at(x, y)
+        frame = frame_of(sim, seq)
+        pose = sim.truth()
+        cell = world.cell_at(pose.x_m, pose.y_m)
         if cell is not None and (not walk or walk[-1] != cell):
             walk.append(cell)
-        wheels = ctl.step(Frame(seq=seq, t_s=sim.time_s, front_m=front, left_m=left,
-                                right_m=right, yaw_deg=yaw, gate=gate))
+        wheels = ctl.step(frame)
         for event in ctl.drain_events():
             if isinstance(event, Decision):
                 if event.state == "SENSING":
@@ -68,5 +67,5 @@ def trace_run(maze: Maze, config: ControllerConfig, *, max_steps: int = 200_000)
     assert ctl.result is not None
     if ctl.result.solved:
         node_cells["FINAL"] = node_cells.pop(current, []) + [cell]
-    return Trace(world=world, config=config, result=ctl.result, contacts=sim.truth()[4],
+    return Trace(world=world, config=config, result=ctl.result, contacts=sim.truth().contacts,
                  node_cells=node_cells, walk=walk)

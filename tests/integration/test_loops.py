@@ -83,7 +83,7 @@ def explore(maze: Maze, strategy: str) -> Run:
             if not isinstance(event, Decision):
                 continue
             if event.mode == "SPEED_RUN" and speed_run_from_m is None:
-                speed_run_from_m = sim.truth()[3]
+                speed_run_from_m = sim.truth().distance_m
             if strategy == "tree" and event.state == "SENSING":
                 if mode_before == "EXPLORING" and entered_again:
                     revisits.append(stops)
@@ -92,19 +92,19 @@ def explore(maze: Maze, strategy: str) -> Run:
         delayed.step(wheels)
         if ctl.finished:
             break
-        now = world.cell_at(*sim.truth()[:2])
+        now = world.cell_at((pose := sim.truth()).x_m, pose.y_m)
         if now != cell:
             entered_again = entered_again or now in visited
             visited.add(now)
             cell = now
     else:
         raise AssertionError(f"{maze.name} {strategy}: not finished in {MAX_STEPS} periods")
-    run = Run(maze=maze, strategy=strategy, result=ctl.result, contacts=sim.truth()[4],
+    run = Run(maze=maze, strategy=strategy, result=ctl.result, contacts=sim.truth().contacts,
               truth_revisits=revisits, last_leg_revisit=entered_again and mode_before == "EXPLORING")
     if isinstance(ctl, CellController):
         run.mismatches = ctl.cell_map.mismatches(maze)
         if speed_run_from_m is not None:
-            run.speed_run_ratio = (sim.truth()[3] - speed_run_from_m) / world.shortest_path_m()
+            run.speed_run_ratio = (sim.truth().distance_m - speed_run_from_m) / world.shortest_path_m()
             known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
             run.map_holds_shortest = known is not None and len(known) == len(world.shortest_path_cells())
     return run
@@ -183,7 +183,7 @@ def test_floodfill_on_the_pybullet_body_solves_and_maps_a_maze_with_loops() -> N
             delayed.step(wheels)
             if ctl.finished:
                 break
-        contacts = sim.truth()[4]
+        contacts = sim.truth().contacts
     finally:
         sim.close()
     assert ctl.result is not None and (ctl.result.solved, ctl.result.failure) == (True, None)

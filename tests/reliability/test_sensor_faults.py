@@ -28,6 +28,7 @@ from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import for_maze
 from actors.body.faults import Fault, FaultyBody, parse_fault
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.readings import GroundTruth, SensorReading
 from actors.body.registry import body_kinds, get_body
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.robot_model import FREENOVE_4WD
@@ -70,16 +71,16 @@ class ScriptedCore:
     def time_s(self) -> float:
         return self.steps * 0.05
 
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
+    def sense(self) -> SensorReading:
         t = self.time_s
-        return 0.30 - 0.01 * t, 0.16, None, 90.0, False
+        return SensorReading(front_m=0.30 - 0.01 * t, left_m=0.16, right_m=None, yaw_deg=90.0, gate=False)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         self.applied.append((left_rad_s, right_rad_s))
         self.steps += 1
 
-    def truth(self) -> tuple[float, float, float, float, int, bool]:
-        return 1.0, 2.0, 90.0, 0.0, 0, False
+    def truth(self) -> GroundTruth:
+        return GroundTruth(x_m=1.0, y_m=2.0, yaw_deg=90.0, distance_m=0.0, contacts=0, in_contact=False)
 
     def close(self) -> None:
         self.closed = True
@@ -119,8 +120,8 @@ def test_a_bad_fault_is_one_line_naming_it(text: str, needle: str) -> None:
 def _readings(body: FaultyBody, steps: int) -> list[tuple[float | None, float | None, float | None]]:
     out = []
     for _ in range(steps):
-        front, left, right, _, _ = body.sense()
-        out.append((front, left, right))
+        reading = body.sense()
+        out.append((reading.front_m, reading.left_m, reading.right_m))
         body.apply(1.0, 1.0)
     return out
 
@@ -181,13 +182,13 @@ def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: str 
         wheels.step(ctl.step(frame_of(body, seq)))
         if ctl.finished:
             break
-        streak = streak + 1 if sim.truth()[5] else 0
+        streak = streak + 1 if sim.truth().in_contact else 0
         longest = max(longest, streak)
     else:
         raise AssertionError(f"{faults}: still running {budget_s:.0f} s of robot time past the start")
     assert ctl.result is not None
     return Outcome(solved=ctl.result.solved, failure=ctl.result.failure, t_s=ctl.result.t_s, budget_s=budget_s,
-                   contacts=sim.truth()[4], longest_contact_s=longest * sim.dt_s)
+                   contacts=sim.truth().contacts, longest_contact_s=longest * sim.dt_s)
 
 
 @pytest.fixture(scope="module")

@@ -12,12 +12,13 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from actors.body.freenove.core import CarParts, Truth
+from actors.body.freenove.core import CarParts
 from actors.body.freenove.pca9685 import PCA9685, Motors, PanServo, SMBusLike
 from actors.body.freenove.ranging import RAW_RANGE_M, DistanceSensorLike, FixedRangers, PanRangers
 from actors.body.freenove.settings import CarSettings
 from actors.body.freenove.tape import Tape
 from actors.body.freenove.yaw import MPU6050, CommandYaw, GyroYaw, YawSource, mpu6050_present
+from actors.body.readings import GroundTruth
 from world.geometry import World
 
 log = logging.getLogger("body.freenove")
@@ -74,7 +75,7 @@ def _yaw(settings: CarSettings, bus: SMBusLike, start_yaw_deg: float) -> YawSour
 
 def real_bus_and_sensors(settings: CarSettings) -> tuple[SMBusLike, MakeSensor]:
     """The Pi's I2C bus and gpiozero distance sensors on the default pin factory (lgpio)."""
-    from gpiozero import DistanceSensor
+    from gpiozero import DistanceSensor  # type: ignore[import-untyped]  # gpiozero ships no type hints
     from smbus2 import SMBus
 
     try:
@@ -85,14 +86,15 @@ def real_bus_and_sensors(settings: CarSettings) -> tuple[SMBusLike, MakeSensor]:
 
     def make_sensor(name: str, pins: tuple[int, int]) -> DistanceSensorLike:
         trigger, echo = pins
-        return DistanceSensor(echo=echo, trigger=trigger, max_distance=RAW_RANGE_M, partial=True)
+        sensor: DistanceSensorLike = DistanceSensor(echo=echo, trigger=trigger, max_distance=RAW_RANGE_M, partial=True)
+        return sensor
 
     return bus, make_sensor
 
 
 def open_parts(
     *, settings: CarSettings, hardware: str, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0,
-) -> tuple[CarParts, Callable[[], Truth] | None]:
+) -> tuple[CarParts, Callable[[], GroundTruth] | None]:
     """The car's drivers on the real hardware or on the fake (then also its ground truth).
     The start heading is the maze's (north without one)."""
     start_yaw_deg = math.degrees(world.start_pose[2]) if world is not None else 90.0

@@ -25,6 +25,7 @@ from actors.body.freenove.ranging import Reading, window
 from actors.body.freenove.settings import Calibration
 from actors.body.freenove.tape import Tape
 from actors.body.freenove.yaw import YawSource
+from actors.body.readings import GroundTruth, SensorReading
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 
 WATCHDOG_S = 0.3
@@ -32,8 +33,6 @@ WATCH_MARGIN_S = 0.001
 FRONT_STOP_M = 0.05
 
 log = logging.getLogger("body.freenove")
-
-Truth = tuple[float, float, float, float, int, bool]
 
 
 class Rangers(Protocol):
@@ -72,7 +71,7 @@ class FreenoveCore:
 
     def __init__(
         self, *, parts: CarParts, calibration: Calibration, model: RobotModel = FREENOVE_4WD,
-        clock: Callable[[], float] = time.monotonic, truth: Callable[[], Truth] | None = None,
+        clock: Callable[[], float] = time.monotonic, truth: Callable[[], GroundTruth] | None = None,
         watchdog_s: float = WATCHDOG_S,
     ) -> None:
         self._parts = parts
@@ -104,8 +103,8 @@ class FreenoveCore:
         """Robot time: wall-clock seconds since the core started."""
         return self._clock() - self._t0_s
 
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
-        """(front_m, left_m, right_m, yaw_deg, gate): ranges in the report's window."""
+    def sense(self) -> SensorReading:
+        """The three ranges in the report's window, the heading and the finish tape."""
         try:
             with self._lock:
                 front, left, right = self._parts.rangers.read()
@@ -115,7 +114,7 @@ class FreenoveCore:
         except BaseException:
             self._brake_after_error("sense")
             raise
-        return window(front), window(left), window(right), yaw, gate
+        return SensorReading(front_m=window(front), left_m=window(left), right_m=window(right), yaw_deg=yaw, gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Set the wheel speeds (rad/s) until the next call; never moves forward into a wall."""
@@ -134,7 +133,7 @@ class FreenoveCore:
             self._brake_after_error("apply")
             raise
 
-    def truth(self) -> Truth | None:
+    def truth(self) -> GroundTruth | None:
         """The simulated pose of the hardware double; None on the car."""
         return self._truth() if self._truth is not None else None
 

@@ -28,6 +28,7 @@ from actors.body.freenove.core import CarParts
 from actors.body.freenove.ranging import RAW_RANGE_M
 from actors.body.freenove.settings import Calibration, CarSettings, Wiring
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.readings import GroundTruth
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import cast_rays, footprint_corners, rect_overlaps
@@ -178,7 +179,7 @@ class FakeCar:
         model: RobotModel = FREENOVE_4WD, noise_sigma_m: float = 0.0, seed: int = 0,
         gyro_bias_dps: float = 0.4, with_imu: bool = True,
     ) -> None:
-        from gpiozero.pins.mock import MockFactory
+        from gpiozero.pins.mock import MockFactory  # type: ignore[import-untyped]  # gpiozero ships no type hints
 
         self.world = world
         self.wiring = wiring
@@ -214,9 +215,9 @@ class FakeCar:
                 self._yaw_rate_dps = 0.0
             else:
                 for _ in range(steps):
-                    before = self.sim.truth()[2]
+                    before_deg = self.sim.truth().yaw_deg
                     self.sim.apply(*self._wheels)
-                    turned = math.remainder(self.sim.truth()[2] - before, 360.0)
+                    turned = math.remainder(self.sim.truth().yaw_deg - before_deg, 360.0)
                 self._yaw_rate_dps = turned / self._step_s
             self._update_tape()
 
@@ -226,8 +227,9 @@ class FakeCar:
             self._wheels = self._true.side_speeds(self.pca.duties())
 
     def _update_tape(self) -> None:
-        x, y, yaw_deg = self.sim.truth()[:3]
-        corners = footprint_corners(x, y, math.radians(yaw_deg), self._model.length_m, self._model.width_m)
+        pose = self.sim.truth()
+        corners = footprint_corners(pose.x_m, pose.y_m, math.radians(pose.yaw_deg), self._model.length_m,
+                                    self._model.width_m)
         on = bool(rect_overlaps(self.world.gate_box, corners)[0])
         if on != self._on_tape:
             self._on_tape = on
@@ -242,7 +244,7 @@ class FakeCar:
         self.advance()
         return self._yaw_rate_dps
 
-    def truth(self) -> tuple[float, float, float, float, int, bool]:
+    def truth(self) -> GroundTruth:
         """The simulated robot's ground truth now."""
         self.advance()
         return self.sim.truth()
@@ -259,8 +261,8 @@ class FakeCar:
             else:
                 mount = self._model.sensor(name)
                 beam_rad = mount.yaw_rad
-            x, y, yaw_deg = self.sim.truth()[:3]
-            yaw = math.radians(yaw_deg)
+            pose = self.sim.truth()
+            x, y, yaw = pose.x_m, pose.y_m, math.radians(pose.yaw_deg)
             c, s = math.cos(yaw), math.sin(yaw)
             origin = np.array([[x + mount.x_m * c - mount.y_m * s, y + mount.x_m * s + mount.y_m * c]])
             dist = float(cast_rays(self.world.wall_boxes, origin, np.array([yaw + beam_rad]), RAW_RANGE_M)[0])

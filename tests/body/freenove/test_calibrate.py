@@ -49,7 +49,7 @@ def test_without_imu_the_spin_angle_is_asked(maze_1: Any) -> None:
 
     def ask(prompt: str) -> str:  # what a person watching the car would answer
         asked.append(prompt)
-        return f"{wrap_deg(car.truth()[2] - 90.0):.1f}"
+        return f"{wrap_deg(car.truth().yaw_deg - 90.0):.1f}"
 
     try:
         calibrator = Calibrator(parts=parts, settle_s=0.05, ask=ask)

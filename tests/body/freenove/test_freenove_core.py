@@ -13,6 +13,7 @@ from actors.body.freenove.core import FreenoveCore
 from actors.body.freenove.fake import FakePCA9685, FakeSMBus
 from actors.body.freenove.settings import CarSettings, Wiring
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.readings import SensorReading
 from world.geometry import World
 
 
@@ -39,9 +40,10 @@ def test_the_watchdog_brakes_every_motor_within_0_35_s(fake_core: Any) -> None:
     assert car.pca.duties() == (0, 0, 0, 0)
     assert 0.30 <= stopped_after_s <= 0.35
     assert core.watchdog_stops == 1
-    x0, y0 = core.truth()[:2]
+    stopped = core.truth()
     time.sleep(0.1)
-    assert core.truth()[:2] == (x0, y0)  # the simulated car has stopped too
+    now = core.truth()
+    assert (now.x_m, now.y_m) == (stopped.x_m, stopped.y_m)  # the simulated car has stopped too
 
 
 def test_commands_every_period_keep_the_wheels_turning(fake_core: Any) -> None:
@@ -77,8 +79,7 @@ def test_a_front_echo_under_5_cm_blocks_forward_motion_only(stub_core: Any) -> N
 def test_sense_maps_raw_echoes_to_the_report_window(stub_core: Any) -> None:
     core, sensors = stub_core
     sensors["front"].distance, sensors["left"].distance, sensors["right"].distance = 0.02, 0.30, 0.55
-    front, left, right, yaw, gate = core.sense()
-    assert (front, left, right, yaw, gate) == (None, 0.30, None, 90.0, False)
+    assert core.sense() == SensorReading(front_m=None, left_m=0.30, right_m=None, yaw_deg=90.0, gate=False)
 
 
 def test_an_exception_while_sensing_brakes_first(stub_core: Any) -> None:
@@ -133,9 +134,9 @@ def test_the_double_drives_at_the_commanded_speed_and_its_gyro_follows(fake_core
         time.sleep(0.02)
     core.apply(0.0, 0.0)
     elapsed = time.monotonic() - t0
-    x, y, _, distance, contacts, _ = core.truth()
-    assert distance == pytest.approx(5.0 * 0.034 * elapsed, abs=0.01)  # uncalibrated table, exact inverse
-    assert (x, contacts) == (start[0], 0) and y > start[1]
+    pose = core.truth()
+    assert pose.distance_m == pytest.approx(5.0 * 0.034 * elapsed, abs=0.01)  # uncalibrated table, exact inverse
+    assert (pose.x_m, pose.contacts) == (start.x_m, 0) and pose.y_m > start.y_m
     t0 = time.monotonic()
     while time.monotonic() - t0 < 0.5:
         core.sense()
@@ -143,9 +144,9 @@ def test_the_double_drives_at_the_commanded_speed_and_its_gyro_follows(fake_core
         time.sleep(0.02)
     core.apply(0.0, 0.0)
     time.sleep(0.02)
-    yaw = core.sense()[3]
+    yaw = core.sense().yaw_deg
     assert yaw > 100.0
-    assert yaw == pytest.approx(core.truth()[2], abs=0.5)  # gyro bias 0.4 deg/s calibrated away
+    assert yaw == pytest.approx(core.truth().yaw_deg, abs=0.5)  # gyro bias 0.4 deg/s calibrated away
 
 
 def test_auto_imu_uses_the_mpu6050_if_one_answers_else_the_command_estimate(maze_1: World) -> None:
