@@ -2,7 +2,9 @@
 
 It waits for the agent's Start (which carries the configuration and names the strategy: the
 report's tree search, or a cell-map strategy), then answers each frame with a wheel command,
-publishing the Decision, the tree and the cell map when they change. A frame
+publishing the Decision, the tree and the cell map when they change. Every frame meets the
+gate first (``ControllerBase.refuse``; ``frame_fault`` before a run): an impossible frame is
+rejected (counted and logged by the runtime) and never handled, neither kept nor answered. A frame
 seen twice (the body re-publishes while waiting) is answered with the same command. When the
 run ends it publishes the RunResult and stops answering. Frames are handled on Zenoh's thread
 (the lockstep hot path); agent commands on the event loop; a lock keeps them apart.
@@ -20,6 +22,7 @@ from bridge.messages import (
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
 from actors.controller.guard import frame_fault
+from actors.controller.motion import STOP, Wheels
 
 
 class ControllerActor(Actor):
@@ -33,7 +36,8 @@ class ControllerActor(Actor):
         self.run_id: str | None = None
         self._last: WheelCommand | None = None
         self._unanswered: Frame | None = None
-        """The newest frame seen before a run started: Start answers it at once."""
+        """The newest frame seen before a run started, if the gate admitted it: Start answers it
+        at once."""
         self._decided: tuple[Any, ...] | None = None
         """What the last published decision said (all but its seq and time)."""
         self._lock = threading.Lock()
@@ -80,7 +84,7 @@ class ControllerActor(Actor):
             waiting, self._unanswered = self._unanswered, None
             if waiting is not None:  # the body is waiting on it: no need to wait for its re-publication
                 with self.logs_after():
-                    self._frame(waiting, refused=frame_fault(waiting) is not None)
+                    self._frame(waiting)
         elif self.controller is None:
             self.log.warning("%s ignored: no run started", type(cmd).__name__)
         elif isinstance(cmd, Configure):
@@ -94,13 +98,31 @@ class ControllerActor(Actor):
             self.controller.abort(cmd.reason)
 
     def _on_frame(self, frame: Frame) -> None:
-        fault = frame_fault(frame)
         with self._lock, self.logs_after():  # the answer first: the body waits on it
-            self._frame(frame, refused=fault is not None)
+            fault = self._gate(frame)
+            if fault is None:
+                self._frame(frame)
         if fault is not None:
-            raise Rejected(fault)  # not answered; counted and logged (rate limited) by the runtime
+            raise Rejected(fault)  # counted and logged (rate limited) by the runtime
 
-    def _frame(self, frame: Frame, *, refused: bool = False) -> None:
+    def _gate(self, frame: Frame) -> str | None:
+        """Why a frame must not be handled, or None. The run's controller counts an impossible
+        frame; when it was the one that ended the run, the wheels go off and the result out."""
+        ctl = self.controller
+        if ctl is None:
+            fault = frame_fault(frame)
+            if fault is not None:
+                self._unanswered = None  # the body waits on this one: an older frame is no answer
+            return fault
+        running = not ctl.finished
+        fault = ctl.refuse(frame)
+        if fault is not None and running and ctl.finished:
+            self._answer(frame, STOP)
+        return fault
+
+    def _frame(self, frame: Frame) -> None:
+        """An admitted frame: kept until a run starts, answered while one runs, a re-published
+        one with the same command."""
         ctl = self.controller
         if ctl is None:
             self._unanswered = frame
@@ -108,12 +130,14 @@ class ControllerActor(Actor):
         if self._last is not None and frame.seq == self._last.seq:
             self._wheels.put(self._last)
             return
-        if ctl.finished:
-            return
-        left, right = ctl.step(frame)  # an impossible frame: every controller counts it, never acts on it
-        if refused and not ctl.finished:
-            return
-        self._last = WheelCommand(seq=frame.seq, left_rad_s=left, right_rad_s=right)
+        if not ctl.finished:
+            self._answer(frame, ctl.tick(frame))
+
+    def _answer(self, frame: Frame, wheels: Wheels) -> None:
+        """Publish the answer to frame and what the run queued; the result once it ended."""
+        ctl = self.controller
+        assert ctl is not None
+        self._last = WheelCommand(seq=frame.seq, left_rad_s=wheels[0], right_rad_s=wheels[1])
         self._wheels.put(self._last)
         for event in ctl.drain_events():
             if not isinstance(event, Decision) or self._is_new(event):

@@ -1,22 +1,29 @@
-"""What every controller kind shares: the run's bookkeeping and what stands between a frame and
-the algorithm.
+"""What every controller kind shares: the tick pipeline and the run's bookkeeping.
 
-``ControllerBase.step`` is the controller interface's tick: an impossible frame is refused
-(``ImpossibleFrames``), the sensors are checked against the motion acting on them
-(``SensorGuard``), and the algorithm gets the frame predicted for when its answer starts to act
-(``LatencyPredictor``). The tree Controller and the CellController inherit it and implement
-``_step``, the algorithm's tick; ``_fail`` and ``_finish`` end a run into its RunResult.
+A frame first meets the gate, ``ControllerBase.refuse``: an impossible frame (``frame_fault``)
+never goes further; it is counted, and MAX_BAD_FRAMES of them in a row end the run as a sensor
+fault. ``tick`` answers an admitted frame: the sensors are checked against the motion acting on
+them (``SensorGuard``), the frame is predicted for when the answer starts to act
+(``LatencyPredictor``), the dead reckoning advances, an abort or the robot-time budget ends the
+run, the controller kind looks at the frame (``_on_frame``: the exit gate) and its algorithm, a
+generator of wheel speeds, takes the frame. ``step`` is the two in one, for in-process loops.
+
+The tree Controller and the CellController supply ``algorithm``, ``_on_frame`` and
+``_reconfigure``; decisions, tree snapshots and cell maps queue up for ``drain_events``, and
+``_succeed`` or ``_fail`` end a run into its RunResult.
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Generator
-from typing import Any
+from typing import Any, Protocol
+
+import msgspec
 
 from actors.body.robot_model import RobotModel
-from actors.controller.enums import Command, ControllerFailure, Pair, pair_names
-from actors.controller.guard import ImpossibleFrames, SensorGuard
+from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
+from actors.controller.guard import SensorGuard, frame_fault
 from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion, Wheels
 from actors.controller.tree import Tree
@@ -64,22 +71,35 @@ class Performed:
         return True
 
 
+class Reckoning(Protocol):
+    """The dead reckoning a tick keeps: advanced by every frame, told every answer."""
+
+    def advance(self, t_s: float, yaw_deg: float) -> None: ...
+
+    def command(self, wheels: Wheels) -> None: ...
+
+
 class ControllerBase:
     """One run of a controller, fed one frame per tick (a base class)."""
 
     tree: Tree
+    priority: list[Compass]
 
-    def __init__(self, *, model: RobotModel, config: ControllerConfig) -> None:
+    def __init__(self, *, model: RobotModel, config: ControllerConfig, reckoning: Reckoning) -> None:
         self.model = model
         self.config = config
+        self.reckoning = reckoning
         self.result: RunResult | None = None
         self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m, side_cells=max(config.maze_cells) or MAX_SIDE)
-        self.impossible = ImpossibleFrames(limit=MAX_BAD_FRAMES)
         self.latency = LatencyPredictor(model=model)
         self.performed = Performed()
         self.cycles = 0
         self.rotations = 0
         self.balance_events = 0
+        self.bad_frames = 0
+        """Impossible frames in a row (``frame_fault``), refused by the gate."""
+        self._last_good: Frame | None = None
+        """The newest admitted frame (where a run ended by impossible frames ends)."""
         self._motion: Motion | None = None
         self._algorithm_gen: Generator[Wheels, Frame, None] | None = None
         self._pending: ControllerConfig | None = None
@@ -93,13 +113,8 @@ class ControllerBase:
     def finished(self) -> bool:
         return self.result is not None
 
-    @property
-    def bad_frames(self) -> int:
-        """Impossible frames in a row (frame_fault), answered with the wheels off."""
-        return self.impossible.in_a_row
-
     def abort(self, reason: str) -> None:
-        """The next step stops the wheels and ends the run as a failure with this reason."""
+        """The next tick stops the wheels and ends the run as a failure with this reason."""
         self._abort_reason = reason
 
     def drain_events(self) -> list[Decision | TreeSnapshot | CellMapSnapshot]:
@@ -107,13 +122,38 @@ class ControllerBase:
         events, self._events = self._events, []
         return events
 
+    # --- the tick pipeline ------------------------------------------------------------
+
+    def refuse(self, frame: Frame) -> str | None:
+        """The gate every frame meets before it is handled: why it must never reach ``tick`` (one
+        line, kind first), or None. A running controller counts the impossible frames in a row;
+        the MAX_BAD_FRAMES-th ends the run as a sensor fault, at the last admitted frame."""
+        fault = frame_fault(frame)
+        if self.result is not None:
+            return fault
+        if fault is None:
+            self.bad_frames = 0
+            return None
+        self.bad_frames += 1
+        log.debug("frame %d refused: %s", frame.seq, fault)
+        if self.bad_frames >= MAX_BAD_FRAMES:
+            self._fail(f"sensor fault: {fault} ({self.bad_frames} frames in a row)",
+                       self._last_good or msgspec.structs.replace(frame, t_s=0.0))
+        return fault
+
     def step(self, frame: Frame) -> Wheels:
-        """One control tick: the wheel speeds (left, right rad/s) answering this frame.
+        """One control tick in process: the gate, then ``tick``; the wheels off for a refused
+        frame (as they act from the next period on, the prediction knows it)."""
+        if self.refuse(frame) is None:
+            return self.tick(frame)
+        self.latency.answered(STOP)
+        return STOP
+
+    def tick(self, frame: Frame) -> Wheels:
+        """The wheel speeds (left, right rad/s) answering a frame the gate admitted.
 
         The algorithm sees the frame predicted for when the answer starts to act (one period of
-        actuation latency, actors.controller.latency). An impossible frame never reaches it: it
-        is answered with the wheels off, and MAX_BAD_FRAMES of them in a row end the run as a
-        sensor fault.
+        actuation latency, actors.controller.latency).
         """
         wheels = self._answer(frame)
         self.latency.answered(wheels)
@@ -122,24 +162,101 @@ class ControllerBase:
     def _answer(self, frame: Frame) -> Wheels:
         if self.result is not None:
             return STOP
-        try:
-            fault = self.impossible.refuse(frame)
-        except ControllerFailure as exc:
-            return self._fail(str(exc), self.impossible.end_frame(frame))
-        if fault is not None:
-            log.debug("frame %d refused: %s", frame.seq, fault)
-            return STOP
+        self._last_good = frame
         try:
             checked = self.guard.check(frame)  # the sensors against the motion acting on them
         except ControllerFailure as exc:
             return self._fail(str(exc), frame)
-        wheels = self._step(self.latency.predict(checked))
+        wheels = self._run(self.latency.predict(checked))
         self.guard.commanded(self.latency.acting)
         return wheels
 
-    def _step(self, frame: Frame) -> Wheels:
-        """The algorithm's tick on a screened, predicted frame."""
+    def _run(self, frame: Frame) -> Wheels:
+        """The run's tick on a screened, predicted frame: the reckoning, an abort or the budget,
+        the controller kind's look at the frame, then its algorithm."""
+        if self._t0_s is None:
+            self._t0_s = frame.t_s
+        self.reckoning.advance(frame.t_s, frame.yaw_deg)
+        if self._abort_reason is not None:
+            return self._fail(f"aborted: {self._abort_reason}", frame)
+        budget_s = (self._pending or self.config).time_budget_s
+        if frame.t_s - self._t0_s > budget_s:
+            return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
+        ended = self._on_frame(frame)
+        if ended is not None:
+            return ended
+        try:
+            if self._algorithm_gen is None:
+                self._motion = Motion(model=self.model, config=self.config, frame=frame)
+                self._algorithm_gen = self.algorithm()
+                wheels = next(self._algorithm_gen)
+            else:
+                wheels = self._algorithm_gen.send(frame)
+        except StopIteration:
+            wheels = STOP
+        except ControllerFailure as exc:
+            return self._fail(str(exc), frame)
+        self.reckoning.command(wheels)
+        return wheels
+
+    # --- what a controller kind supplies ------------------------------------------------
+
+    def algorithm(self) -> Generator[Wheels, Frame, None]:
+        """The controller's algorithm: yields wheel speeds, receives the next frame; started on
+        the first admitted frame (then ``self._motion`` holds it)."""
         raise NotImplementedError
+
+    def _on_frame(self, frame: Frame) -> Wheels | None:
+        """What the controller kind makes of a frame before its algorithm takes it (the exit
+        gate): the wheels to answer with when the run ended here, else None."""
+        return None
+
+    def _reconfigure(self, config: ControllerConfig) -> None:
+        """Take the kind-specific parts of a hot-reloaded configuration (``self.config`` is
+        still the one it replaces)."""
+        raise NotImplementedError
+
+    def _settings(self) -> str:
+        """The run's settings for the logs."""
+        cfg = self.config
+        return f"speed {cfg.speed:g}, rot_speed {cfg.rot_speed:g}, priority {', '.join(c.name for c in self.priority)}"
+
+    # --- bookkeeping --------------------------------------------------------------------
+
+    def _apply_pending(self) -> None:
+        """A hot reload, at the start of a cycle: the pending configuration becomes the run's."""
+        if self._pending is None:
+            return
+        config, self._pending = self._pending, None
+        self._reconfigure(config)
+        self.config = config
+        if self._motion is not None:
+            self._motion.config = config
+        log.info("configuration reloaded: %s", self._settings())
+
+    def _perform(self, pair: Pair) -> None:
+        """Record a performed pair (logged when it differs from the previous one)."""
+        if self.performed.record(pair):
+            log.debug("performing [%s, %s]%s", *pair_names(pair), self._doing())
+
+    def _doing(self) -> str:
+        """What the log line of a performed pair ends with (the controller's state)."""
+        return ""
+
+    def _publish_decision(self, frame: Frame, *, mode: str, state: str, position: str,
+                          candidates: list[Pair], chosen: Pair) -> Decision:
+        """Queue the decision of this cycle, at the tree's current node."""
+        decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=mode, state=state, position=position,
+                            candidates=[pair_names(p) for p in candidates], chosen=pair_names(chosen),
+                            node=self.tree.current.name, cycle=self.cycles)
+        self._events.append(decision)
+        return decision
+
+    def _succeed(self, frame: Frame, summary: str) -> None:
+        """End the run at the exit gate (the tree finalized): the final tree, the result."""
+        self._publish_tree(frame, final=True)
+        log.info("GOAL REACHED at t=%.2f s%s", frame.t_s, summary)
+        self._finish(solved=True, failure=None, frame=frame)
 
     def _fail(self, reason: str, frame: Frame) -> Wheels:
         """End the run as a failure with this reason, at this frame; the wheels off."""

@@ -11,9 +11,10 @@ says the gate counts (flood fill: on its speed run). Decisions, the tree (``visi
 report's format) and the result are the same messages as the tree strategy's; the map goes out
 as a CellMapSnapshot whenever it changed and ends in the result's ``cell_map``.
 
-Frames go through the tree Controller's guard (actors.controller.guard): an impossible frame is
-counted and answered with the wheels off without reaching the odometry or the algorithm, and
-MAX_BAD_FRAMES of them in a row, or a stuck sensor, end the run with the reason.
+Frames go through the tick pipeline of ``ControllerBase``, as the tree Controller's do: an
+impossible frame is refused by the gate without reaching the odometry or the algorithm, and
+MAX_BAD_FRAMES of them in a row, or a stuck sensor (actors.controller.guard), end the run with
+the reason.
 """
 
 from __future__ import annotations
@@ -23,12 +24,12 @@ from collections.abc import Generator
 from typing import Any
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
-from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame
+from bridge.messages import CellMapSnapshot, ControllerConfig, Frame
 from actors.controller.cellmap import CellMap, Side, neighbour
 from actors.controller.core import check_config
-from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
+from actors.controller.enums import Command, Compass, ControllerFailure, Pair
 from actors.controller.localisation import DeadReckoning
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Wheels
 from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.strategies import Strategy, make_strategy
 from actors.controller.strategies.visit_tree import VisitTree
@@ -52,11 +53,11 @@ class CellController(ControllerBase):
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, _ = check_config(config)
-        super().__init__(model=model, config=config)
-        self.strategy: Strategy = make_strategy(config, self.priority)
         self.start: Cell = (int(config.start_cell[0]), int(config.start_cell[1]))
-        self.cell_map = CellMap()
         self.odometry = DeadReckoning(cell=self.start, pitch_m=config.cell_pitch_m, model=model)
+        super().__init__(model=model, config=config, reckoning=self.odometry)
+        self.strategy: Strategy = make_strategy(config, self.priority)
+        self.cell_map = CellMap()
         self.visits = VisitTree(start=self.start, cmap=self.cell_map)
         self.tree = self.visits.tree
         self._published_map = -1
@@ -72,34 +73,16 @@ class CellController(ControllerBase):
             raise ValueError(f"{', '.join(changed)} cannot change during a run (they apply to the next one)")
         self._pending = config
 
-    def _step(self, frame: Frame) -> Wheels:
-        if self._t0_s is None:
-            self._t0_s = frame.t_s
-        self.odometry.advance(frame.t_s, frame.yaw_deg)
-        if self._abort_reason is not None:
-            return self._fail(f"aborted: {self._abort_reason}", frame)
-        budget_s = (self._pending or self.config).time_budget_s
-        if frame.t_s - self._t0_s > budget_s:
-            return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
-        if frame.gate:
-            if self.strategy.final:
-                return self._goal(frame)
-            if not self._gate_ignored:
-                self._gate_ignored = True
-                log.info("gate passed on the %s run: the run goes on", self.strategy.mode)
-        try:
-            if self._algorithm_gen is None:
-                self._motion = Motion(model=self.model, config=self.config, frame=frame)
-                self._algorithm_gen = self.algorithm()
-                wheels = next(self._algorithm_gen)
-            else:
-                wheels = self._algorithm_gen.send(frame)
-        except StopIteration:
-            wheels = STOP
-        except ControllerFailure as exc:
-            return self._fail(str(exc), frame)
-        self.odometry.command(wheels)
-        return wheels
+    def _on_frame(self, frame: Frame) -> Wheels | None:
+        """The exit gate ends the run once the strategy says it counts (else it is logged once)."""
+        if not frame.gate:
+            return None
+        if self.strategy.final:
+            return self._goal(frame)
+        if not self._gate_ignored:
+            self._gate_ignored = True
+            log.info("gate passed on the %s run: the run goes on", self.strategy.mode)
+        return None
 
     # --- the algorithm -----------------------------------------------------------------
 
@@ -203,11 +186,8 @@ class CellController(ControllerBase):
         candidates: list[Pair] = [(Command.RUN if s is heading else Command.ROTATE, s)
                                   for s in self.cell_map.open_sides(cell)]
         chosen: Pair = (Command.RUN if side is heading else Command.ROTATE, side)
-        self._events.append(Decision(
-            seq=frame.seq, t_s=frame.t_s, mode=self.strategy.mode,
-            state="SENSING" if node_cell else "RUNNING", position="JUNCTION" if node_cell else "CORRIDOR",
-            candidates=[pair_names(p) for p in candidates], chosen=pair_names(chosen),
-            node=self.tree.current.name, cycle=self.cycles))
+        self._publish_decision(frame, mode=self.strategy.mode, state="SENSING" if node_cell else "RUNNING",
+                               position="JUNCTION" if node_cell else "CORRIDOR", candidates=candidates, chosen=chosen)
         log.debug("cell %s facing %s: %s, open %s, chosen %s, node %s", cell, heading.name, self.strategy.mode,
                   [s.name for s in self.cell_map.open_sides(cell)], side.name, self.tree.current.name)
         self._publish_tree(frame)
@@ -236,21 +216,9 @@ class CellController(ControllerBase):
 
     # --- bookkeeping -------------------------------------------------------------------
 
-    def _perform(self, pair: Pair) -> None:
-        if self.performed.record(pair):
-            log.debug("performing [%s, %s]", *pair_names(pair))
-
-    def _apply_pending(self) -> None:
-        if self._pending is None:
-            return
-        config, self._pending = self._pending, None
+    def _reconfigure(self, config: ControllerConfig) -> None:
         self.priority, _ = check_config(config)
         self.strategy.priority = self.priority
-        self.config = config
-        if self._motion is not None:
-            self._motion.config = config
-        log.info("configuration reloaded: speed %g, rot_speed %g, priority %s",
-                 config.speed, config.rot_speed, ", ".join(c.name for c in self.priority))
 
     def _publish_map(self, frame: Frame, cell: Cell, heading: Compass, *, final: bool = False) -> None:
         """Queue a cell-map snapshot when one is due (its size: the cells visited)."""
@@ -263,13 +231,11 @@ class CellController(ControllerBase):
 
     def _goal(self, frame: Frame) -> Wheels:
         self.visits.finalize()
-        self._publish_tree(frame, final=True)
-        log.info("GOAL REACHED at t=%.2f s (%s): %d nodes, %d dead ends, %d cells visited", frame.t_s,
-                 self.strategy.mode, self.tree.number_of_nodes, self.tree.number_of_dead_end,
-                 len(self.cell_map.visited))
         if self._algorithm_gen is not None:
             self._algorithm_gen.close()
-        self._finish(solved=True, failure=None, frame=frame)
+        tree = self.tree
+        self._succeed(frame, f" ({self.strategy.mode}): {tree.number_of_nodes} nodes, {tree.number_of_dead_end} "
+                             f"dead ends, {len(self.cell_map.visited)} cells visited")
         return STOP
 
     def _result_extras(self) -> dict[str, Any]:

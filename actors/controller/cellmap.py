@@ -10,7 +10,7 @@ micromouse text layout, and checks itself against a real maze on the cells the r
 from __future__ import annotations
 
 from enum import Enum
-from typing import Any
+from typing import Any, TypedDict
 
 from actors.controller.enums import Compass
 from world.maze_file import Cell, Maze
@@ -20,6 +20,14 @@ STEP: dict[Compass, Cell] = {Compass.NORTH: (0, 1), Compass.EAST: (1, 0),
 SIDES = (Compass.NORTH, Compass.EAST, Compass.SOUTH, Compass.WEST)
 """The four sides of a cell, in the maze files' N, E, S, W order."""
 _BY_LETTER = {side.letter: side for side in SIDES}
+
+
+class CellMapExport(TypedDict):
+    """``CellMap.to_dict``: the fields of a CellMapSnapshot and of RunResult.cell_map."""
+
+    visited: list[list[int]]
+    walls: list[list[int | str]]
+    openings: list[list[int | str]]
 
 
 class Side(Enum):
@@ -97,11 +105,12 @@ class CellMap:
 
     # --- export --------------------------------------------------------------------------
 
-    def to_dict(self) -> dict[str, list[list[int | str]]]:
+    def to_dict(self) -> CellMapExport:
         """{"visited": [[c, r]...], "walls": [[c, r, "N"|"E"]...], "openings": [...]}, sorted.
 
         Each side appears once, as the NORTH or EAST side of its south or west cell."""
-        walls, openings = [], []
+        walls: list[list[int | str]] = []
+        openings: list[list[int | str]] = []
         for (cell, side), state in sorted(self._sides.items(), key=lambda kv: (kv[0][0], kv[0][1].letter)):
             (walls if state is Side.WALL else openings).append([cell[0], cell[1], side.letter])
         return {"visited": [[c, r] for c, r in sorted(self.visited)], "walls": walls, "openings": openings}

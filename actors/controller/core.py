@@ -1,9 +1,10 @@
 """The controller core: the report's algorithm() cycle driven one body frame at a time.
 
-``Controller.step(frame)`` answers wheel speeds for each control tick. Inside, algorithm() is a
-generator that keeps the original's blocking structure (SENSE, THINK, update the tree, ACT with a
-motion primitive that may span many frames). Decisions and tree snapshots queue up for
-``drain_events``; every failure of SPEC §5 ends the run cleanly with a one-line reason.
+``Controller.step(frame)`` answers wheel speeds for each control tick (the pipeline of
+``ControllerBase``). Its algorithm() is a generator that keeps the original's blocking structure
+(SENSE, THINK, update the tree, ACT with a motion primitive that may span many frames). Decisions
+and tree snapshots queue up for ``drain_events``; every failure of SPEC §5 ends the run cleanly
+with a one-line reason.
 """
 
 from __future__ import annotations
@@ -13,19 +14,16 @@ from collections.abc import Generator
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from bridge.logs import TRACE
-from bridge.messages import ControllerConfig, Decision, Frame
-from actors.controller.enums import (
-    Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
-)
+from bridge.messages import ControllerConfig, Frame
+from actors.controller.enums import Command, Compass, ControllerFailure, Mode, Pair, Position, State
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree
 from world.maze_file import MAX_SIDE
 
 log = logging.getLogger("controller")
-
 
 
 def check_config(config: ControllerConfig) -> tuple[list[Compass], list[Compass]]:
@@ -49,13 +47,13 @@ class Controller(ControllerBase):
 
     def __init__(self, *, config: ControllerConfig, model: RobotModel = FREENOVE_4WD) -> None:
         self.priority, route = check_config(config)
-        super().__init__(model=model, config=config)
+        self.loops = LoopDetector(pitch_m=config.cell_pitch_m, model=model)
+        """Dead reckoning on the cell grid, to end cleanly on a maze with loops."""
+        super().__init__(model=model, config=config, reckoning=self.loops)
         self.route = Route(actions=route if config.intelligence == "high" else [])
         """Intelligence high's known way to the exit, taken at Start (a reload keeps it)."""
         self.tree = Tree()
         self.status = Status()
-        self.loops = LoopDetector(pitch_m=config.cell_pitch_m, model=model)
-        """Dead reckoning on the cell grid, to end cleanly on a maze with loops."""
         self._decider = DecisionMaker(seed=config.seed)
         self._gate_seen = False
 
@@ -66,29 +64,9 @@ class Controller(ControllerBase):
         check_config(config)
         self._pending = config
 
-    def _step(self, frame: Frame) -> Wheels:
-        if self._t0_s is None:
-            self._t0_s = frame.t_s
+    def _on_frame(self, frame: Frame) -> None:
+        """The exit gate is remembered; the algorithm ends the run at its next cycle."""
         self._gate_seen = self._gate_seen or frame.gate
-        if self._abort_reason is not None:
-            return self._fail(f"aborted: {self._abort_reason}", frame)
-        budget_s = (self._pending or self.config).time_budget_s
-        if frame.t_s - self._t0_s > budget_s:
-            return self._fail(f"robot-time budget of {budget_s:g} s exceeded", frame)
-        self.loops.advance(frame.t_s, frame.yaw_deg)
-        try:
-            if self._algorithm_gen is None:
-                self._motion = Motion(model=self.model, config=self.config, frame=frame)
-                self._algorithm_gen = self.algorithm()
-                wheels = next(self._algorithm_gen)
-            else:
-                wheels = self._algorithm_gen.send(frame)
-        except StopIteration:
-            return STOP
-        except ControllerFailure as exc:
-            return self._fail(str(exc), frame)
-        self.loops.command(wheels)
-        return wheels
 
     # --- the algorithm -----------------------------------------------------------------
 
@@ -96,9 +74,7 @@ class Controller(ControllerBase):
         """The report's algorithm() in a loop: goal check, SENSE, THINK, update tree, ACT."""
         assert self._motion is not None
         motion = self._motion
-        log.info("controller started: speed %g, rot_speed %g, priority %s, intelligence %s, "
-                 "auto_balancing %s", self.config.speed, self.config.rot_speed,
-                 ", ".join(c.name for c in self.priority), self._intelligence_text(),
+        log.info("controller started: %s, auto_balancing %s", self._settings(),
                  "on" if self.config.auto_balancing else "off")
         self._publish_tree(motion.frame)
         while True:
@@ -106,10 +82,7 @@ class Controller(ControllerBase):
             frame = motion.frame
             if self._gate_seen:
                 self.tree.finalize()
-                self._publish_tree(frame, final=True)
-                log.info("GOAL REACHED at t=%.2f s: %d nodes, %d dead ends", frame.t_s,
-                         self.tree.number_of_nodes, self.tree.number_of_dead_end)
-                self._finish(solved=True, failure=None, frame=frame)
+                self._succeed(frame, f": {self.tree.number_of_nodes} nodes, {self.tree.number_of_dead_end} dead ends")
                 return
             self.cycles += 1
             arrived_exploring = self.status.mode is Mode.EXPLORING
@@ -126,7 +99,7 @@ class Controller(ControllerBase):
             # update of the tree (only when sensing)
             if sensing:
                 self.update_tree(actions, chosen[1])
-            self._publish_decision(frame, candidates, chosen)
+            self._decided(frame, candidates, chosen)
             self._publish_tree(frame)
             # ACT
             before = motion.frame
@@ -180,8 +153,7 @@ class Controller(ControllerBase):
         """ACT: record the pair and perform it with its motion primitive."""
         assert self._motion is not None
         motion, status = self._motion, self.status
-        if self.performed.record(pair):
-            log.debug("performing [%s, %s] %s", *pair_names(pair), status.describe())
+        self._perform(pair)
         command, action = pair
         if command is Command.START:
             yield from motion.tick(STOP)
@@ -210,21 +182,18 @@ class Controller(ControllerBase):
 
     # --- bookkeeping -------------------------------------------------------------------
 
-    def _apply_pending(self) -> None:
-        if self._pending is None:
-            return
-        config, self._pending = self._pending, None
+    def _reconfigure(self, config: ControllerConfig) -> None:
         self.priority, _ = check_config(config)
         if self.route.active and config.intelligence != "high":
             self._drop_route(f"intelligence is now {config.intelligence}")
         if config.seed != self.config.seed:
             self._decider.reseed(config.seed)
-        self.config = config
-        if self._motion is not None:
-            self._motion.config = config
-        log.info("configuration reloaded: speed %g, rot_speed %g, priority %s, intelligence %s",
-                 config.speed, config.rot_speed, ", ".join(c.name for c in self.priority),
-                 self._intelligence_text())
+
+    def _settings(self) -> str:
+        return f"{super()._settings()}, intelligence {self._intelligence_text()}"
+
+    def _doing(self) -> str:
+        return f" {self.status.describe()}"
 
     def _intelligence_text(self) -> str:
         """The intelligence for the logs: mid with its seed, high with its route."""
@@ -236,13 +205,10 @@ class Controller(ControllerBase):
                     else "high (no route: exploring as low)")
         return cfg.intelligence
 
-    def _publish_decision(self, frame: Frame, candidates: list[Pair], chosen: Pair) -> None:
+    def _decided(self, frame: Frame, candidates: list[Pair], chosen: Pair) -> None:
         st = self.status
-        decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=st.mode.name, state=st.state.name,
-                            position=st.position.name,
-                            candidates=[pair_names(p) for p in candidates],
-                            chosen=pair_names(chosen), node=self.tree.current.name, cycle=self.cycles)
-        self._events.append(decision)
+        decision = self._publish_decision(frame, mode=st.mode.name, state=st.state.name, position=st.position.name,
+                                          candidates=candidates, chosen=chosen)
         if log.isEnabledFor(TRACE):
             log.log(TRACE, "cycle %d t=%.2f %s candidates %s chosen %s node %s front %s left %s "
                     "right %s yaw %.2f", self.cycles, frame.t_s, st.describe(),

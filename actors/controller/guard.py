@@ -2,8 +2,9 @@
 
 Frames are validated for types by msgspec, not for values: a faulty (or spoofed) body can send a
 negative, non-finite or absurd distance, readings stuck at one value, or no reading at all (None)
-for a while. ``frame_fault`` names what makes a frame impossible (the controller answers it with
-the wheels off and never acts on it); ``SensorGuard`` keeps the front sensor honest:
+for a while. ``frame_fault`` names what makes a frame impossible: the gate of a controller
+(``ControllerBase.refuse``) refuses such a frame before it is handled. ``SensorGuard`` keeps the
+front sensor honest:
 
 - a wall the front sensor saw does not vanish while the robot drives toward it: when the front
   reads None right after a distance, with the heading unchanged, the wall is kept at the
@@ -21,8 +22,6 @@ the wheels off and never acts on it); ``SensorGuard`` keeps the front sensor hon
   with a margin for wheel slip and the heading's wobble) the sensor is stuck at no reading, or
   the robot is blocked, and the run ends. So the robot may push a wall for up to BLIND_MARGIN x
   side pitches of commanded driving first (docs/security.md, "Sensor faults").
-
-``ImpossibleFrames`` keeps impossible frames from a controller's algorithm and counts them.
 """
 
 from __future__ import annotations
@@ -68,36 +67,6 @@ def frame_fault(frame: Frame) -> str | None:
     if frame.seq < 0:
         return f"out of range seq: {frame.seq} (>= 0)"
     return None
-
-
-class ImpossibleFrames:
-    """Impossible frames (``frame_fault``) kept from a controller's algorithm: each is counted and
-    answered with the wheels off; ``limit`` of them in a row are a sensor fault."""
-
-    def __init__(self, *, limit: int) -> None:
-        self.limit = limit
-        self.in_a_row = 0
-        self.total = 0
-        self.last_good: Frame | None = None
-        """The newest frame that was not refused (where a run ended by a fault ends)."""
-
-    def refuse(self, frame: Frame) -> str | None:
-        """Why frame must not reach the algorithm, or None (it may, and the streak ends);
-        ControllerFailure when it is the ``limit``-th impossible one in a row."""
-        fault = frame_fault(frame)
-        if fault is None:
-            self.in_a_row = 0
-            self.last_good = frame
-            return None
-        self.in_a_row += 1
-        self.total += 1
-        if self.in_a_row >= self.limit:
-            raise ControllerFailure(f"sensor fault: {fault} ({self.in_a_row} frames in a row)")
-        return fault
-
-    def end_frame(self, frame: Frame) -> Frame:
-        """The frame a run ended on frame (refused) is recorded at: the last good one."""
-        return self.last_good or msgspec.structs.replace(frame, t_s=0.0)
 
 
 class SensorGuard:
@@ -166,7 +135,7 @@ class SensorGuard:
             return
         frames = [f for f, _ in self._recent]
         series = {name: [getattr(f, name) for f in frames] for name in ("front_m", "left_m", "right_m")}
-        still = {name: None not in values and max(values) - min(values) < STUCK_SPREAD_M  # type: ignore[type-var, operator]
+        still = {name: None not in values and max(values) - min(values) < STUCK_SPREAD_M
                  for name, values in series.items()}
         if not any(still.values()):
             return

@@ -392,15 +392,21 @@ class Recorder:
         self.sent.append(msg)
 
 
+def _recording_actor(robot: str) -> tuple[ControllerActor, Recorder, Recorder]:
+    """A controller actor whose wheel and result publishers keep what they are given."""
+    actor = ControllerActor(keys=Keys(robot=robot), endpoints=Endpoints())
+    wheels, results, events = Recorder(), Recorder(), Recorder()
+    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]  # a Recorder stands for the Publisher
+    actor._publishers = {kind: events for kind in (Decision, TreeSnapshot, CellMapSnapshot)}  # type: ignore[misc]  # likewise
+    return actor, wheels, results
+
+
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 def test_the_controller_actor_feeds_impossible_frames_to_a_cell_controller_and_never_answers_them(
         strategy: str) -> None:
     """The actor's frame handler with a cell-map run: an impossible frame is rejected (counted by
     the runtime), never answered; MAX_BAD_FRAMES in a row end the run with its result."""
-    actor = ControllerActor(keys=Keys(robot="cellguard"), endpoints=Endpoints())
-    wheels, results, events = Recorder(), Recorder(), Recorder()
-    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]
-    actor._publishers = {kind: events for kind in (Decision, TreeSnapshot, CellMapSnapshot)}  # type: ignore[assignment]
+    actor, wheels, results = _recording_actor("cellguard")
     actor._control(Start(config=_cell_config(strategy), run_id="r1"))
     assert isinstance(actor.controller, CellController)
     good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
@@ -416,8 +422,49 @@ def test_the_controller_actor_feeds_impossible_frames_to_a_cell_controller_and_n
     assert actor.controller.finished
     final = wheels.sent[-1]
     assert isinstance(final, WheelCommand) and (final.left_rad_s, final.right_rad_s) == (0.0, 0.0)
-    assert len(results.sent) == 1 and isinstance(results.sent[0], RunResult)
-    assert results.sent[0].failure.startswith("sensor fault: out of range front_m")
+    (result,) = results.sent
+    assert isinstance(result, RunResult) and result.failure is not None
+    assert result.failure.startswith("sensor fault: out of range front_m")
+
+
+def test_an_impossible_frame_is_refused_before_the_controller_sees_it() -> None:
+    """The gate runs before a frame is handled: during a run an impossible frame is rejected and
+    leaves the controller as it was (the command it predicts with, its cycles, its tree); the
+    next good frame is answered as if the impossible one had never come."""
+    actor, wheels, _ = _recording_actor("gatefirst")
+    actor._control(Start(config=ControllerConfig(), run_id="r1"))
+    ctl = actor.controller
+    assert isinstance(ctl, Controller)
+    good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
+    for seq in range(30):
+        actor._on_frame(msgspec.structs.replace(good, seq=seq, t_s=seq * 0.05))
+    acting = ctl.latency.acting
+    assert acting != (0.0, 0.0), "the robot drives: an answer of the wheels off would show"
+    before = (ctl.cycles, list(ctl.performed.com_actions), ctl.tree.version, len(wheels.sent))
+    with pytest.raises(Rejected, match="out of range yaw_deg"):
+        actor._on_frame(msgspec.structs.replace(good, seq=30, t_s=1.5, yaw_deg=math.nan))
+    assert (ctl.cycles, list(ctl.performed.com_actions), ctl.tree.version, len(wheels.sent)) == before
+    assert ctl.latency.acting == acting and ctl.bad_frames == 1
+    actor._on_frame(msgspec.structs.replace(good, seq=30, t_s=1.5))
+    assert ctl.bad_frames == 0 and len(wheels.sent) == before[3] + 1
+    last = wheels.sent[-1]
+    assert isinstance(last, WheelCommand) and last.seq == 30
+
+
+def test_an_impossible_frame_before_the_run_is_neither_kept_nor_answered_at_start() -> None:
+    """Start answers the frame the body waits on; an impossible one is refused on arrival, so
+    Start answers nothing (neither it nor the older good frame it replaced)."""
+    good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
+    actor, wheels, _ = _recording_actor("beforestart")
+    actor._on_frame(good)
+    actor._control(Start(config=ControllerConfig(), run_id="r1"))
+    assert wheels.sent == [WheelCommand(seq=0, left_rad_s=0.0, right_rad_s=0.0)]
+    actor, wheels, _ = _recording_actor("beforestart")
+    actor._on_frame(good)
+    with pytest.raises(Rejected, match="out of range front_m"):
+        actor._on_frame(msgspec.structs.replace(good, seq=1, front_m=-0.1))
+    actor._control(Start(config=ControllerConfig(), run_id="r1"))
+    assert wheels.sent == [] and actor.controller is not None and actor.controller.bad_frames == 0
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
