@@ -16,19 +16,19 @@ from __future__ import annotations
 import argparse
 import configparser
 import json
-import re
 import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import networkx as nx
+import networkx as nx  # type: ignore[import-untyped]  # networkx ships no type hints (types-networkx is no dependency)
 import numpy as np
 from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
+from actors.controller.tree import parse_edges
 from world.geometry import World
 
 ROOT = "root"
@@ -38,7 +38,6 @@ TYPE_NAMES: dict[str, str] = {
 """Node types in legend order: the root, then the type letters of the tree_dict labels."""
 _COLOURS = {ROOT: "#1b5e20", "E": "#66bb6a", "O": "#fdd835", "D": "#e53935", "F": "#1e88e5"}
 _TEXT_COLOURS = {ROOT: "white", "E": "black", "O": "black", "D": "white", "F": "white"}
-_LABEL = re.compile(r"\(\s*([LMR])\s*,\s*([NESW])\s*,\s*([OEDF])\s*\)")
 _SLOT_ORDER = {"L": 0, "M": 1, "R": 2}
 
 _X_IN, _Y_IN = 1.05, 0.72
@@ -71,29 +70,26 @@ def tree_graph(tree_dict: Mapping[str, Mapping[str, str]]) -> nx.DiGraph:
     A child that has no key of its own is a leaf. Raises TreeError on anything else that is not
     a tree rooted at ``root`` with well-formed ``(slot , compass , type)`` labels.
     """
-    if not isinstance(tree_dict, Mapping):
-        raise TreeError(f"tree_dict is a {type(tree_dict).__name__}, not a mapping of node -> {{child: label}}")
+    try:
+        edges = parse_edges(tree_dict)
+    except ValueError as exc:
+        raise TreeError(str(exc)) from None
     graph = nx.DiGraph()
     graph.add_node(ROOT, type=ROOT)
-    if tree_dict and ROOT not in tree_dict:
+    if edges and ROOT not in edges:
         raise TreeError("tree_dict has no 'root' node")
-    for parent, children in tree_dict.items():
-        if not isinstance(children, Mapping):
-            raise TreeError(f"tree_dict[{parent!r}] is a {type(children).__name__}, not a mapping of child -> label")
+    for parent, children in edges.items():
         graph.add_node(parent)
         slots: set[str] = set()
-        for child, label in children.items():
-            match = _LABEL.fullmatch(label.strip()) if isinstance(label, str) else None
-            if match is None:
-                raise TreeError(f"tree_dict[{parent!r}][{child!r}] = {label!r} is not a '(L|M|R , N|E|S|W , O|E|D|F)' label")
-            slot, _, node_type = match.groups()
+        for child, edge in children.items():
+            slot = edge.slot.value
             if child == ROOT or child in graph and graph.in_degree(child):
                 raise TreeError(f"node {child!r} has more than one parent")
             if slot in slots:
                 raise TreeError(f"node {parent!r} has two children in slot {slot}")
             slots.add(slot)
-            graph.add_edge(parent, child, label=match.group(0), slot=slot)
-            graph.nodes[child]["type"] = node_type
+            graph.add_edge(parent, child, label=edge.label, slot=slot)
+            graph.nodes[child]["type"] = edge.type.value
     unreachable = set(graph) - nx.descendants(graph, ROOT) - {ROOT}
     if unreachable:
         raise TreeError(f"node {sorted(unreachable)[0]!r} is not reachable from root")
@@ -226,7 +222,7 @@ def draw_trajectory(
     track = np.asarray(poses, dtype=float).reshape(-1, 3)
     if len(track) >= 2:
         segments = np.stack([track[:-1, 1:], track[1:, 1:]], axis=1)
-        line = LineCollection(segments, cmap="plasma", linewidths=2.2, zorder=3, capstyle="round")
+        line = LineCollection(list(segments), cmap="plasma", linewidths=2.2, zorder=3, capstyle="round")
         line.set_array((track[:-1, 0] + track[1:, 0]) / 2.0)
         ax.add_collection(line)
         fig.colorbar(line, ax=ax, label="robot time (s)", shrink=0.8, pad=0.02)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from actors.agent.config import AppConfig
 from actors.agent.poses import PoseLog
@@ -77,7 +77,7 @@ class RunRecorder:
             rotations=tree.rotations if tree else 0, balance_events=tree.balance_events if tree else 0,
             cycles=max(tree.cycles if tree else 0, self.last_decision.cycle if self.last_decision else 0),
             cell_map=None if self.cell_map is None else {
-                "visited": self.cell_map.visited, "walls": self.cell_map.walls, "openings": self.cell_map.openings},
+                "visited": cast("list[list[int | str]]", self.cell_map.visited), "walls": self.cell_map.walls, "openings": self.cell_map.openings},
         )
 
     def record(self, *, config: AppConfig, body: str, wall_time_s: float, failure: str | None) -> dict[str, Any]:
@@ -121,6 +121,7 @@ class RunRecorder:
     def draw(self, record: dict[str, Any], *, out: Path, writes: ResultWrites) -> None:
         """tree.png and trajectory.png; a drawing problem never loses the results."""
         from actors.agent.drawing import draw_trajectory, draw_tree
+        from actors.controller.tree import parse_edges
 
         title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
         try:
@@ -130,8 +131,8 @@ class RunRecorder:
             if truths.poses:
                 if record["solved"] and truths.newest is not None:
                     truths.node_xy["FINAL"] = (truths.newest.x_m, truths.newest.y_m)
-                types = {child: label.strip("()").split(",")[2].strip()
-                         for children in record["tree_dict"].values() for child, label in children.items()}
+                types = {child: edge.type.value
+                         for children in parse_edges(record["tree_dict"]).values() for child, edge in children.items()}
                 nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
                          if name == "root" or name in types]
                 writes.write(out / "trajectory.png", lambda: draw_trajectory(

@@ -20,13 +20,13 @@ from typing import Any
 
 import msgspec
 
+from actors.controller.tree import parse_edges
+
 DEFAULT_STORE = Path("runs") / "store.jsonl"
 """The default store, relative to the project folder (launch passes it absolute)."""
 FASTEST_FRACTION = 0.25
 """best_priority votes among this fraction of the eligible runs, the fastest by robot time per
 cell (at least one run)."""
-
-_NAMES = {name[0]: name for name in ("NORTH", "SOUTH", "EAST", "WEST")}
 
 
 class StoreError(ValueError):
@@ -72,9 +72,9 @@ def maze_hash(path: Path) -> str:
 
 
 def final_route(tree_dict: Mapping[str, Mapping[str, str]]) -> list[str]:
-    """The compass actions root -> FINAL: up the chain of labels from FINAL, the second letter
-    of each label ``(slot , action , type)`` is the action. ValueError if there is no FINAL."""
-    parent = {child: (node, label) for node, kids in tree_dict.items() for child, label in kids.items()}
+    """The compass actions root -> FINAL: up the chain of edges from FINAL, each edge's action.
+    ValueError if there is no FINAL (or a label is not one)."""
+    parent = {child: (node, edge) for node, kids in parse_edges(tree_dict).items() for child, edge in kids.items()}
     if "FINAL" not in parent:
         if "FINAL" in tree_dict:  # the exit was seen at the start: nothing to follow
             return []
@@ -82,9 +82,8 @@ def final_route(tree_dict: Mapping[str, Mapping[str, str]]) -> list[str]:
     route: list[str] = []
     node = "FINAL"
     while node in parent and len(route) <= len(parent):
-        node, label = parent[node]
-        letter = label.strip("() ").split(",")[1].strip()
-        route.append(_NAMES[letter])
+        node, edge = parent[node]
+        route.append(edge.action.name)
     return route[::-1]
 
 

@@ -4,16 +4,73 @@ A node is a place where the robot stopped to sense. Children are named by slot l
 counter shared by the whole tree (``R_n4``, ``L_n5``...); the root is ``root``; the node where the
 goal is reached becomes ``FINAL``. Following a known route (intelligence high), only the chosen
 child is added; the other open sides wait in ``Node.unrecorded`` until ``reveal`` adds them.
+
+The tree's edges are ``Edge`` records (``Tree.edges``); only the export, ``build_tree_dict``
+(run.json's ``tree_dict``), writes each as the report's label ``(L , N , O)``, and
+``Edge.parse``/``parse_edges`` are the one reader of those labels.
 """
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
 
 SLOT_ORDER = (Slot.LEFT, Slot.MID, Slot.RIGHT)
 """Depth-first export order of the children."""
+LABEL_FORM = "(L|M|R , N|E|S|W , O|E|D|F)"
+"""The form of an edge label, for error messages."""
+_LABEL = re.compile(r"\(\s*([LMR])\s*,\s*([NESW])\s*,\s*([OEDF])\s*\)")
+
+TreeDict = dict[str, dict[str, str]]
+"""The report's export of a tree: node -> {child: edge label}, depth-first, leaves {}."""
+Edges = dict[str, dict[str, "Edge"]]
+"""A tree as its edges: node -> {child: Edge}, in the export's order."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Edge:
+    """The edge from a node to a child: the child's slot, the compass action that leads there and
+    the child's type."""
+
+    slot: Slot
+    action: Compass
+    type: NodeType
+
+    @property
+    def label(self) -> str:
+        """The report's label, e.g. ``(L , N , O)``."""
+        return f"({self.slot.value} , {self.action.letter} , {self.type.value})"
+
+    @classmethod
+    def parse(cls, label: object) -> Edge:
+        """The edge a label stands for (spaces around its letters are free); ValueError (one
+        line, naming the label) for anything else."""
+        match = _LABEL.fullmatch(label.strip()) if isinstance(label, str) else None
+        if match is None:
+            raise ValueError(f"{label!r} is not a '{LABEL_FORM}' label")
+        slot, action, node_type = match.groups()
+        return cls(slot=Slot(slot), action=Compass.parse(action), type=NodeType(node_type))
+
+
+def parse_edges(tree_dict: object) -> Edges:
+    """A ``tree_dict`` export read back as edges; ValueError (one line) naming the first thing in
+    it that is not a mapping of node -> {child: label}, or not a label."""
+    if not isinstance(tree_dict, Mapping):
+        raise ValueError(f"tree_dict is a {type(tree_dict).__name__}, not a mapping of node -> {{child: label}}")
+    out: Edges = {}
+    for parent, children in tree_dict.items():
+        if not isinstance(children, Mapping):
+            raise ValueError(f"tree_dict[{parent!r}] is a {type(children).__name__}, not a mapping of child -> label")
+        edges = out[parent] = {}
+        for child, label in children.items():
+            try:
+                edges[child] = Edge.parse(label)
+            except ValueError as exc:
+                raise ValueError(f"tree_dict[{parent!r}][{child!r}] = {exc}") from None
+    return out
 
 
 @dataclass(eq=False, kw_only=True)
@@ -143,19 +200,18 @@ class Tree:
         self.current.type = NodeType.FINAL
         self.version += 1
 
-    def build_tree_dict(self) -> dict[str, dict[str, str]]:
-        """The report's export: depth-first in L, M, R order, every node a key, leaves {}."""
-        out: dict[str, dict[str, str]] = {}
-
-        def visit(node: Node) -> None:
+    def edges(self) -> Edges:
+        """The tree as its edges: depth-first in L, M, R order, every node a key, leaves {}."""
+        out: Edges = {}
+        stack = [self.root]
+        while stack:
+            node = stack.pop()
             kids = [(s, node.children[s]) for s in SLOT_ORDER if s in node.children]
-            out[node.name] = {
-                child.name: f"({slot.value} , {child.action.letter} , {child.type.value})"
-                for slot, child in kids
-                if child.action is not None
-            }
-            for _, child in kids:
-                visit(child)
-
-        visit(self.root)
+            out[node.name] = {child.name: Edge(slot=slot, action=child.action, type=child.type)
+                              for slot, child in kids if child.action is not None}
+            stack.extend(child for _, child in reversed(kids))
         return out
+
+    def build_tree_dict(self) -> TreeDict:
+        """The report's export (run.json's ``tree_dict``): ``edges``, each one as its label."""
+        return {node: {child: edge.label for child, edge in kids.items()} for node, kids in self.edges().items()}

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import json
+from typing import Any
+
 import pytest
 
 from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
-from actors.controller.tree import Tree, slot_of
+from actors.controller.tree import Edge, Tree, parse_edges, slot_of
 
 N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST
 
@@ -106,6 +109,43 @@ def test_build_tree_dict_is_depth_first_left_mid_right_with_leaves() -> None:
     assert out["M_n2"] == {"L_n4": "(L , W , O)", "M_n5": "(M , N , O)", "R_n3": "(R , E , D)"}
     assert list(out["M_n2"]) == ["L_n4", "M_n5", "R_n3"]
     assert out["L_n4"] == out["M_n5"] == out["R_n3"] == {}
+
+
+def test_the_edges_are_records_and_the_export_writes_each_as_its_label() -> None:
+    tree = Tree()
+    tree.update_exploring([N], N, heading=N)
+    tree.update_exploring([E, W, N], E, heading=N)
+    tree.update_escaping(W)
+    edges = tree.edges()
+    assert edges["M_n2"]["R_n3"] == Edge(slot=Slot.RIGHT, action=E, type=NodeType.DEAD_END)
+    assert edges["M_n2"]["R_n3"].label == "(R , E , D)"
+    assert tree.build_tree_dict() == {node: {child: edge.label for child, edge in kids.items()}
+                                      for node, kids in edges.items()}
+
+
+def test_the_published_trees_read_back_as_edges_export_byte_for_byte(reference_runs: dict[str, Any]) -> None:
+    for run in reference_runs.values():
+        exported = {node: {child: edge.label for child, edge in kids.items()}
+                    for node, kids in parse_edges(run["tree_dict"]).items()}
+        assert json.dumps(exported) == json.dumps(run["tree_dict"])
+
+
+def test_a_label_reads_with_free_spaces_and_a_bad_one_is_one_line_naming_it() -> None:
+    assert Edge.parse(" (L,W ,  F) ") == Edge(slot=Slot.LEFT, action=W, type=NodeType.FINAL)
+    for label in ("(M , N , Q)", "(M , N)", "M , N , E", 3):
+        with pytest.raises(ValueError, match="is not a") as err:
+            Edge.parse(label)
+        assert repr(label) in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(ValueError, match=r"tree_dict\['root'\]\['M_n2'\] = '\(M , X , E\)' is not a"):
+        parse_edges({"root": {"M_n2": "(M , X , E)"}})
+
+
+def test_a_chain_deeper_than_the_recursion_limit_exports() -> None:
+    tree = Tree()
+    for _ in range(1500):
+        tree.update_exploring([N], N, heading=N)
+    out = tree.build_tree_dict()
+    assert len(out) == 1501 and out["M_n1500"] == {"M_n1501": "(M , N , O)"} and out["M_n1501"] == {}
 
 
 def test_version_changes_with_every_update() -> None:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import pytest
 
 from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.tree import parse_edges
 from bridge.messages import ControllerConfig
 from tests.integration.conftest import Trace, trace_run
 from world.cli import describe
@@ -121,13 +122,9 @@ class Edge:
 
 
 def edges(tree_dict: dict[str, dict[str, str]]) -> dict[str, Edge]:
-    """Each child's edge from its parent, parsed from the labels "(L , N , E)"."""
-    out = {}
-    for parent, children in tree_dict.items():
-        for child, label in children.items():
-            slot, compass, kind_letter = (part.strip() for part in label.strip("()").split(","))
-            out[child] = Edge(parent=parent, slot=slot, compass=compass, type=kind_letter)
-    return out
+    """Each child's edge from its parent, read from the labels "(L , N , E)"."""
+    return {child: Edge(parent=parent, slot=edge.slot.value, compass=edge.action.letter, type=edge.type.value)
+            for parent, children in parse_edges(tree_dict).items() for child, edge in children.items()}
 
 
 def chain_to(name: str, tree: dict[str, Edge]) -> list[str]:
