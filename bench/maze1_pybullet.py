@@ -81,7 +81,7 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
     return wall_s, gate
 
 
-def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[dict, float, int]:
+def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[dict[str, Any], float, int]:
     """``launch.py --body pybullet`` as a subprocess (insecure: ``--insecure``, no authentication
     nor access control): run.json, launch wall s, exit status."""
     argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--maze", str(MAZE_1), "--priority", priority,

@@ -24,9 +24,11 @@ import multiprocessing
 import statistics
 import time
 from dataclasses import dataclass
+from typing import Any, Literal
 
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.registry import get_body
+from actors.body.readings import GroundTruth
+from actors.body.registry import BodyCore, get_body
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
 from actors.controller.enums import Compass
@@ -37,6 +39,10 @@ from world.generator import generate_maze
 from world.geometry import build_world
 from world.loops import contest_mazes
 from world.maze_file import Maze
+
+StrategyName = Literal["tree", "tremaux", "floodfill"]
+Job = tuple[Maze, StrategyName, str]
+"""(maze, strategy, body kind) of one run."""
 
 PRIORITY = ["NORTH", "EAST", "WEST", "SOUTH"]
 SPEED_RUN_TARGET = 1.05
@@ -63,7 +69,13 @@ class Outcome:
     wall_s: float = 0.0
 
 
-def run(job: tuple[Maze, str, str]) -> Outcome:
+def _truth(sim: BodyCore) -> GroundTruth:
+    truth = sim.truth()
+    assert truth is not None, "a simulated body has a ground truth"
+    return truth
+
+
+def run(job: Job) -> Outcome:
     """Explore maze with strategy on body (a pool worker)."""
     maze, strategy, body = job
     logging.disable(logging.CRITICAL)  # failures are counted and printed by report()
@@ -80,15 +92,15 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
             wheels = ctl.step(frame_of(sim, seq))
             for event in ctl.drain_events():
                 if isinstance(event, Decision) and event.mode not in marks:
-                    marks[event.mode] = sim.truth().distance_m
+                    marks[event.mode] = _truth(sim).distance_m
             delayed.step(wheels)
             if ctl.finished:
                 break
-        truth = sim.truth()
+        truth = _truth(sim)
     finally:
         sim.close()
     result = ctl.result
-    extra = {}
+    extra: dict[str, Any] = {}
     if isinstance(ctl, CellController):
         extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
         if "SPEED_RUN" in marks:
@@ -125,7 +137,7 @@ def report(outcomes: list[Outcome]) -> None:
             print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
             if strategy == "floodfill":
                 print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
-                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest]
+                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest and o.speed_run_m is not None]
                 print(_stats("speed run / shortest path (map holds it)", held))
                 print(f"  speed run target <= {SPEED_RUN_TARGET}: "
                       f"{'met' if held and max(held) <= SPEED_RUN_TARGET else 'NOT met'} "
@@ -148,9 +160,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     loops = contest_mazes()
     perfect = [generate_maze(width=16, height=16, seed=seed) for seed in range(20)]
-    jobs = [(m, s, "kinematic") for s in ("tremaux", "floodfill", "tree") for m in loops]
+    cell_strategies: tuple[StrategyName, ...] = ("tremaux", "floodfill")
+    jobs: list[Job] = [(m, s, "kinematic") for s in (*cell_strategies, "tree") for m in loops]
     jobs += [(m, "tree", "kinematic") for m in perfect]
-    jobs = [(m, s, "pybullet") for s in ("tremaux", "floodfill") for m in loops[:args.pybullet]] + jobs
+    jobs = [(m, s, "pybullet") for s in cell_strategies for m in loops[:args.pybullet]] + jobs
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(2) as pool:
         outcomes = list(pool.imap_unordered(run, jobs))

@@ -10,7 +10,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import psutil
+import psutil  # type: ignore[import-untyped]  # no type hints (types-psutil is no dependency)
 import pytest
 
 from actors.agent.config import apply_overrides, load_config

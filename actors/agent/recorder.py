@@ -77,7 +77,8 @@ class RunRecorder:
             rotations=tree.rotations if tree else 0, balance_events=tree.balance_events if tree else 0,
             cycles=max(tree.cycles if tree else 0, self.last_decision.cycle if self.last_decision else 0),
             cell_map=None if self.cell_map is None else {
-                "visited": cast("list[list[int | str]]", self.cell_map.visited), "walls": self.cell_map.walls, "openings": self.cell_map.openings},
+                "visited": cast("list[list[int | str]]", self.cell_map.visited), "walls": self.cell_map.walls,
+                "openings": self.cell_map.openings},
         )
 
     def record(self, *, config: AppConfig, body: str, wall_time_s: float, failure: str | None) -> dict[str, Any]:

@@ -17,7 +17,7 @@ import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -90,9 +90,9 @@ def parse_fault(text: str) -> Fault:
             raise ValueError(f"fault {text!r}: {group} {raw!r} is not a number") from None
 
     try:
-        return Fault(kind=match["kind"], sensors=sensors, value_m=number("value"),  # type: ignore[arg-type]
-                     start_s=number("start") or 0.0,
-                     duration_s=math.inf if match["duration"] is None else number("duration"))  # type: ignore[arg-type]
+        value_m, start_s, duration_s = number("value"), number("start"), number("duration")
+        return Fault(kind=cast(FaultKind, match["kind"]), sensors=sensors, value_m=value_m,  # Fault checks the kind
+                     start_s=start_s or 0.0, duration_s=math.inf if duration_s is None else duration_s)
     except ValueError as exc:
         raise ValueError(f"fault {text!r}: {exc}") from None
 

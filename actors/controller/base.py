@@ -113,6 +113,12 @@ class ControllerBase:
     def finished(self) -> bool:
         return self.result is not None
 
+    @property
+    def motion(self) -> Motion:
+        """The run's motion primitives, made on the first admitted frame (the algorithm's)."""
+        assert self._motion is not None, "no frame admitted yet"
+        return self._motion
+
     def abort(self, reason: str) -> None:
         """The next tick stops the wheels and ends the run as a failure with this reason."""
         self._abort_reason = reason

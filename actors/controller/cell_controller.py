@@ -88,8 +88,7 @@ class CellController(ControllerBase):
 
     def algorithm(self) -> Generator[Wheels, Frame, None]:
         """Sense the start cell, then forever: decide, turn if needed, drive to the next stop."""
-        assert self._motion is not None
-        motion = self._motion
+        motion = self.motion
         heading = Compass.nearest(motion.frame.yaw_deg)
         cell = self.odometry.snap()
         goal = sorted(tuple(c) for c in self.config.goal_cells) if self.config.strategy == "floodfill" else None
@@ -123,7 +122,7 @@ class CellController(ControllerBase):
                 continue
             yield from self._advance(target, heading, until_m=0.0, stopping=True)
             self._perform((Command.STOP, None))
-            yield from self._motion.stop()  # type: ignore[union-attr]
+            yield from self.motion.stop()
             self.odometry.snap()
             yield from self._balance_if_needed()
             return target, side
@@ -132,8 +131,7 @@ class CellController(ControllerBase):
                  stopping: bool) -> Generator[Wheels, Frame, None]:
         """RUN ticks toward target until the robot is until_m past its centre; stopping, the last
         tick is shortened to land there. A wall closer than a centre's reading stops it early."""
-        motion, cfg = self._motion, self.config
-        assert motion is not None
+        motion, cfg = self.motion, self.config
         tick_m = self.model.linear_speed_m_s(cfg.speed) * self.model.control_period_s
         centre_reading_m = cfg.junction_distance_m - self.model.sensor("front").x_m
         while (remaining_m := until_m - self.odometry.along_m(target, heading)) > 1e-4:
@@ -147,7 +145,7 @@ class CellController(ControllerBase):
 
     def _fix_from_front(self, target: Cell, heading: Compass) -> None:
         """A wall measured ahead puts the robot where the grid says that wall is."""
-        front = self._motion.frame.front_m  # type: ignore[union-attr]
+        front = self.motion.frame.front_m
         if front is None:
             return
         pitch, half = self.config.cell_pitch_m, self.config.junction_distance_m
@@ -160,7 +158,7 @@ class CellController(ControllerBase):
     def _sense(self, cell: Cell, heading: Compass, *, along_m: float) -> None:
         """Record the front, left and right sides of cell from the newest frame, taken along_m
         past its centre."""
-        frame = self._motion.frame  # type: ignore[union-attr]
+        frame = self.motion.frame
         pitch, half = self.config.cell_pitch_m, self.config.junction_distance_m
         front_limit = half - along_m - self.model.sensor("front").x_m + pitch / 2
         side_limit = half - abs(self.model.sensor("left").y_m) + pitch / 2
@@ -181,7 +179,7 @@ class CellController(ControllerBase):
         self.visits.arrive(cell, heading)
         side = self.strategy.decide(cell, came_from, self.cell_map, heading)
         self.visits.leave(cell, side)
-        frame = self._motion.frame  # type: ignore[union-attr]
+        frame = self.motion.frame
         node_cell = self.visits.is_node(cell)
         candidates: list[Pair] = [(Command.RUN if s is heading else Command.ROTATE, s)
                                   for s in self.cell_map.open_sides(cell)]
@@ -197,20 +195,20 @@ class CellController(ControllerBase):
     def _rotate(self, side: Compass) -> Generator[Wheels, Frame, None]:
         self._perform((Command.ROTATE, side))
         self.rotations += 1
-        if not (yield from self._motion.rotate_to(side)):  # type: ignore[union-attr]
+        if not (yield from self.motion.rotate_to(side)):
             raise ControllerFailure(f"max rotation attempts ({self.config.max_rot_attempts}) "
                                     f"reached turning to {side.name}")
 
     def _balance_if_needed(self) -> Generator[Wheels, Frame, None]:
         """BALANCE at a stop when a side wall is under safe_side_dist (auto-balancing on)."""
-        frame, cfg = self._motion.frame, self.config  # type: ignore[union-attr]
+        frame, cfg = self.motion.frame, self.config
         if not cfg.auto_balancing or not any(
                 d is not None and d < cfg.safe_side_dist for d in (frame.left_m, frame.right_m)):
             return
         self._perform((Command.BALANCE, None))
         self.balance_events += 1
         log.info("BALANCE %d", self.balance_events)
-        if not (yield from self._motion.balance()):  # type: ignore[union-attr]
+        if not (yield from self.motion.balance()):
             raise ControllerFailure(f"max rotation attempts ({cfg.max_rot_attempts}) reached while balancing")
         self.odometry.snap()
 

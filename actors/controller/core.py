@@ -72,8 +72,7 @@ class Controller(ControllerBase):
 
     def algorithm(self) -> Generator[Wheels, Frame, None]:
         """The report's algorithm() in a loop: goal check, SENSE, THINK, update tree, ACT."""
-        assert self._motion is not None
-        motion = self._motion
+        motion = self.motion
         log.info("controller started: %s, auto_balancing %s", self._settings(),
                  "on" if self.config.auto_balancing else "off")
         self._publish_tree(motion.frame)
@@ -111,10 +110,10 @@ class Controller(ControllerBase):
         """The report's update_tree: EXPLORING adds children, ESCAPING marks dead ends."""
         tree = self.tree
         if self.status.mode is Mode.EXPLORING:
-            heading = Compass.nearest(self._motion.frame.yaw_deg)  # type: ignore[union-attr]
+            heading = Compass.nearest(self.motion.frame.yaw_deg)
             for node in tree.update_exploring(actions, chosen, heading,
                                               only_chosen=self.route.active):
-                log.debug("added %s toward %s", node.name, node.action.name)  # type: ignore[union-attr]
+                log.debug("added %s toward %s", node.name, node.action and node.action.name)
         else:
             node = tree.current
             if tree.update_escaping(chosen):
@@ -151,28 +150,30 @@ class Controller(ControllerBase):
 
     def do_action(self, pair: Pair) -> Generator[Wheels, Frame, None]:
         """ACT: record the pair and perform it with its motion primitive."""
-        assert self._motion is not None
-        motion, status = self._motion, self.status
+        motion, status = self.motion, self.status
         self._perform(pair)
         command, action = pair
         if command is Command.START:
             yield from motion.tick(STOP)
         elif command is Command.RUN:
             status.state = State.RUNNING
-            yield from motion.run(action)  # type: ignore[arg-type]
+            assert action is not None
+            yield from motion.run(action)
         elif command is Command.STOP:
             yield from motion.stop()
             status.state = State.STOPPED
         elif command is Command.GO_TO_JUNCTION:
-            yield from motion.go_to_junction(action)  # type: ignore[arg-type]
+            assert action is not None
+            yield from motion.go_to_junction(action)
             status.state, status.position = State.SENSING, Position.JUNCTION
         elif command is Command.ROTATE:
             self.rotations += 1
             if status.state is not State.STARTING:
                 status.state = State.ROTATING
-            if not (yield from motion.rotate_to(action)):  # type: ignore[arg-type]
+            assert action is not None
+            if not (yield from motion.rotate_to(action)):
                 raise ControllerFailure(f"max rotation attempts ({self.config.max_rot_attempts}) "
-                                        f"reached turning to {action.name}")  # type: ignore[union-attr]
+                                        f"reached turning to {action.name}")
         elif command is Command.BALANCE:
             self.balance_events += 1
             log.info("BALANCE %d", self.balance_events)

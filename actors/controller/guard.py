@@ -83,6 +83,7 @@ class SensorGuard:
         self._wall: tuple[float, float] | None = None
         """(distance_m, yaw_deg) of the wall ahead, reckoned since the front last read it."""
         window = max(2, round(STUCK_WINDOW_S / model.control_period_s) + 1)
+        self._window = window
         self._recent: deque[tuple[Frame, float]] = deque(maxlen=window)
         """(frame, speed_m_s commanded after it) of the last frames."""
 
@@ -131,7 +132,7 @@ class SensorGuard:
         the front while driving, any sensor while turning and another one moved. Every frame
         goes through here, so the costlier tests run only when some sensor held still."""
         self._recent.append((frame, 0.0))
-        if len(self._recent) < self._recent.maxlen:  # type: ignore[operator]
+        if len(self._recent) < self._window:
             return
         frames = [f for f, _ in self._recent]
         series = {name: [getattr(f, name) for f in frames] for name in ("front_m", "left_m", "right_m")}

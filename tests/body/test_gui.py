@@ -19,7 +19,7 @@ from pathlib import Path
 
 import matplotlib.image
 import numpy as np
-import pybullet as p
+import pybullet as p  # type: ignore[import-not-found]  # a C extension without type hints
 import pytest
 
 from actors.body.pybullet_sim import PyBulletSim

@@ -70,7 +70,7 @@ def test_front_stops_being_open_where_the_geometry_says(world: World) -> None:
         front = sim.sense().front_m
         if front is not None:
             break
-    assert k == expected_step == 36
+    assert k == expected_step == 36 and front is not None
     travelled = sim.truth().distance_m
     assert 0.0 <= travelled - crossing_m < step_m
     assert front == pytest.approx(wall_y - (y0 + k * step_m) - front_x, abs=1e-9)

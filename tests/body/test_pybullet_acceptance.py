@@ -21,10 +21,10 @@ from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.pybullet_sim import PyBulletSim
 from actors.controller.core import Controller
-from bridge.messages import ControllerConfig, Decision
+from bridge.messages import CommandPair, ControllerConfig, Decision
 from world.generator import generate_maze
 from world.geometry import build_world
-from world.maze_file import Maze
+from world.maze_file import Cell, Maze
 
 PRIORITIES = list(itertools.permutations(("NORTH", "SOUTH", "EAST", "WEST")))
 SPEEDS = (5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
@@ -73,6 +73,8 @@ CASES = [
 ]
 """Every second maze is also run with noise (not the 8x8 one, which runs at full speed)."""
 NOISY = [c for c in CASES if c.noisy]
+Sensing = tuple[float, Cell | None, str, str, list[CommandPair], CommandPair, str]
+"""(t_s, cell, mode, position, candidates, chosen, node) of a SENSING decision."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,7 +86,7 @@ class Run:
     contacts: int
     balance_events: int
     tree_dict: dict[str, dict[str, str]]
-    sensing: list[tuple]
+    sensing: list[Sensing]
     """(t_s, cell, mode, position, candidates, chosen, node) of every SENSING decision."""
 
 
@@ -92,13 +94,14 @@ def explore(job: tuple[Case, str]) -> tuple[str, str, Run]:
     """Run the case's controller on one body in this process, to the end (a pool worker)."""
     case, body = job
     world = build_world(case.maze())
+    sim: KinematicSim | PyBulletSim
     if body == "kinematic":
         sim = KinematicSim(world=world)
     else:
         sim = PyBulletSim(world=world, noise_sigma_m=NOISE_SIGMA_M if body == "pybullet_noisy" else 0.0,
                           seed=case.seed)
     ctl = Controller(config=case.config())
-    sensing: list[tuple] = []
+    sensing: list[Sensing] = []
     delayed = DelayedWheels(core=sim)
     try:
         for seq in range(MAX_PERIODS):

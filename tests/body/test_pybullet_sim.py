@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
+import pybullet as p  # type: ignore[import-not-found]  # a C extension without type hints
 import pytest
 
 from actors.body import pybullet_sim
@@ -41,7 +41,7 @@ def make_sim(world: World) -> Iterator[Callable[..., PyBulletSim]]:
 
     def make(**kw: object) -> PyBulletSim:
         kw.setdefault("world", world)
-        sims.append(PyBulletSim(**kw))  # type: ignore[arg-type]
+        sims.append(PyBulletSim(**kw))  # type: ignore[arg-type]  # the test's keyword arguments, as given
         return sims[-1]
 
     yield make
@@ -364,7 +364,8 @@ def test_render_shows_the_scene(make_sim: Callable[..., PyBulletSim]) -> None:
     [({"noise_sigma_m": -0.1}, "noise_sigma_m"), ({"rays_per_sensor": 0}, "rays_per_sensor"),
      ({"wall_height_m": 0.05}, "wall_height_m")],
 )
-def test_bad_arguments_are_refused_in_one_line(make_sim: Callable[..., PyBulletSim], kwargs: dict, word: str) -> None:
+def test_bad_arguments_are_refused_in_one_line(make_sim: Callable[..., PyBulletSim], kwargs: dict[str, float],
+                                               word: str) -> None:
     with pytest.raises(ValueError, match=word) as err:
         make_sim(**kwargs)
     assert "\n" not in str(err.value)

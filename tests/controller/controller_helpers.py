@@ -9,14 +9,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
 from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.base import ControllerBase
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
 from world.geometry import World, build_world
-from world.maze_file import STEP, Maze, load_maze
+from world.maze_file import STEP, Cell, Maze, load_maze
 
 MAZE_1 = Path(__file__).resolve().parents[2] / "mazes" / "maze_1.txt"
 
@@ -83,7 +85,7 @@ class FakeBody:
         self.seq += 1
 
 
-def drive(ctl: Controller, body: FakeBody, *, max_steps: int = 5000) -> list[tuple[float, float]]:
+def drive(ctl: ControllerBase, body: FakeBody, *, max_steps: int = 5000) -> list[tuple[float, float]]:
     """Step a controller against a fake body until it finishes (or max_steps); the wheels sent."""
     sent: list[tuple[float, float]] = []
     for _ in range(max_steps):
@@ -104,7 +106,7 @@ _NAME = {"N": "NORTH", "S": "SOUTH", "E": "EAST", "W": "WEST"}
 _HEADING = {0.0: "E", 90.0: "N", 180.0: "W", -90.0: "S"}
 
 
-def oracle_run(maze: Maze, priority: list[str]) -> tuple[dict, int, int, list[str]]:
+def oracle_run(maze: Maze, priority: list[str]) -> tuple[dict[str, dict[str, str]], int, int, list[str]]:
     """What intelligence ``low`` must produce on a maze, worked out cell by cell with no
     geometry: (tree_dict, number_of_nodes, number_of_dead_end, trajectory).
 
@@ -112,9 +114,14 @@ def oracle_run(maze: Maze, priority: list[str]) -> tuple[dict, int, int, list[st
     rules of SPEC §6 are re-stated here on plain dicts, independently of actors.controller.
     """
     order = [p[0] for p in priority]
-    inside = lambda c: 0 <= c[0] < maze.width and 0 <= c[1] < maze.height  # noqa: E731
-    node = root = {"name": "root", "action": None, "type": "E", "parent": None, "kids": {}}
-    count, dead, mode, traj = 1, 0, "EXPLORING", []
+
+    def inside(c: Cell) -> bool:
+        return 0 <= c[0] < maze.width and 0 <= c[1] < maze.height
+
+    root: dict[str, Any] = {"name": "root", "action": None, "type": "E", "parent": None, "kids": {}}
+    node = root
+    count, dead, mode = 1, 0, "EXPLORING"
+    traj: list[str] = []
     cell, h = maze.start, _HEADING[maze.start_heading_deg]
     while inside(cell) and cell not in maze.goal_cells:
         sides = {"R": _RIGHT[h], "L": _LEFT[h], "M": h}
@@ -155,7 +162,7 @@ def oracle_run(maze: Maze, priority: list[str]) -> tuple[dict, int, int, list[st
     node["name"], node["type"] = "FINAL", "F"
     tree: dict[str, dict[str, str]] = {}
 
-    def visit(n: dict) -> None:
+    def visit(n: dict[str, Any]) -> None:
         kids = [(s, n["kids"][s]) for s in "LMR" if s in n["kids"]]
         tree[n["name"]] = {k["name"]: f"({s} , {k['action']} , {k['type']})" for s, k in kids}
         for _, k in kids:

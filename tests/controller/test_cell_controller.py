@@ -4,6 +4,7 @@ the report's moves on perfect mazes, flood fill's three phases, and clean failur
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import msgspec
 import pytest
@@ -18,31 +19,33 @@ from controller_helpers import MAZE_1, FakeBody, drive, oracle_run
 from world.generator import generate_maze
 from world.geometry import World, build_world
 from world.loops import generate_loop_maze
-from world.maze_file import Maze, load_maze
+from world.maze_file import Cell, Maze, load_maze
 
 FAST = ControllerConfig(speed=10.0, rot_speed=4.0)
+Event = tuple[Decision | TreeSnapshot | CellMapSnapshot, Cell | None]
+"""A drained event and the body's true cell then."""
 
 
 def run_cell(maze: Maze, config: ControllerConfig, *, world: World | None = None
-             ) -> tuple[RunResult, KinematicSim, CellController, list]:
+             ) -> tuple[RunResult, KinematicSim, CellController, list[Event]]:
     """One run to its end; the events drained along the way, each with the body's true cell."""
     world = world or build_world(maze)
     sim = KinematicSim(world=world)
     ctl = CellController(config=config)
-    events: list = []
+    events: list[Event] = []
     result = run_lockstep(sim, ctl, on_events=lambda evs: events.extend(
         (e, world.cell_at((pose := sim.truth()).x_m, pose.y_m)) for e in evs), max_steps=100_000)
     assert result is not None, f"{maze.name}: not finished"
     return result, sim, ctl, events
 
 
-def _config(maze: Maze, strategy: str, **changes) -> ControllerConfig:
+def _config(maze: Maze, strategy: str, **changes: Any) -> ControllerConfig:
     return msgspec.structs.replace(FAST, strategy=strategy, start_cell=maze.start,
                                    goal_cells=sorted(maze.goal_cells), **changes)
 
 
 @pytest.mark.parametrize("priority", ["SWEN", "NWES"])
-def test_tremaux_on_maze_1_reproduces_the_published_runs(priority, reference_runs) -> None:
+def test_tremaux_on_maze_1_reproduces_the_published_runs(priority: str, reference_runs: dict[str, Any]) -> None:
     ref = reference_runs[f"Maze_1_{priority}_0"]
     maze = load_maze(MAZE_1)
     result, sim, ctl, _ = run_cell(maze, _config(maze, "tremaux", priority_list=ref["priority_list"]))
@@ -64,7 +67,8 @@ def test_tremaux_on_perfect_mazes_makes_the_reports_moves(seed: int) -> None:
     assert sim.truth().contacts == 0 and ctl.cell_map.mismatches(maze) == []
 
 
-def _is_corridor(maze: Maze, cell) -> bool:
+def _is_corridor(maze: Maze, cell: Cell | None) -> bool:
+    assert cell is not None
     sides = maze.open_sides(cell)
     return sorted(sides) in (["N", "S"], ["E", "W"])
 
@@ -105,7 +109,7 @@ def test_floodfill_passes_the_gate_searching_and_ends_at_it_on_the_speed_run() -
     modes: list[str] = []
     gate_seen_in: set[str] = set()
 
-    def watch(events) -> None:
+    def watch(events: list[Any]) -> None:
         modes.extend(e.mode for e in events if isinstance(e, Decision) and (not modes or modes[-1] != e.mode))
         if sim.sense().gate:
             gate_seen_in.add(modes[-1])
@@ -115,7 +119,7 @@ def test_floodfill_passes_the_gate_searching_and_ends_at_it_on_the_speed_run() -
     assert modes == ["EXPLORING", "RETURNING", "SPEED_RUN"]
     assert gate_seen_in >= {"EXPLORING", "SPEED_RUN"}  # passed searching, and the run went on
     assert sim.truth().contacts == 0 and ctl.cell_map.mismatches(maze) == []
-    path = ctl.strategy.path  # type: ignore[attr-defined]
+    path = ctl.strategy.path  # type: ignore[attr-defined]  # the flood fill strategy's own
     assert path[0] == maze.start and path[-1] in maze.goal_cells
     assert len(path) == len(world.shortest_path_cells())  # the map holds a shortest path here
 
@@ -142,8 +146,9 @@ def test_hot_reload_changes_speed_and_priority_but_not_the_strategy_or_the_goal(
     run_lockstep(sim, ctl, max_steps=200)
     ctl.configure(msgspec.structs.replace(config, speed=10.0, priority_list=["SOUTH", "EAST", "WEST", "NORTH"]))
     result = run_lockstep(sim, ctl)
+    assert result is not None and ctl._motion is not None
     assert result.solved and ctl.config.speed == 10.0 and ctl._motion.config.speed == 10.0
-    assert ctl.strategy.priority[0] is Compass.SOUTH  # type: ignore[attr-defined]
+    assert ctl.strategy.priority[0] is Compass.SOUTH
 
 
 def test_abort_and_the_time_budget_end_the_run_cleanly() -> None:
@@ -153,7 +158,7 @@ def test_abort_and_the_time_budget_end_the_run_cleanly() -> None:
     run_lockstep(sim, ctl, max_steps=50)
     ctl.abort("operator said so")
     result = run_lockstep(sim, ctl)
-    assert (result.solved, result.failure) == (False, "aborted: operator said so")
+    assert result is not None and (result.solved, result.failure) == (False, "aborted: operator said so")
     assert ctl.step(frame_of(sim, 999)) == (0.0, 0.0)  # finished: wheels off
     result, *_ = run_cell(maze, _config(maze, "tremaux", time_budget_s=5.0))
     assert (result.solved, result.failure) == (False, "robot-time budget of 5 s exceeded")

@@ -26,7 +26,8 @@ def _empty_world() -> World:
                  gate_box=np.array([-9.0, -9.0, -8.0, -8.0]), start_pose=(0.335, 0.335, math.pi / 2))
 
 
-def _drive(odo, *, wheels, ticks: int, t0_s: float, yaw_deg: float = 90.0) -> float:
+def _drive(odo: DeadReckoning | LoopDetector, *, wheels: tuple[float, float], ticks: int, t0_s: float,
+           yaw_deg: float = 90.0) -> float:
     """Command wheels for ticks periods at a fixed yaw; returns the robot time reached."""
     t_s = t0_s
     for _ in range(ticks):
@@ -44,7 +45,8 @@ def test_dead_reckoning_matches_the_kinematic_body_that_obeys_the_wheels_exactly
     half = world.wall_m + world.corridor_m / 2
     for _ in range(400):
         odo.advance(sim.time_s, sim.sense().yaw_deg)
-        wheels = tuple(float(w) for w in rng.uniform(-3.0, 9.0, size=2))
+        left, right = (float(w) for w in rng.uniform(-3.0, 9.0, size=2))
+        wheels = (left, right)
         odo.command(wheels)
         sim.apply(*wheels)
     odo.advance(sim.time_s, sim.sense().yaw_deg)

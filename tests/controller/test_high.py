@@ -5,12 +5,16 @@ goes on as low; without a route high is low."""
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
+from typing import Any
 
 import msgspec
 import pytest
 
 from actors.agent.store import final_route
 from actors.controller.core import Controller
+from actors.controller.enums import Compass, NodeType, Slot
+from actors.controller.tree import parse_edges
 from bridge.messages import ControllerConfig
 from controller_helpers import MAZE_1, FakeBody, run_kinematic, run_kinematic_sim
 from world.geometry import build_world
@@ -25,7 +29,7 @@ GATE_LEAD_M = 0.2
 
 
 @pytest.fixture(scope="module")
-def swen_route(reference_runs) -> list[str]:
+def swen_route(reference_runs: dict[str, Any]) -> list[str]:
     return final_route(reference_runs["Maze_1_SWEN_0"]["tree_dict"])
 
 
@@ -43,15 +47,15 @@ def _chain(tree_dict: dict[str, dict[str, str]]) -> list[str]:
     return names
 
 
-def test_high_follows_the_known_route_straight_to_the_exit(swen_route) -> None:
+def test_high_follows_the_known_route_straight_to_the_exit(swen_route: list[str]) -> None:
     result, sim = run_kinematic_sim(MAZE_1, _high(swen_route))
     assert (result.solved, result.failure) == (True, None)
     assert result.number_of_dead_end == 0
     chain = _chain(result.tree_dict)
     assert chain[-1] == "FINAL" and sorted(chain) == sorted(result.tree_dict)  # only the FINAL branch
     assert result.number_of_nodes == len(swen_route) + 1 == 28
-    assert all(label.endswith(", E)") or label.endswith(", F)")
-               for kids in result.tree_dict.values() for label in kids.values())  # no OBSERVED
+    assert all(edge.type in (NodeType.EXPLORED, NodeType.FINAL)
+               for kids in parse_edges(result.tree_dict).values() for edge in kids.values())  # no OBSERVED
     assert final_route(result.tree_dict) == swen_route
     shortest_m = build_world(load_maze(MAZE_1)).shortest_path_m()
     distance_m, contacts = sim.truth().distance_m, sim.truth().contacts
@@ -63,7 +67,8 @@ def test_high_follows_the_known_route_straight_to_the_exit(swen_route) -> None:
     assert contacts == 0 and result.balance_events == 0
 
 
-def test_high_without_a_route_is_low_and_low_ignores_a_route(reference_runs, swen_route) -> None:
+def test_high_without_a_route_is_low_and_low_ignores_a_route(reference_runs: dict[str, Any],
+                                                             swen_route: list[str]) -> None:
     ref = reference_runs["Maze_1_SWEN_0"]["tree_dict"]
     assert run_kinematic(MAZE_1, _high([]))[0].tree_dict == ref
     low_with_route = msgspec.structs.replace(SWEN, route=swen_route)
@@ -77,7 +82,8 @@ def test_high_without_a_route_is_low_and_low_ignores_a_route(reference_runs, swe
     ("exhausted", lambda r: r[:6], "all 6 actions followed and the exit not reached"),
 ])
 def test_a_route_that_does_not_fit_is_dropped_and_the_run_goes_on_as_low(
-        swen_route, caplog, case: str, edit, reason: str) -> None:
+        swen_route: list[str], caplog: pytest.LogCaptureFixture, case: str,
+        edit: Callable[[list[str]], list[str]], reason: str) -> None:
     route = edit(list(swen_route))
     with caplog.at_level(logging.WARNING, logger="controller"):
         result, contacts = run_kinematic(MAZE_1, _high(route))
@@ -90,13 +96,13 @@ def test_a_route_that_does_not_fit_is_dropped_and_the_run_goes_on_as_low(
         assert result.number_of_dead_end >= 1
 
 
-def test_the_unfollowed_sides_are_in_the_tree_once_the_route_is_dropped(swen_route) -> None:
+def test_the_unfollowed_sides_are_in_the_tree_once_the_route_is_dropped(swen_route: list[str]) -> None:
     """Dropped after the first three actions: the junction the route passed (L_n3, where S is
     open too) gets its OBSERVED side back, so the low exploration can still use it."""
     result, _ = run_kinematic(MAZE_1, _high(swen_route[:3] + ["EAST"]))
     assert result.solved
-    labels = [label for kids in result.tree_dict.values() for label in kids.values()]
-    assert any(label.startswith("(L , S ,") for label in labels)
+    edges = [edge for kids in parse_edges(result.tree_dict).values() for edge in kids.values()]
+    assert any(edge.slot is Slot.LEFT and edge.action is Compass.SOUTH for edge in edges)
 
 
 def test_a_reload_to_another_intelligence_drops_the_route() -> None:

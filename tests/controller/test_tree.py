@@ -174,7 +174,7 @@ def test_reveal_adds_the_sides_kept_aside_as_observed_depth_first() -> None:
     tree.update_exploring([S, N], N, heading=W, only_chosen=True)
     version = tree.version
     added = tree.reveal()
-    assert [(n.name, n.parent.name, n.type) for n in added] == [  # type: ignore[union-attr]
+    assert [(n.name, n.parent and n.parent.name, n.type) for n in added] == [
         ("R_n4", "root", NodeType.OBSERVED), ("M_n5", "root", NodeType.OBSERVED),
         ("L_n6", "L_n2", NodeType.OBSERVED)]
     assert tree.version > version and tree.number_of_nodes == 6

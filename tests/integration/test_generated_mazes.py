@@ -12,6 +12,7 @@ import functools
 import itertools
 from collections import Counter
 from dataclasses import dataclass
+from typing import Literal
 
 import pytest
 
@@ -42,7 +43,7 @@ class Case:
     seed: int
     priority: tuple[str, ...]
     speed: float
-    intelligence: str = "low"
+    intelligence: Literal["low", "mid", "high"] = "low"
     ctl_seed: int = 0
 
     @property
@@ -186,6 +187,7 @@ def check_nodes(case: Case, trace: Trace) -> None:
         expect(len(cells) == 1, case, trace, f"node {name} sensed in cells {cells or '{}'}")
         (cell,) = cells
         expect(cell is not None, case, trace, f"node {name} sensed outside the maze")
+        assert cell is not None
         if name == "FINAL":
             expect(cell in maze.exit_cells, case, trace, f"FINAL in {cell}, not the exit cell")
         elif name != "root":
@@ -257,7 +259,7 @@ def check_trajectory(case: Case, trace: Trace) -> None:
     crossings = Counter(frozenset(pair) for pair in zip(walk, walk[1:]))
     worst = max(crossings, key=crossings.__getitem__, default=None)
     expect(worst is None or crossings[worst] <= 2, case, trace,
-           f"corridor {sorted(worst or [])} crossed {crossings.get(worst)} times")
+           f"corridor {sorted(worst or [])} crossed {None if worst is None else crossings[worst]} times")
     expect(reduce_walk(walk) == trace.world.shortest_path_cells(), case, trace,
            f"walk cut down {reduce_walk(walk)} is not the start-exit path")
     assert maze.exit is not None

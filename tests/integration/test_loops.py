@@ -21,6 +21,7 @@ import subprocess
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import pytest
 
@@ -41,6 +42,7 @@ from world.maze_file import Cell, Maze, format_maze
 
 ROOT = Path(__file__).resolve().parents[2]
 MAZES = contest_mazes()
+StrategyName = Literal["tree", "tremaux", "floodfill"]
 TREMAUX_CASES = list(range(0, 40, 8))
 """The five mazes Trémaux runs here (0, 8, ... 32: 5 to 33 loops); all 40 in bench/strategies.py."""
 PRIORITY = ["NORTH", "EAST", "WEST", "SOUTH"]
@@ -66,14 +68,15 @@ class Run:
     """Tree runs: the way to the stop where the run ended went through a visited cell."""
 
 
-def explore(maze: Maze, strategy: str) -> Run:
+def explore(maze: Maze, strategy: StrategyName) -> Run:
     world = build_world(maze)
     sim = KinematicSim(world=world)
     config = ControllerConfig(strategy=strategy, speed=10.0, rot_speed=4.0, priority_list=PRIORITY,
                               start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
     ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
-    visited: set[Cell] = {maze.start}
-    cell, entered_again, stops, mode_before = maze.start, False, 0, "EXPLORING"
+    visited: set[Cell | None] = {maze.start}
+    cell: Cell | None = maze.start
+    entered_again, stops, mode_before = False, 0, "EXPLORING"
     revisits: list[int] = []
     speed_run_from_m: float | None = None
     delayed = DelayedWheels(core=sim)
@@ -99,6 +102,7 @@ def explore(maze: Maze, strategy: str) -> Run:
             cell = now
     else:
         raise AssertionError(f"{maze.name} {strategy}: not finished in {MAX_STEPS} periods")
+    assert ctl.result is not None
     run = Run(maze=maze, strategy=strategy, result=ctl.result, contacts=sim.truth().contacts,
               truth_revisits=revisits, last_leg_revisit=entered_again and mode_before == "EXPLORING")
     if isinstance(ctl, CellController):
@@ -110,7 +114,7 @@ def explore(maze: Maze, strategy: str) -> Run:
     return run
 
 
-def _job(job: tuple[str, int]) -> tuple[tuple[str, int], Run]:
+def _job(job: tuple[StrategyName, int]) -> tuple[tuple[str, int], Run]:
     strategy, i = job
     return job, explore(MAZES[i], strategy)
 
@@ -118,14 +122,16 @@ def _job(job: tuple[str, int]) -> tuple[tuple[str, int], Run]:
 @pytest.fixture(scope="module")
 def runs() -> dict[tuple[str, int], Run]:
     """Every run of the module, over two processes (about 35 s of CPU in all), Trémaux's first."""
-    jobs = [("tremaux", i) for i in TREMAUX_CASES] + [("floodfill", i) for i in range(len(MAZES))]
+    jobs: list[tuple[StrategyName, int]] = [("tremaux", i) for i in TREMAUX_CASES]
+    jobs += [("floodfill", i) for i in range(len(MAZES))]
     jobs += [("tree", i) for i in range(len(MAZES))]
     with multiprocessing.get_context("spawn").Pool(2) as pool:
         return dict(pool.imap_unordered(_job, jobs))
 
 
 @pytest.mark.parametrize("strategy", ["floodfill", "tremaux"])
-def test_cell_strategies_solve_every_maze_without_a_contact_and_map_it_right(runs, strategy) -> None:
+def test_cell_strategies_solve_every_maze_without_a_contact_and_map_it_right(runs: dict[tuple[str, int], Run],
+                                                                            strategy: str) -> None:
     mine = {i: run for (s, i), run in runs.items() if s == strategy}
     assert len(mine) == (40 if strategy == "floodfill" else len(TREMAUX_CASES))
     for run in mine.values():
@@ -135,13 +141,15 @@ def test_cell_strategies_solve_every_maze_without_a_contact_and_map_it_right(run
         assert run.mismatches == [], f"{name}: {run.mismatches[:3]}"
 
 
-def test_floodfill_speed_run_is_within_5_percent_of_the_shortest_path(runs) -> None:
-    ratios = [run.speed_run_ratio for (s, _), run in runs.items() if s == "floodfill" and run.map_holds_shortest]
+def test_floodfill_speed_run_is_within_5_percent_of_the_shortest_path(runs: dict[tuple[str, int], Run]) -> None:
+    ratios = [run.speed_run_ratio for (s, _), run in runs.items()
+              if s == "floodfill" and run.map_holds_shortest and run.speed_run_ratio is not None]
     assert len(ratios) >= 30  # the explored map holds a shortest path on most mazes
     assert max(ratios) <= SPEED_RUN_MAX, max(ratios)
 
 
-def test_tree_ends_cleanly_with_the_loop_message_exactly_where_it_would_revisit(runs) -> None:
+def test_tree_ends_cleanly_with_the_loop_message_exactly_where_it_would_revisit(
+        runs: dict[tuple[str, int], Run]) -> None:
     tree_runs = [run for (s, _), run in runs.items() if s == "tree"]
     looped = [run for run in tree_runs if run.result.failure == LOOP_FAILURE]
     assert 10 <= len(looped) < 40  # both outcomes occur on this set
@@ -154,7 +162,7 @@ def test_tree_ends_cleanly_with_the_loop_message_exactly_where_it_would_revisit(
             assert run.result.failure == LOOP_FAILURE and run.last_leg_revisit, run.maze.name
 
 
-def test_every_strategys_tree_is_a_spec_6_export(runs, tmp_path) -> None:
+def test_every_strategys_tree_is_a_spec_6_export(runs: dict[tuple[str, int], Run], tmp_path: Path) -> None:
     drawn: set[str] = set()
     for (strategy, i), run in runs.items():
         result = run.result
@@ -183,7 +191,9 @@ def test_floodfill_on_the_pybullet_body_solves_and_maps_a_maze_with_loops() -> N
             delayed.step(wheels)
             if ctl.finished:
                 break
-        contacts = sim.truth().contacts
+        truth = sim.truth()
+        assert truth is not None
+        contacts = truth.contacts
     finally:
         sim.close()
     assert ctl.result is not None and (ctl.result.solved, ctl.result.failure) == (True, None)

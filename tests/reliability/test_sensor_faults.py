@@ -19,6 +19,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import pytest
 
@@ -54,6 +55,8 @@ LOCKSTEP_KINDS = [kind for kind in body_kinds() if get_body(kind).lockstep]
 """The longest contact with a wall that is still "a touch" (the controller's stall checks look
 at 0.5 s of motion)."""
 
+
+StrategyName = Literal["tree", "tremaux", "floodfill"]
 
 class ScriptedCore:
     """A body core whose readings are a function of its time (for the wrapper's unit tests)."""
@@ -167,10 +170,10 @@ class Outcome:
     longest_contact_s: float
 
 
-def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: str = "tree") -> Outcome:
+def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: StrategyName = "tree") -> Outcome:
     """The controller of a strategy on a faulty kinematic body until the run ends (or, a bug, well
     past the budget); configured for the maze as launch does it."""
-    config = for_maze(ControllerConfig(priority_list=["NORTH", "WEST", "EAST", "SOUTH"], strategy=strategy), world)  # type: ignore[arg-type]
+    config = for_maze(ControllerConfig(priority_list=["NORTH", "WEST", "EAST", "SOUTH"], strategy=strategy), world)
     budget_s = robot_time_budget_s(world=world, config=config)
     config = msgspec.structs.replace(config, time_budget_s=budget_s)
     sim = KinematicSim(world=world)
@@ -255,7 +258,7 @@ CELL_FAULTS = [
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 @pytest.mark.parametrize("faults", CELL_FAULTS, ids=lambda f: "+".join(f))
 def test_a_cell_strategy_with_a_faulty_sensor_finishes_or_fails_cleanly_never_pushing_a_wall(
-        world_of: Callable[[str], World], faults: list[str], strategy: str) -> None:
+        world_of: Callable[[str], World], faults: list[str], strategy: StrategyName) -> None:
     outcome = run_faulty(world_of(strategy), faults, strategy=strategy)
     print(f"\n{strategy} {'+'.join(faults)}: {'SOLVED' if outcome.solved else 'FAILED: ' + str(outcome.failure)} "
           f"at {outcome.t_s:.1f} s, {outcome.contacts} contacts, longest {outcome.longest_contact_s:.2f} s")
@@ -266,7 +269,7 @@ def test_a_cell_strategy_with_a_faulty_sensor_finishes_or_fails_cleanly_never_pu
 
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 def test_a_cell_strategy_ends_the_run_on_a_front_sensor_stuck_at_a_distance(
-        world_of: Callable[[str], World], strategy: str) -> None:
+        world_of: Callable[[str], World], strategy: StrategyName) -> None:
     outcome = run_faulty(world_of(strategy), ["stuck:front=0.30@20"], strategy=strategy)
     assert not outcome.solved and outcome.failure is not None
     assert outcome.failure.startswith("front sensor stuck at 0.300 m"), outcome.failure
@@ -276,7 +279,7 @@ def test_a_cell_strategy_ends_the_run_on_a_front_sensor_stuck_at_a_distance(
 @pytest.mark.parametrize("strategy", ["tree", "tremaux"])
 @pytest.mark.parametrize("onset_s", [0.0, 5.0, 100.0])
 def test_a_front_sensor_stuck_at_no_reading_ends_the_run_after_the_longest_straight_a_maze_holds(
-        maze_1: World, strategy: str, onset_s: float) -> None:
+        maze_1: World, strategy: StrategyName, onset_s: float) -> None:
     """A front stuck at None (a dropout that never ends) reads as an open corridor: the robot
     drives into the next wall and pushes it. No reading over more straight driving than this maze
     is long (its longer side) ends the run, with the reason, long before the budget; the push lasts
@@ -314,8 +317,10 @@ def _guarded(guard: SensorGuard, frames: list[Frame], speed_m_s: float) -> None:
 
 
 def test_the_blind_drive_limit_is_the_mazes_longer_side_or_the_largest_maze_when_unknown(maze_1: World) -> None:
-    for kind, strategy in ((Controller, "tree"), (CellController, "tremaux")):
-        unknown = ControllerConfig(strategy=strategy)  # type: ignore[arg-type]
+    kinds: tuple[tuple[type[Controller | CellController], StrategyName], ...] = (
+        (Controller, "tree"), (CellController, "tremaux"))
+    for kind, strategy in kinds:
+        unknown = ControllerConfig(strategy=strategy)
         config = for_maze(unknown, maze_1)
         assert config.maze_cells == (8, 8)
         assert kind(config=config).guard.blind_limit_m == pytest.approx(BLIND_MARGIN * 8 * maze_1.pitch_m)
@@ -346,9 +351,9 @@ def test_the_blind_drive_limit_counts_straight_driving_with_no_front_reading_onl
         _guarded(guard, blind(6 * ticks, 10, yaw_deg=180.0), speed_m_s)
 
 
-def _cell_config(strategy: str) -> ControllerConfig:
+def _cell_config(strategy: StrategyName) -> ControllerConfig:
     maze = generate_loop_maze(width=8, height=8, loops=8, seed=5) if strategy == "floodfill" else load_maze(MAZE_1)
-    return ControllerConfig(strategy=strategy, start_cell=maze.start, goal_cells=sorted(maze.goal_cells))  # type: ignore[arg-type]
+    return ControllerConfig(strategy=strategy, start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
 
 
 IMPOSSIBLE = [("front_m", -0.1), ("front_m", 12.0), ("left_m", math.nan), ("right_m", -math.inf),
@@ -357,7 +362,8 @@ IMPOSSIBLE = [("front_m", -0.1), ("front_m", 12.0), ("left_m", math.nan), ("righ
 
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 @pytest.mark.parametrize(("field", "value"), IMPOSSIBLE, ids=lambda v: str(v))
-def test_an_impossible_frame_never_reaches_a_cell_controller(strategy: str, field: str, value: float) -> None:
+def test_an_impossible_frame_never_reaches_a_cell_controller(strategy: StrategyName, field: str,
+                                                              value: float) -> None:
     """Answered with the wheels off, not acted on (no cycle, move or odometry), counted; one good
     frame resets the count; MAX_BAD_FRAMES in a row end the run as a sensor fault at the last good
     frame's time."""
@@ -396,14 +402,15 @@ def _recording_actor(robot: str) -> tuple[ControllerActor, Recorder, Recorder]:
     """A controller actor whose wheel and result publishers keep what they are given."""
     actor = ControllerActor(keys=Keys(robot=robot), endpoints=Endpoints())
     wheels, results, events = Recorder(), Recorder(), Recorder()
-    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]  # a Recorder stands for the Publisher
-    actor._publishers = {kind: events for kind in (Decision, TreeSnapshot, CellMapSnapshot)}  # type: ignore[misc]  # likewise
+    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]  # a Recorder, not a Publisher
+    kinds = (Decision, TreeSnapshot, CellMapSnapshot)
+    actor._publishers = {kind: events for kind in kinds}  # type: ignore[misc]  # a Recorder, not a Publisher
     return actor, wheels, results
 
 
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 def test_the_controller_actor_feeds_impossible_frames_to_a_cell_controller_and_never_answers_them(
-        strategy: str) -> None:
+        strategy: StrategyName) -> None:
     """The actor's frame handler with a cell-map run: an impossible frame is rejected (counted by
     the runtime), never answered; MAX_BAD_FRAMES in a row end the run with its result."""
     actor, wheels, results = _recording_actor("cellguard")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -18,7 +19,8 @@ from world.geometry import World
 
 
 @pytest.fixture
-def stub_core(bus: FakeSMBus, chip: FakePCA9685, mock_factory: Any, stub_sensor: Any):  # type: ignore[no-untyped-def]
+def stub_core(bus: FakeSMBus, chip: FakePCA9685, mock_factory: Any,
+              stub_sensor: Any) -> Iterator[tuple[FreenoveCore, dict[str, Any]]]:
     """A core on the fake bus (no IMU) with stub sensors the test sets: (core, sensors)."""
     sensors = {name: stub_sensor(distance=1.0) for name in ("front", "left", "right")}
     settings = CarSettings(wiring=Wiring(imu="none"))
