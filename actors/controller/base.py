@@ -209,7 +209,7 @@ class ControllerBase:
 
     def algorithm(self) -> Generator[Wheels, Frame, None]:
         """The controller's algorithm: yields wheel speeds, receives the next frame; started on
-        the first admitted frame (then ``self._motion`` holds it)."""
+        the first admitted frame (then ``motion`` holds the run's primitives)."""
         raise NotImplementedError
 
     def _on_frame(self, frame: Frame) -> Wheels | None:
