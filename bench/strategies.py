@@ -24,9 +24,11 @@ import multiprocessing
 import statistics
 import time
 from dataclasses import dataclass
+from typing import Any, Literal
 
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.registry import get_body
+from actors.body.readings import GroundTruth
+from actors.body.registry import BodyCore, get_body
 from actors.controller.cell_controller import CellController
 from actors.controller.enums import Compass
 from actors.controller.localisation import LOOP_FAILURE
@@ -37,6 +39,10 @@ from world.generator import generate_maze
 from world.geometry import build_world
 from world.loops import contest_mazes
 from world.maze_file import Maze
+
+StrategyName = Literal["tree", "tremaux", "floodfill"]
+Job = tuple[Maze, StrategyName, str]
+"""(maze, strategy, body kind) of one run."""
 
 PRIORITY = ["NORTH", "EAST", "WEST", "SOUTH"]
 SPEED_RUN_TARGET = 1.05
@@ -63,7 +69,13 @@ class Outcome:
     wall_s: float = 0.0
 
 
-def run(job: tuple[Maze, str, str]) -> Outcome:
+def _truth(sim: BodyCore) -> GroundTruth:
+    truth = sim.truth()
+    assert truth is not None, "a simulated body has a ground truth"
+    return truth
+
+
+def run(job: Job) -> Outcome:
     """Explore maze with strategy on body (a pool worker)."""
     maze, strategy, body = job
     logging.disable(logging.CRITICAL)  # failures are counted and printed by report()
@@ -80,25 +92,25 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
             wheels = ctl.step(frame_of(sim, seq))
             for event in ctl.drain_events():
                 if isinstance(event, Decision) and event.mode not in marks:
-                    marks[event.mode] = sim.truth()[3]
+                    marks[event.mode] = _truth(sim).distance_m
             delayed.step(wheels)
             if ctl.finished:
                 break
-        truth = sim.truth()
+        truth = _truth(sim)
     finally:
         sim.close()
     result = ctl.result
-    extra = {}
+    extra: dict[str, Any] = {}
     if isinstance(ctl, CellController):
         extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
         if "SPEED_RUN" in marks:
             known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
-            extra.update(search_m=marks["RETURNING"], speed_run_m=truth[3] - marks["SPEED_RUN"],
+            extra.update(search_m=marks["RETURNING"], speed_run_m=truth.distance_m - marks["SPEED_RUN"],
                          map_holds_shortest=known is not None and len(known) == len(world.shortest_path_cells()))
     return Outcome(maze=maze.name, strategy=strategy, body=body,
                    solved=result is not None and result.solved,
                    failure=result.failure if result is not None else f"not finished in {MAX_PERIODS} periods",
-                   contacts=truth[4], shortest_m=world.shortest_path_m(), distance_m=truth[3],
+                   contacts=truth.contacts, shortest_m=world.shortest_path_m(), distance_m=truth.distance_m,
                    robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
 
 
@@ -125,7 +137,7 @@ def report(outcomes: list[Outcome]) -> None:
             print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
             if any(o.search_m is not None for o in runs):
                 print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
-                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest]
+                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest and o.speed_run_m is not None]
                 print(_stats("speed run / shortest path (map holds it)", held))
                 print(f"  speed run target <= {SPEED_RUN_TARGET}: "
                       f"{'met' if held and max(held) <= SPEED_RUN_TARGET else 'NOT met'} "
@@ -152,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     perfect = [generate_maze(width=16, height=16, seed=seed) for seed in range(20)]
     with_loops = [name for name, cls in strategies().items() if cls.loops]
     perfect_only = [name for name, cls in strategies().items() if not cls.loops]
-    jobs = [(m, s, "kinematic") for s in with_loops + perfect_only for m in loops]
+    jobs: list[Job] = [(m, s, "kinematic") for s in with_loops + perfect_only for m in loops]
     jobs += [(m, s, "kinematic") for s in perfect_only for m in perfect]
     jobs = [(m, s, "pybullet") for s in with_loops for m in loops[:args.pybullet]] + jobs
     t0 = time.perf_counter()

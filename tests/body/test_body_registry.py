@@ -89,12 +89,12 @@ def test_a_local_kind_senses_maze_1s_start_and_a_remote_one_is_not_made_here(nam
         return
     core = kind.make(world=world, hardware="fake")
     try:
-        front_m, left_m, right_m, yaw_deg, gate = core.sense()
+        reading = core.sense()
         truth = core.truth()
     finally:
         core.close()
     # Maze_1's start (7, 0) faces north up an open corridor, walls on both sides.
-    assert front_m is None and not gate and core.dt_s == pytest.approx(0.05)
-    assert left_m == pytest.approx(0.195, abs=0.005) and right_m == pytest.approx(0.195, abs=0.005)
-    assert yaw_deg == pytest.approx(90.0, abs=0.01)
-    assert truth is not None and truth[:2] == pytest.approx(world.start_pose[:2], abs=0.005)
+    assert reading.front_m is None and not reading.gate and core.dt_s == pytest.approx(0.05)
+    assert reading.left_m == pytest.approx(0.195, abs=0.005) and reading.right_m == pytest.approx(0.195, abs=0.005)
+    assert reading.yaw_deg == pytest.approx(90.0, abs=0.01)
+    assert truth is not None and (truth.x_m, truth.y_m) == pytest.approx(world.start_pose[:2], abs=0.005)

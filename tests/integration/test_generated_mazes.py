@@ -12,10 +12,12 @@ import functools
 import itertools
 from collections import Counter
 from dataclasses import dataclass
+from typing import Literal
 
 import pytest
 
 from actors.body.robot_model import FREENOVE_4WD
+from actors.controller.tree import parse_edges
 from bridge.messages import ControllerConfig
 from tests.integration.conftest import Trace, trace_run
 from world.cli import describe
@@ -41,7 +43,7 @@ class Case:
     seed: int
     priority: tuple[str, ...]
     speed: float
-    intelligence: str = "low"
+    intelligence: Literal["low", "mid", "high"] = "low"
     ctl_seed: int = 0
 
     @property
@@ -121,13 +123,9 @@ class Edge:
 
 
 def edges(tree_dict: dict[str, dict[str, str]]) -> dict[str, Edge]:
-    """Each child's edge from its parent, parsed from the labels "(L , N , E)"."""
-    out = {}
-    for parent, children in tree_dict.items():
-        for child, label in children.items():
-            slot, compass, kind_letter = (part.strip() for part in label.strip("()").split(","))
-            out[child] = Edge(parent=parent, slot=slot, compass=compass, type=kind_letter)
-    return out
+    """Each child's edge from its parent, read from the labels "(L , N , E)"."""
+    return {child: Edge(parent=parent, slot=edge.slot.value, compass=edge.action.letter, type=edge.type.value)
+            for parent, children in parse_edges(tree_dict).items() for child, edge in children.items()}
 
 
 def chain_to(name: str, tree: dict[str, Edge]) -> list[str]:
@@ -189,6 +187,7 @@ def check_nodes(case: Case, trace: Trace) -> None:
         expect(len(cells) == 1, case, trace, f"node {name} sensed in cells {cells or '{}'}")
         (cell,) = cells
         expect(cell is not None, case, trace, f"node {name} sensed outside the maze")
+        assert cell is not None
         if name == "FINAL":
             expect(cell in maze.exit_cells, case, trace, f"FINAL in {cell}, not the exit cell")
         elif name != "root":
@@ -260,7 +259,7 @@ def check_trajectory(case: Case, trace: Trace) -> None:
     crossings = Counter(frozenset(pair) for pair in zip(walk, walk[1:]))
     worst = max(crossings, key=crossings.__getitem__, default=None)
     expect(worst is None or crossings[worst] <= 2, case, trace,
-           f"corridor {sorted(worst or [])} crossed {crossings.get(worst)} times")
+           f"corridor {sorted(worst or [])} crossed {None if worst is None else crossings[worst]} times")
     expect(reduce_walk(walk) == trace.world.shortest_path_cells(), case, trace,
            f"walk cut down {reduce_walk(walk)} is not the start-exit path")
     assert maze.exit is not None
