@@ -24,7 +24,7 @@ from pathlib import Path
 
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.actor import Actor, run_actor
-from bridge.keys import Keys
+from bridge.keys import Keys, Topics
 from bridge.messages import Frame, WheelCommand
 from bridge.security import Security
 from bridge.session import Endpoints, free_loopback_endpoint, open_session
@@ -41,8 +41,8 @@ class Echo(Actor):
     needs_logger = False
 
     async def main(self) -> int:
-        pub = self.topic_publisher("wheels")
-        self.subscribe_topic("frame", lambda f: pub.put(WheelCommand(seq=f.seq, left_rad_s=1.0, right_rad_s=1.0)),
+        pub = self.topic_publisher(Topics.WHEELS)
+        self.subscribe_topic(Topics.FRAME, lambda f: pub.put(WheelCommand(seq=f.seq, left_rad_s=1.0, right_rad_s=1.0)),
                              in_thread=True)
         await self.stop_requested.wait()
         return 0
@@ -60,7 +60,7 @@ class Probe(Actor):
         self.samples_us: list[float] = []
 
     async def main(self) -> int:
-        pub = self.topic_publisher("frame")
+        pub = self.topic_publisher(Topics.FRAME)
         got = threading.Event()
         want = {"seq": -1}
 
@@ -68,7 +68,7 @@ class Probe(Actor):
             if cmd.seq == want["seq"]:
                 got.set()
 
-        self.subscribe_topic("wheels", on_cmd, in_thread=True)
+        self.subscribe_topic(Topics.WHEELS, on_cmd, in_thread=True)
 
         def loop() -> None:
             seq = 0

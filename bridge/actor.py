@@ -2,10 +2,10 @@
 
 An actor opens its session, declares its liveliness token (``<ns>/<robot>/alive/<name>``),
 publishes a heartbeat from its event loop, forwards its ``logging`` records to the logger actor
-and runs ``main()``. On SIGINT/SIGTERM it cancels ``main()``, flushes its logs, undeclares and
-closes the session within 2 s. Zenoh's callbacks run on Zenoh's threads: every sample is handed
-to the loop with ``call_soon_threadsafe`` and decoded there; a malformed payload is logged (rate
-limited, once per key and kind of fault) and dropped, never raised into the actor.
+(bridge.log_handler) and runs ``main()``. On SIGINT/SIGTERM it cancels ``main()``, flushes its
+logs, undeclares and closes the session within 2 s. Its subscriptions are typed by their topic
+(bridge.keys.Topics) and reach their handlers through bridge.dispatch; its publishers take only
+their topic's types (bridge.publisher).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import faulthandler
-import functools
 import gc
 import logging
 import os
@@ -21,24 +20,26 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Awaitable, Callable
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import Any, TypeVar
 
+import msgspec
 import zenoh
 
 from bridge import messages as m
-from bridge.keys import Keys, TOPICS, actor_of
-from bridge.logs import OwnRecordsOnly, threshold
+from bridge.dispatch import Dispatcher
+from bridge.keys import Keys, Topic, Topics, actor_of
+from bridge.log_handler import ZenohLogHandler
+from bridge.logs import threshold
+from bridge.poll import POLL_CAPACITY, Poll
+from bridge.publisher import Publisher
 from bridge.rejects import RejectCounter
 from bridge.session import Endpoints, open_session
 from bridge.watchdog import DUMP_SIGNAL, beat_writer, write_beat
 
-Handler = Callable[[Any], None]
+M = TypeVar("M", bound=m.Message)
 
-POLL_CAPACITY = 256
-"""Samples a polled subscription keeps; when full, the oldest is dropped (Zenoh's thread never waits)."""
 BATCH_PERIOD_S = 0.05
 """How often a batched subscription is drained on the event loop."""
 BATCH_CAPACITY = 4096
@@ -47,118 +48,6 @@ STOP_GRACE_S = 1.5
 """How long main() may take to finish after a stop request before it is cancelled."""
 OBSERVER_NICE = 10
 """The nice increment of an observer actor (``Actor.observer``): the CPU goes to the control loop first."""
-
-
-class Publisher:
-    """A declared Zenoh publisher of one message type on one key."""
-
-    def __init__(self, *, pub: zenoh.Publisher) -> None:
-        self._pub = pub
-        self._encodings: dict[type, zenoh.Encoding] = {}
-
-    def put(self, msg: m.Message) -> None:
-        """Encode and publish msg; the encoding names its type (application/json;<Name>)."""
-        kind = type(msg)
-        encoding = self._encodings.get(kind)
-        if encoding is None:
-            encoding = self._encodings[kind] = zenoh.Encoding(m.encoding_of(kind))
-        self._pub.put(m.encode(msg), encoding=encoding)
-
-    @property
-    def matching(self) -> bool:
-        """Whether some subscriber (in any process of the network) would receive a put now."""
-        return bool(self._pub.matching_status.matching)
-
-
-class Rejected(ValueError):
-    """Raised by a handler that refuses a well-typed message (a NaN, a negative distance...):
-    the runtime counts and logs it like a malformed one. The message starts with its kind,
-    e.g. ``out of range front_m: -1.0``; warnings are rate-limited per key and kind."""
-
-
-class ZenohLogHandler(logging.Handler):
-    """Publishes log records to ``<ns>/<robot>/log/<component>``.
-
-    Records are buffered until the logger actor's liveliness token is seen (so none is lost
-    to a subscriber that is not there yet) and while a hold is on (``with handler:``, see
-    ``Actor.logs_after``), and published in order with congestion control BLOCK.
-    """
-
-    def __init__(self, *, session: zenoh.Session, keys: Keys, component: str) -> None:
-        super().__init__(level=logging.NOTSET)
-        self.addFilter(OwnRecordsOnly())
-        self._component = component
-        self._pub = session.declare_publisher(
-            keys.log(component),
-            encoding=zenoh.Encoding(m.encoding_of(m.LogRecord)),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
-        self._pending: deque[m.LogRecord] = deque()
-        self._ready = False
-        self._held = 0
-        self._seq = 0
-        self._lock = threading.Lock()
-        self._closed = False
-
-    def emit(self, record: logging.LogRecord) -> None:
-        try:
-            text = record.getMessage()
-        except Exception:  # a bad format string must not kill the actor
-            text = str(record.msg)
-        with self._lock:
-            if self._closed:
-                return
-            self._seq += 1
-            rec = m.LogRecord(
-                component=self._component,
-                level=record.levelno,
-                levelname=record.levelname,
-                time_s=record.created,
-                message=text,
-                seq=self._seq,
-            )
-            if self._ready and not self._held:
-                self._pub.put(m.encode(rec))
-            else:
-                self._pending.append(rec)
-
-    def logger_ready(self) -> None:
-        """The logger is listening: publish what was buffered, then publish directly (once no hold is on)."""
-        with self._lock:
-            self._ready = True
-            self._publish_pending()
-
-    def __enter__(self) -> None:
-        """Hold the records (of every thread) until the block ends: a hot path answers first
-        and logs after (``Actor.logs_after``)."""
-        with self._lock:
-            self._held += 1
-
-    def __exit__(self, *exc: object) -> None:
-        with self._lock:
-            self._held -= 1
-            self._publish_pending()
-
-    def _publish_pending(self, *, held_too: bool = False) -> None:
-        if self._ready and (held_too or not self._held) and not self._closed:
-            while self._pending:
-                self._pub.put(m.encode(self._pending.popleft()))
-
-    @property
-    def published(self) -> int:
-        return self._seq
-
-    def close(self) -> None:
-        """Publish what is still held (the logger is listening), then stop publishing."""
-        with self._lock:
-            if not self._closed:
-                self._publish_pending(held_too=True)  # a frame being answered at shutdown keeps none back
-                self._closed = True
-                try:
-                    self._pub.undeclare()
-                except zenoh.ZError:
-                    pass
-        super().close()
 
 
 class Actor:
@@ -197,13 +86,11 @@ class Actor:
         self.loop: asyncio.AbstractEventLoop | None = None
         self.stop_requested = asyncio.Event()
         self.rejects = RejectCounter(log=self.log)
+        self._dispatcher = Dispatcher(rejects=self.rejects, log=self.log)
         self._undeclare: list[Callable[[], None]] = []
         self._log_handler: ZenohLogHandler | None = None
         self._logger_seen = asyncio.Event()
         self._tasks: list[asyncio.Task[Any]] = []
-        self._closing = False
-        self._dispatching = threading.Lock()
-        """Held by handlers running on Zenoh's threads, so that shutdown waits for them."""
         self._results_pool: ThreadPoolExecutor | None = None
         """An observer's one thread at the base priority (``at_base_priority``); None: the loop's default."""
 
@@ -228,8 +115,9 @@ class Actor:
 
     # --- pub/sub helpers -----------------------------------------------------------------
 
-    def publisher(self, key: str, *, block: bool = False, priority: zenoh.Priority | None = None) -> Publisher:
-        """Declare a publisher on key (block=True: never drop under congestion)."""
+    def publisher(self, key: str, kinds: tuple[type[M], ...], *, block: bool = False,
+                  priority: zenoh.Priority | None = None) -> Publisher[M]:
+        """Declare a publisher of kinds on key (block=True: never drop under congestion)."""
         assert self.session is not None
         pub = self.session.declare_publisher(
             key,
@@ -238,61 +126,59 @@ class Actor:
             priority=priority,
         )
         self._undeclare.append(pub.undeclare)
-        return Publisher(pub=pub)
+        return Publisher(pub=pub, key=key, carries=kinds)
 
-    def topic_publisher(self, topic: str, *, block: bool = False) -> Publisher:
-        """A publisher on one of the robot's named topics (bridge.keys.TOPICS)."""
-        return self.publisher(self.keys.topic(topic), block=block)
+    def topic_publisher(self, topic: Topic[M], *, block: bool = False) -> Publisher[M]:
+        """A publisher on one of the robot's topics (bridge.keys.Topics), of its types only."""
+        return self.publisher(self.keys.topic(topic), topic.carries, block=block)
 
-    def subscribe(self, key: str, msg_type: object, handler: Handler, *, in_thread: bool = False,
-                  keyed: bool = False) -> None:
-        """Call handler(msg) for every valid msg_type sample on key (keyed: handler(key, msg), the
-        key the sample came on, which the access control vouches for and a payload cannot).
+    def subscribe(self, key: str, kind: type[M], handler: Callable[[M], None], *, in_thread: bool = False) -> None:
+        """Call handler(msg) for every valid sample of kind on key.
 
-        By default the handler runs on the event loop (the sample is handed over with
+        By default the handler runs on the event loop (the sample is decoded on Zenoh's thread,
+        so a flood of junk is dropped without queueing on the loop, then handed over with
         call_soon_threadsafe). ``in_thread=True`` runs it on Zenoh's callback thread instead:
         the lockstep hot path uses it to save the two loop wake-ups of every round trip; such
         a handler must be short and thread-safe.
         """
+        self._subscribe(key, (kind,), lambda _key: handler, in_thread=in_thread)
+
+    def subscribe_keyed(self, key: str, kind: type[M], handler: Callable[[str, M], None]) -> None:
+        """``subscribe`` with handler(key, msg): the key the sample came on, which the access
+        control vouches for and a payload cannot."""
+        self._subscribe(key, (kind,), lambda at: lambda msg: handler(at, msg), in_thread=False)
+
+    def subscribe_topic(self, topic: Topic[M], handler: Callable[[M], None], *, in_thread: bool = False) -> None:
+        """``subscribe`` to one of the robot's topics, with its types."""
+        self._subscribe(self.keys.topic(topic), topic.carries, lambda _key: handler, in_thread=in_thread)
+
+    def _subscribe(self, key: str, kinds: tuple[type[M], ...], handler_at: Callable[[str], Callable[[M], None]],
+                   *, in_thread: bool) -> None:
+        """The handler of a sample is handler_at(the key it came on)."""
         assert self.session is not None and self.loop is not None
+        take = self._dispatcher.here if in_thread else self._dispatcher.on_loop
 
         def on_sample(sample: zenoh.Sample) -> None:
-            # Decoded here, on Zenoh's thread: a flood of junk is counted and dropped without
-            # ever queueing on the event loop (which must keep beating).
-            key = str(sample.key_expr)
-            msg = self._decode(key, sample.payload.to_bytes(), msg_type)
-            if msg is not None:
-                self._to_loop(self._handle, key, msg, functools.partial(handler, key) if keyed else handler)
-
-        def on_sample_here(sample: zenoh.Sample) -> None:
-            key = str(sample.key_expr)
-            self._dispatch_here(key, sample, msg_type, functools.partial(handler, key) if keyed else handler)
+            at = str(sample.key_expr)
+            take(at, sample.payload.to_bytes(), kinds, handler_at(at))
 
         # zenoh-python hands each sample to a Python thread of its own (Callback(indirect=True),
         # the default), so Zenoh's network threads never wait for the GIL or a slow handler.
         # Calling in from the network thread (indirect=False) was no faster (docs/benchmarks.md),
         # so the default stays.
-        sub = self.session.declare_subscriber(key, on_sample_here if in_thread else on_sample)
+        sub = self.session.declare_subscriber(key, on_sample)
         self._undeclare.append(sub.undeclare)
 
-    def subscribe_topic(self, topic: str, handler: Handler, *, in_thread: bool = False) -> None:
-        """Subscribe to one of the robot's named topics with its message type."""
-        self.subscribe(self.keys.topic(topic), TOPICS[topic][1], handler, in_thread=in_thread)
-
-    def poll_topic(self, topic: str, handler: Handler, *, capacity: int = POLL_CAPACITY) -> Poll:
-        """Subscribe to a named topic through a Zenoh ring channel, taken by the caller's thread.
-
-        Zenoh queues samples without taking the GIL, so a thread busy with the physics gets its
-        answer without a thread switch: the lockstep body uses it for its wheel commands.
-        """
+    def poll_topic(self, topic: Topic[M], handler: Callable[[M], None], *, capacity: int = POLL_CAPACITY) -> Poll[M]:
+        """Subscribe to a topic through a Zenoh ring channel, taken by the caller's thread (bridge.poll)."""
         assert self.session is not None
-        key, msg_type = self.keys.topic(topic), TOPICS[topic][1]
-        sub = self.session.declare_subscriber(key, zenoh.handlers.RingChannel(capacity))
-        self._undeclare.append(sub.undeclare)
-        return Poll(actor=self, sub=sub, key=key, msg_type=msg_type, handler=handler)
+        poll = Poll(session=self.session, dispatcher=self._dispatcher, key=self.keys.topic(topic),
+                    kinds=topic.carries, handler=handler, capacity=capacity)
+        self._undeclare.append(poll.undeclare)
+        return poll
 
-    def batch_topic(self, topic: str, handler: Handler) -> Callable[[], None]:
-        """Subscribe to a named topic drained on the event loop every BATCH_PERIOD_S; returns ``drain()``.
+    def batch_topic(self, topic: Topic[M], handler: Callable[[M], None]) -> Callable[[], None]:
+        """Subscribe to a topic drained on the event loop every BATCH_PERIOD_S; returns ``drain()``.
 
         For a topic that can come hundreds of times a second (decisions) but is needed in bulk:
         the loop wakes 20 times a second instead of once a sample. Handlers run in arrival order, as for ``subscribe``; call ``drain()``
@@ -308,23 +194,22 @@ class Actor:
         self.spawn(drain_every())
         return drain
 
-    async def first(self, topic: str, *, timeout_s: float, until: Callable[[], bool] = lambda: False) -> m.Message | None:
-        """The next valid message on a named topic, or None after timeout_s or once until() is
-        true (checked every 50 ms); the subscription ends with the wait."""
+    async def first(self, topic: Topic[M], *, timeout_s: float, until: Callable[[], bool] = lambda: False) -> M | None:
+        """The next valid message on a topic, or None after timeout_s or once until() is true
+        (checked every 50 ms); the subscription ends with the wait."""
         assert self.session is not None and self.loop is not None
-        got: asyncio.Future[m.Message] = self.loop.create_future()
-        msg_type = TOPICS[topic][1]
+        got: asyncio.Future[M] = self.loop.create_future()
 
-        def take(msg: m.Message) -> None:
+        def take(msg: M) -> None:
             if not got.done():
                 got.set_result(msg)
 
         def on_sample(sample: zenoh.Sample) -> None:
             try:
-                msg = m.decode(sample.payload.to_bytes(), msg_type)
+                msg = topic.decode(sample.payload.to_bytes())
             except m.SchemaError:
                 return  # not the one awaited
-            self._to_loop(take, msg)
+            self._dispatcher.to_loop(take, msg)
 
         sub = self.session.declare_subscriber(self.keys.topic(topic), on_sample)
         deadline = time.monotonic() + timeout_s
@@ -336,51 +221,7 @@ class Actor:
                     pass
             return None
         finally:
-            sub.undeclare()
-
-    def _to_loop(self, callback: Callable[..., None], *args: Any) -> None:
-        """From a Zenoh thread: run callback(*args) on the event loop, unless the actor is closing
-        (a sample or liveliness change can still arrive while, or after, the loop closes)."""
-        if self._closing or self.loop is None:
-            return
-        try:
-            self.loop.call_soon_threadsafe(callback, *args)
-        except RuntimeError:  # the loop closed meanwhile
-            pass
-
-    def _dispatch_here(self, key: str, sample: zenoh.Sample, msg_type: object, handler: Handler) -> None:
-        """``_dispatch`` on the calling thread (not the loop), holding off shutdown meanwhile."""
-        with self._dispatching:
-            self._dispatch(key, sample.payload.to_bytes(), msg_type, handler)
-
-    def _dispatch(self, key: str, payload: bytes, msg_type: object, handler: Handler) -> None:
-        msg = self._decode(key, payload, msg_type)
-        if msg is not None:
-            self._handle(key, msg, handler)
-
-    def _decode(self, key: str, payload: bytes, msg_type: object) -> m.Message | None:
-        """The message, or None: not one (counted and logged, rate-limited) or the actor is closing."""
-        if self._closing:
-            return None
-        try:
-            return m.decode(payload, msg_type)
-        except m.SchemaError as exc:
-            self.rejects.reject(key, str(exc))
-            return None
-
-    def _handle(self, key: str, msg: m.Message, handler: Handler) -> None:
-        if self._closing:
-            return  # the session is closing: its publishers may be gone
-        try:
-            handler(msg)
-        except Rejected as exc:
-            self.rejects.reject(key, str(exc))
-            return
-        except Exception as exc:  # counted and rate-limited like a reject: a message cannot flood the log
-            self.log.debug("handler for %s failed", key, exc_info=True)
-            self.rejects.reject(key, f"handler failed: {type(exc).__name__}: {exc}")
-            return
-        self.rejects.accept(key)
+            sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
 
     def watch_alive(self, on_change: Callable[[str, bool], None]) -> None:
         """Call on_change(actor, alive) for every liveliness change of this robot's actors."""
@@ -388,7 +229,7 @@ class Actor:
 
         def on_sample(sample: zenoh.Sample) -> None:
             alive = sample.kind == zenoh.SampleKind.PUT
-            self._to_loop(on_change, actor_of(str(sample.key_expr)), alive)
+            self._dispatcher.to_loop(on_change, actor_of(str(sample.key_expr)), alive)
 
         sub = self.session.liveliness().declare_subscriber(self.keys.alive_all, on_sample, history=True)
         self._undeclare.append(sub.undeclare)
@@ -404,8 +245,12 @@ class Actor:
             if reply.ok is not None:
                 replies.append(reply.ok.payload.to_bytes())
 
+        def finish() -> None:
+            if not done.done():
+                done.set_result(replies)
+
         def on_done() -> None:
-            loop.call_soon_threadsafe(lambda: done.done() or done.set_result(replies))
+            loop.call_soon_threadsafe(finish)
 
         self.session.get(selector, zenoh.handlers.Callback(on_reply, on_done), timeout=timeout_s)
         return await done
@@ -436,7 +281,7 @@ class Actor:
     async def _heartbeat(self) -> None:
         # Highest priority: a heartbeat must not queue behind a busy data stream. The beat pipe
         # (bridge.watchdog) tells a supervisor on this machine at once, whatever Zenoh's threads do.
-        pub = self.publisher(self.keys.heartbeat(self.name), priority=zenoh.Priority.REAL_TIME)
+        pub = self.publisher(self.keys.heartbeat(self.name), (m.Heartbeat,), priority=zenoh.Priority.REAL_TIME)
         beat_fd = beat_writer()
         seq = 0
         while True:
@@ -478,7 +323,7 @@ class Actor:
             self.severity = msg.severity
             root.setLevel(threshold(msg.severity))
 
-        self.subscribe_topic("severity", on_severity)
+        self.subscribe_topic(Topics.SEVERITY, on_severity)
 
         def on_alive(actor: str, alive: bool) -> None:
             if actor == "logger" and alive and self._log_handler is not None:
@@ -495,7 +340,7 @@ class Actor:
             self._results_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="results")
             results_tid = self._results_pool.submit(threading.get_native_id).result()
             _nice_every_thread(OBSERVER_NICE, keep=results_tid)  # before the session: Zenoh's threads inherit it
-        self.loop = asyncio.get_running_loop()
+        self.loop = self._dispatcher.loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             self.loop.add_signal_handler(sig, self.request_stop)
         # A supervisor that finds the loop hung asks where every thread is before it kills it.
@@ -512,7 +357,7 @@ class Actor:
                 return 1
             token = self.session.liveliness().declare_token(self.keys.alive(self.name))
             self._undeclare.insert(0, token.undeclare)
-            self.serve(self.keys.info(self.name), lambda: m.msgspec.json.encode(self.info()))
+            self.serve(self.keys.info(self.name), lambda: msgspec.json.encode(self.info()))
             self.spawn(self._heartbeat())
             if self.needs_logger:
                 try:
@@ -564,8 +409,7 @@ class Actor:
         # The liveliness token first (peers see the actor leave), then the rest newest first, so
         # that subscribers go before the publishers their callbacks use: undeclaring a publisher
         # that a callback on Zenoh's thread is putting on raises RuntimeError ("Already borrowed").
-        with self._dispatching:  # no handler runs (or starts) while publishers are undeclared
-            self._closing = True
+        self._dispatcher.close()  # no handler runs (or starts) while publishers are undeclared
         first, rest = self._undeclare[:1], self._undeclare[1:]
         for undeclare in (*first, *reversed(rest)):
             try:
@@ -573,50 +417,7 @@ class Actor:
             except (zenoh.ZError, RuntimeError):
                 pass
         if self.session is not None:
-            self.session.close()
-
-
-class Poll:
-    """A subscription whose samples wait in a Zenoh ring channel until a thread takes them.
-
-    ``drain()`` runs the handler on the calling thread for every sample queued (validated and
-    counted as for ``Actor.subscribe``); ``wait()`` first blocks, with the GIL released, until a
-    sample comes or another thread calls ``wake()``: a thread that needs an answer sleeps
-    exactly until it arrives, and one that finds it already there pays no thread switch.
-    """
-
-    def __init__(self, *, actor: Actor, sub: zenoh.Subscriber, key: str, msg_type: object, handler: Handler) -> None:
-        self._actor = actor
-        self._sub = sub
-        self._key = key
-        self._msg_type = msg_type
-        self._handler = handler
-
-    def drain(self) -> None:
-        """Handle every sample queued since the last call."""
-        while not self._actor._closing and (sample := self._sub.try_recv()) is not None:
-            self._take(sample)
-
-    def wait(self) -> None:
-        """Block until a sample comes (or a wake), then handle it and everything queued."""
-        if not self._actor._closing:
-            self._take(self._sub.recv())
-            self.drain()
-
-    def wake(self) -> None:
-        """Make a ``wait()`` on another thread return (now, or at once when it starts)."""
-        session = self._actor.session
-        if session is not None and not self._actor._closing:
-            session.put(self._key, b"", attachment=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
-
-    def _take(self, sample: zenoh.Sample) -> None:
-        attachment = sample.attachment
-        if attachment is None or attachment.to_bytes() != _WAKE:
-            self._actor._dispatch_here(self._key, sample, self._msg_type, self._handler)  # an exact key
-
-
-_WAKE = b"mp-wake"
-"""The attachment of the session-local sample ``Poll.wake`` puts: no message, only a wake-up."""
+            self.session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves close unannotated
 
 
 def _nice_every_thread(increment: int, *, keep: int | None = None) -> None:

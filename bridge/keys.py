@@ -2,13 +2,15 @@
 
 All keys of one robot live under ``<namespace>/<robot>/``, so two robots (or two simulations)
 on the same Zenoh network never see each other's traffic. This module is the only place a key
-string is spelled; each topic also names the one message type it carries.
+string is spelled; each topic (``Topic``, the members of ``Topics``) also names the message types
+it carries, so that a publisher, a subscriber and a tool agree on them without saying them again.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import Any, Final, Generic, TypeVar, Union
 
 from bridge import messages as m
 
@@ -16,19 +18,47 @@ DEFAULT_NAMESPACE = "mp"
 DEFAULT_ROBOT = "robot1"
 _NAME = re.compile(r"^[A-Za-z0-9_\-]+$")
 
-TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
-    "frame": ("body/frame", m.Frame),
-    "truth": ("body/truth", m.TruthBatch),
-    "wheels": ("controller/wheels", m.WheelCommand),
-    "decision": ("controller/decision", m.Decision),
-    "tree": ("controller/tree", m.TreeSnapshot),
-    "map": ("controller/map", m.CellMapSnapshot),
-    "result": ("controller/result", m.RunResult),
-    "control": ("agent/control", m.AgentCommand),
-    "severity": ("agent/severity", m.LogSeverity),
-    "stop": ("launch/stop", m.Abort),
-}
-"""Topic name -> (key suffix under the robot, message type or union)."""
+M = TypeVar("M", bound=m.Message)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Topic(Generic[M]):
+    """A named topic of a robot: its key under the robot and the message types it carries
+    (one, or the members of a tagged union such as ``AgentCommand``)."""
+
+    name: str
+    suffix: str
+    """The key under ``<namespace>/<robot>/``."""
+    carries: tuple[type[M], ...]
+
+    @property
+    def schema(self) -> object:
+        """The carried type, or the union of them (what ``messages.decode`` takes)."""
+        return self.carries[0] if len(self.carries) == 1 else Union[self.carries]
+
+    def decode(self, payload: bytes) -> M:
+        """A payload as one of the carried messages; SchemaError otherwise (messages.decode)."""
+        return m.decode_as(payload, self.carries)
+
+
+class Topics:
+    """The robot's named topics."""
+
+    FRAME: Final = Topic(name="frame", suffix="body/frame", carries=(m.Frame,))
+    TRUTH: Final = Topic(name="truth", suffix="body/truth", carries=(m.TruthBatch,))
+    WHEELS: Final = Topic(name="wheels", suffix="controller/wheels", carries=(m.WheelCommand,))
+    DECISION: Final = Topic(name="decision", suffix="controller/decision", carries=(m.Decision,))
+    TREE: Final = Topic(name="tree", suffix="controller/tree", carries=(m.TreeSnapshot,))
+    MAP: Final = Topic(name="map", suffix="controller/map", carries=(m.CellMapSnapshot,))
+    RESULT: Final = Topic(name="result", suffix="controller/result", carries=(m.RunResult,))
+    CONTROL: Final[Topic[m.AgentCommand]] = Topic(name="control", suffix="agent/control",
+                                                  carries=(m.Start, m.Configure, m.Abort))
+    SEVERITY: Final = Topic(name="severity", suffix="agent/severity", carries=(m.LogSeverity,))
+    STOP: Final = Topic(name="stop", suffix="launch/stop", carries=(m.Abort,))
+
+
+TOPICS: dict[str, Topic[Any]] = {t.name: t for t in vars(Topics).values() if isinstance(t, Topic)}
+"""Topic name -> topic, every one of ``Topics``."""
 
 
 def check_name(kind: str, value: str) -> str:
@@ -59,9 +89,9 @@ class Keys:
         """A key expression matching every key of this robot."""
         return f"{self.root}/**"
 
-    def topic(self, name: str) -> str:
-        """The key of a topic of TOPICS."""
-        return f"{self.root}/{TOPICS[name][0]}"
+    def topic(self, topic: Topic[Any] | str) -> str:
+        """The key of a topic (or of the topic of TOPICS so named)."""
+        return f"{self.root}/{(TOPICS[topic] if isinstance(topic, str) else topic).suffix}"
 
     def log(self, component: str) -> str:
         """Where a component publishes its log records."""
@@ -104,9 +134,9 @@ def type_for_key(key: str) -> object | None:
     if len(parts) < 3:
         return None
     suffix = parts[2]
-    for sfx, typ in TOPICS.values():
-        if suffix == sfx:
-            return typ
+    for topic in TOPICS.values():
+        if suffix == topic.suffix:
+            return topic.schema
     if suffix.startswith("log/"):
         return m.LogRecord
     if suffix.startswith("heartbeat/"):

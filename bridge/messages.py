@@ -8,7 +8,7 @@ so a stock Zenoh subscriber prints readable JSON and tools can decode without kn
 
 from __future__ import annotations
 
-from typing import Literal, TypeAlias, Union
+from typing import Literal, TypeAlias, TypeVar, Union, cast
 
 import msgspec
 
@@ -267,8 +267,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in ALL_MESSAGES}
 
 _ENCODER = msgspec.json.Encoder()
-_DECODERS: dict[object, msgspec.json.Decoder] = {}
-_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]
+_DECODERS: dict[object, msgspec.json.Decoder[object]] = {}
+_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]  # a Union of a tuple built at run time
 
 
 def encode(msg: Message) -> bytes:
@@ -281,11 +281,14 @@ def encoding_of(msg_type: type[Message]) -> str:
     return f"application/json;{msg_type.__name__}"
 
 
-def _decoder(msg_type: object) -> msgspec.json.Decoder:
+def _decoder(msg_type: object) -> msgspec.json.Decoder[object]:
     dec = _DECODERS.get(msg_type)
     if dec is None:
         dec = _DECODERS[msg_type] = msgspec.json.Decoder(msg_type)
     return dec
+
+
+M = TypeVar("M", bound=Message)
 
 
 def decode(payload: bytes, msg_type: object = _ANY) -> Message:
@@ -296,10 +299,22 @@ def decode(payload: bytes, msg_type: object = _ANY) -> Message:
     deep for the parser, a wrong type or a wrong schema version. No other exception escapes, so
     a subscriber's thread survives whatever a peer puts on its key.
     """
+    return _decode(payload, _decoder(msg_type))
+
+
+def decode_as(payload: bytes, kinds: tuple[type[M], ...]) -> M:
+    """``decode`` as one of kinds (a Message class, or the members of a union such as AgentCommand)."""
+    dec = _DECODERS.get(kinds)
+    if dec is None:
+        dec = _DECODERS[kinds] = msgspec.json.Decoder(kinds[0] if len(kinds) == 1 else Union[kinds])
+    return cast(M, _decode(payload, dec))  # the decoder has validated it as one of kinds
+
+
+def _decode(payload: bytes, decoder: msgspec.json.Decoder[object]) -> Message:
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise SchemaError(f"payload too large: {len(payload)} bytes (at most {MAX_PAYLOAD_BYTES})")
     try:
-        msg = _decoder(msg_type).decode(payload)
+        msg = cast(Message, decoder.decode(payload))  # every decoder here is of Message types
     except msgspec.ValidationError as exc:
         version = _peek_version(payload)
         if version is not None and version != SCHEMA_VERSION:

@@ -13,6 +13,7 @@ import json
 import logging
 import socket
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import zenoh
 
@@ -27,6 +28,9 @@ DEFAULT_HUB = f"tcp/{HUB_HOST}:{DEFAULT_HUB_PORT}"
 HUB_PORTS = range(DEFAULT_HUB_PORT, DEFAULT_HUB_PORT + 32)
 """The ports launch tries for its hub, in order, when no --listen names one (7447-7478)."""
 EPHEMERAL_LOOPBACK = "tcp/127.0.0.1:0"
+
+Session: TypeAlias = zenoh.Session
+"""An open Zenoh session, for code outside bridge/ that is handed one (launch's hub)."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -21,8 +21,10 @@ from typing import Any
 
 import msgspec
 
-from bridge.actor import BATCH_PERIOD_S, Actor, Publisher
-from bridge.messages import Abort, ControllerConfig, Configure, Decision, LogSeverity, Message, Start
+from bridge.actor import BATCH_PERIOD_S, Actor
+from bridge.keys import Topics
+from bridge.publisher import Publisher
+from bridge.messages import Abort, AgentCommand, ControllerConfig, Configure, Decision, LogSeverity, Message, Start
 from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
 from actors.agent.recorder import RunRecorder
@@ -121,15 +123,16 @@ class AgentActor(Actor):
 
     async def main(self) -> int:
         self.watch_alive(self._on_alive)
-        for topic in ("result", "tree", "map"):
-            self.subscribe_topic(topic, self._on_message)
+        self.subscribe_topic(Topics.RESULT, self._on_message)
+        self.subscribe_topic(Topics.TREE, self._on_message)
+        self.subscribe_topic(Topics.MAP, self._on_message)
         # A lockstep run sends truth batches 20 times a second and decisions up to hundreds of
         # times a second: both taken in batches (the pose log takes them in either order).
-        self._drains = (self.batch_topic("truth", self._on_message), self.batch_topic("decision", self._on_message))
-        self.subscribe_topic("stop", self._on_stop_request)
-        control = self.topic_publisher("control", block=True)
+        self._drains = (self.batch_topic(Topics.TRUTH, self._on_message), self.batch_topic(Topics.DECISION, self._on_message))
+        self.subscribe_topic(Topics.STOP, self._on_stop_request)
+        control = self.topic_publisher(Topics.CONTROL, block=True)
         if self.hot_reload:
-            self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))
+            self.spawn(self._watch_config(control, self.topic_publisher(Topics.SEVERITY, block=True)))
         wall_start = time.monotonic()
         try:
             await self._wait_for_peers(control)
@@ -197,7 +200,7 @@ class AgentActor(Actor):
         """The controller's configuration, with the robot-time budget of this maze."""
         return msgspec.structs.replace(cfg.robot, time_budget_s=robot_time_budget_s(world=self.world, config=cfg.robot))
 
-    async def _wait_for_peers(self, control: Publisher) -> None:
+    async def _wait_for_peers(self, control: Publisher[AgentCommand]) -> None:
         """Until the body and the controller are alive, the controller takes control messages,
         and the body senses (a body builds its world, or sets up its hardware, after it comes
         alive: the run starts with its first frame).
@@ -221,17 +224,17 @@ class AgentActor(Actor):
             await self._wait_change(0.1)
         while not control.matching and self.failure is None and not self.stop_requested.is_set():
             if time.monotonic() > deadline:
-                self.failure = f"controller takes no {self.keys.topic('control')} messages after {PEER_TIMEOUT_S:.0f} s"
+                self.failure = f"controller takes no {self.keys.topic(Topics.CONTROL)} messages after {PEER_TIMEOUT_S:.0f} s"
                 self.log.error(self.failure)
                 return
             await asyncio.sleep(MATCH_POLL_S)
-        frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
+        frame = await self.first(Topics.FRAME, timeout_s=max(0.0, deadline - time.monotonic()),
                                  until=lambda: self.failure is not None or self.stop_requested.is_set())
         if frame is None and self.failure is None and not self.stop_requested.is_set():
             self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
             self.log.error(self.failure)
 
-    async def _follow(self, control: Publisher, start: Start) -> None:
+    async def _follow(self, control: Publisher[AgentCommand], start: Start) -> None:
         next_start = 0.0
         while self.recorder.result is None and self.failure is None:
             now = time.monotonic()
@@ -257,7 +260,7 @@ class AgentActor(Actor):
 
     # --- hot reload (SPEC §8) -------------------------------------------------------------
 
-    async def _watch_config(self, control: Any, severity: Any) -> None:
+    async def _watch_config(self, control: Publisher[AgentCommand], severity: Publisher[LogSeverity]) -> None:
         """Apply each edit of the config file from the controller's next cycle on.
 
         A key edited in the file wins over its command-line override; a bad edit is refused
@@ -319,4 +322,4 @@ def _same(old: AppConfig, new: AppConfig, option: str) -> bool:
     if option == "maze":
         return old.maze_file == new.maze_file
     field = _OVERRIDE_FIELD[option]
-    return getattr(old.robot, field) == getattr(new.robot, field)
+    return bool(getattr(old.robot, field) == getattr(new.robot, field))

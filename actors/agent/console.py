@@ -10,13 +10,16 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from typing import Any
-
-import zenoh
+from typing import TYPE_CHECKING
 
 from bridge import messages as m
-from bridge.keys import Keys
+from bridge.keys import Keys, Topics
+from bridge.session import Session
+from bridge.subscriber import Latest, Subscription
 from actors.logger.format import format_line
+
+if TYPE_CHECKING:
+    from rich.live import Live
 
 PLAIN_PERIOD_S = 5.0
 
@@ -33,29 +36,29 @@ class LiveStatus:
         self._first_wall: float | None = None
         self._robot_s = 0.0
         """The newest robot time heard (decision or ground truth)."""
-        self._subs: list[Any] = []
-        self._decisions: Any = None
-        self._trees: Any = None
-        self._truths: Any = None
-        self._live: Any = None
+        self._subs: list[Latest[m.Decision] | Latest[m.TreeSnapshot] | Latest[m.TruthBatch] | Subscription[m.LogRecord]] = []
+        self._decisions: Latest[m.Decision] | None = None
+        self._trees: Latest[m.TreeSnapshot] | None = None
+        self._truths: Latest[m.TruthBatch] | None = None
+        self._live: Live | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
-    def attach(self, session: zenoh.Session) -> None:
+    def attach(self, session: Session) -> None:
         """Start listening on session and rendering."""
-        # Only the newest of each is shown: ring channels of one, read when the line is drawn
-        # (a lockstep run can change its decision hundreds of times a second; no Python runs for them).
-        self._decisions = session.declare_subscriber(self.keys.topic("decision"), zenoh.handlers.RingChannel(1))
-        self._trees = session.declare_subscriber(self.keys.topic("tree"), zenoh.handlers.RingChannel(1))
+        # Only the newest of each is shown, read when the line is drawn (a lockstep run can change
+        # its decision hundreds of times a second; no Python runs for them).
+        self._decisions = Latest(session=session, keys=self.keys, topic=Topics.DECISION)
+        self._trees = Latest(session=session, keys=self.keys, topic=Topics.TREE)
         # Decisions change only now and then: the robot time comes from the newest ground truth
         # too (20 batches a second), where the body sends any.
-        self._truths = session.declare_subscriber(self.keys.topic("truth"), zenoh.handlers.RingChannel(1))
+        self._truths = Latest(session=session, keys=self.keys, topic=Topics.TRUTH)
         self._subs = [self._decisions, self._trees, self._truths]
         if self.tty:
             from rich.console import Console
             from rich.live import Live
 
-            self._subs.append(session.declare_subscriber(self.keys.logs, self._on_log))
+            self._subs.append(Subscription(session=session, key=self.keys.logs, kinds=(m.LogRecord,), handler=self._on_log))
             self._live = Live(self.line(), console=Console(stderr=True), refresh_per_second=4, transient=True)
             self._live.start()
         self._thread = threading.Thread(target=self._render, name="live-status", daemon=True)
@@ -73,26 +76,23 @@ class LiveStatus:
 
     def _take_newest(self) -> None:
         """The newest decision and tree that came since the last call, if any."""
-        decision, tree = _newest(self._decisions, m.Decision), _newest(self._trees, m.TreeSnapshot)
-        truths = _newest(self._truths, m.TruthBatch)
+        if self._decisions is None or self._trees is None or self._truths is None:
+            return
+        decision, tree, truths = self._decisions.take(), self._trees.take(), self._truths.take()
         with self._lock:
-            if isinstance(truths, m.TruthBatch) and truths.truths:
+            if truths is not None and truths.truths:
                 self._robot_s = max(self._robot_s, truths.truths[-1].t_s)
             if decision is not None:
                 if self._first_wall is None:
                     self._first_wall = time.monotonic()
-                self._decision = decision  # type: ignore[assignment]
-                self._robot_s = max(self._robot_s, decision.t_s)  # type: ignore[attr-defined]
+                self._decision = decision
+                self._robot_s = max(self._robot_s, decision.t_s)
             if tree is not None:
-                self._tree = tree  # type: ignore[assignment]
+                self._tree = tree
 
-    def _on_log(self, sample: zenoh.Sample) -> None:
-        try:
-            rec = m.decode(sample.payload.to_bytes(), m.LogRecord)
-        except m.SchemaError:
-            return
-        if rec.level >= 20 and self._live is not None:  # type: ignore[attr-defined]
-            self._live.console.print(format_line(rec), markup=False, highlight=False)  # type: ignore[attr-defined]
+    def _on_log(self, rec: m.LogRecord) -> None:
+        if rec.level >= 20 and self._live is not None:
+            self._live.console.print(format_line(rec), markup=False, highlight=False)
 
     def line(self) -> str:
         """The status line as it stands."""
@@ -117,11 +117,3 @@ class LiveStatus:
                 print(self.line(), file=sys.stderr, flush=True)
                 next_plain += PLAIN_PERIOD_S
 
-
-def _newest(sub: Any, kind: type[m.Message]) -> m.Message | None:
-    """What a ring channel of one holds, decoded; None if nothing came or it is malformed."""
-    try:
-        sample = sub.try_recv()
-        return None if sample is None else m.decode(sample.payload.to_bytes(), kind)
-    except (m.SchemaError, zenoh.ZError):
-        return None

@@ -21,12 +21,18 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
-from bridge.actor import Actor, Handler, Poll, Publisher, Rejected
-from bridge.messages import Frame, Truth, TruthBatch, WheelCommand
+from bridge.actor import Actor
+from bridge.dispatch import Rejected
+from bridge.keys import Topics
+from bridge.poll import Poll
+from bridge.publisher import Publisher
+from bridge.messages import Frame, Message, Truth, TruthBatch, WheelCommand
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
+
+M = TypeVar("M", bound=Message)
 
 REPUBLISH_S = 0.1
 WAKE_S = 0.05
@@ -38,13 +44,13 @@ MAX_WHEEL_RAD_S = 30.0
 """A wheel command beyond this (the controller asks at most ~12.5 rad/s) is refused, not applied."""
 
 
-def refusing(handler: Handler, *, log: logging.Logger) -> Handler:
+def refusing(handler: Callable[[M], None], *, log: logging.Logger) -> Callable[[M], None]:
     """handler, with any exception it raises turned into ``Rejected``: the runtime counts the
     sample as dropped and logs it rate-limited, and the thread that took it goes on (the
     traceback of the first failure goes to the debug log)."""
     first = True
 
-    def guarded(msg: Any) -> None:
+    def guarded(msg: M) -> None:
         nonlocal first
         try:
             handler(msg)
@@ -62,7 +68,7 @@ def refusing(handler: Handler, *, log: logging.Logger) -> Handler:
 class TruthBatcher:
     """Collects each frame's truth and publishes what it holds every ``period_s`` (or when told)."""
 
-    def __init__(self, *, publisher: Publisher, period_s: float) -> None:
+    def __init__(self, *, publisher: Publisher[TruthBatch], period_s: float) -> None:
         self._pub = publisher
         self._period_s = period_s
         self._pending: list[Truth] = []
@@ -137,13 +143,13 @@ class BodyActor(Actor):
         # In a thread: building a large physics world must not stall the heartbeat.
         self.core = await asyncio.to_thread(self.make_core)
         self.log.info("body %s ready (%s)", self.kind, "lockstep" if self.lockstep else "real time")
-        frames = self.topic_publisher("frame")
-        truths = self.topic_publisher("truth", block=True)  # each pose is sent once
+        frames = self.topic_publisher(Topics.FRAME)
+        truths = self.topic_publisher(Topics.TRUTH, block=True)  # each pose is sent once
         if self.lockstep:
             # The lockstep loop runs on its own thread and takes the wheel commands from a Zenoh
             # channel itself: no event-loop hop, no thread switch on the hot path. The event
             # loop keeps the heartbeat and the rest.
-            commands = self.poll_topic("wheels", refusing(self._on_command, log=self.log))
+            commands = self.poll_topic(Topics.WHEELS, refusing(self._on_command, log=self.log))
             batcher = TruthBatcher(publisher=truths, period_s=TRUTH_BATCH_S)
             worker = threading.Thread(target=self._lockstep, args=(frames, batcher, commands), name="lockstep")
             worker.start()
@@ -157,11 +163,11 @@ class BodyActor(Actor):
                 commands.wake()
                 await asyncio.to_thread(worker.join)
         else:
-            self.subscribe_topic("wheels", refusing(self._on_command, log=self.log), in_thread=True)
+            self.subscribe_topic(Topics.WHEELS, refusing(self._on_command, log=self.log), in_thread=True)
             await self._realtime(frames, TruthBatcher(publisher=truths, period_s=0.0))
         return 0
 
-    def _lockstep(self, frames: Publisher, truths: TruthBatcher, commands: Poll) -> None:
+    def _lockstep(self, frames: Publisher[Frame], truths: TruthBatcher, commands: Poll[WheelCommand]) -> None:
         """Frame k out, the physics of period k, then the answer to frame k (drained: it has
         usually arrived during the physics, and taking it costs no thread switch; else slept for)."""
         assert self.core is not None
@@ -201,11 +207,11 @@ class BodyActor(Actor):
         try:
             take()
         except Exception as exc:
-            self.rejects.reject(self.keys.topic("wheels"), f"taking commands failed: {type(exc).__name__}: {exc}")
+            self.rejects.reject(self.keys.topic(Topics.WHEELS), f"taking commands failed: {type(exc).__name__}: {exc}")
             return False
         return True
 
-    async def _realtime(self, frames: Publisher, truths: TruthBatcher) -> None:
+    async def _realtime(self, frames: Publisher[Frame], truths: TruthBatcher) -> None:
         assert self.core is not None
         period = self.core.dt_s
         seq = 0

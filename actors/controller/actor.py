@@ -13,7 +13,10 @@ from __future__ import annotations
 import threading
 from typing import Any
 
-from bridge.actor import Actor, Rejected
+from bridge.actor import Actor
+from bridge.dispatch import Rejected
+from bridge.keys import Topics
+from bridge.publisher import Publisher
 from bridge.messages import (
     Abort, CellMapSnapshot, Configure, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
 )
@@ -42,16 +45,17 @@ class ControllerActor(Actor):
         return {**super().info(), "run_id": self.run_id}
 
     async def main(self) -> int:
-        self._wheels = self.topic_publisher("wheels")
-        self._decisions = self.topic_publisher("decision", block=True)  # a change is sent once
-        self._trees = self.topic_publisher("tree", block=True)
-        self._maps = self.topic_publisher("map", block=True)
-        self._publishers = {Decision: self._decisions, TreeSnapshot: self._trees, CellMapSnapshot: self._maps}
-        self._results = self.topic_publisher("result", block=True)
+        self._wheels = self.topic_publisher(Topics.WHEELS)
+        self._decisions = self.topic_publisher(Topics.DECISION, block=True)  # a change is sent once
+        self._trees = self.topic_publisher(Topics.TREE, block=True)
+        self._maps = self.topic_publisher(Topics.MAP, block=True)
+        self._publishers: dict[type, Publisher[Any]] = {Decision: self._decisions, TreeSnapshot: self._trees,
+                                                        CellMapSnapshot: self._maps}
+        self._results = self.topic_publisher(Topics.RESULT, block=True)
         # Frames first: by the time the agent sees the control subscription (and sends Start),
         # the body has most likely seen the frame subscription (else its next re-publication).
-        self.subscribe_topic("frame", self._on_frame, in_thread=True)
-        self.subscribe_topic("control", self._on_control)
+        self.subscribe_topic(Topics.FRAME, self._on_frame, in_thread=True)
+        self.subscribe_topic(Topics.CONTROL, self._on_control)
         await self.stop_requested.wait()
         return 0
 

@@ -17,10 +17,12 @@ from typing import Any
 import foxglove
 from foxglove.channels import FrameTransformChannel, SceneUpdateChannel
 from foxglove.messages import Timestamp
+from foxglove.websocket import WebSocketServer
 
 from actors.body.robot_model import FREENOVE_4WD, RobotModel
 from actors.foxglove.scene import maze_update, pose_transform, robot_update
 from bridge.actor import Actor
+from bridge.keys import Topics
 from bridge import messages as m
 from bridge.recording import json_schema
 from world.geometry import World
@@ -47,7 +49,7 @@ class FoxgloveActor(Actor):
         self.model = model
         self.port = port
         """The websocket port (0: any free port; the bound port once serving)."""
-        self._server: foxglove.WebSocketServer | None = None
+        self._server: WebSocketServer | None = None
         self._frame: m.Frame | None = None
         self._truth: m.Truth | None = None
         self._dirty = False
@@ -70,10 +72,10 @@ class FoxgloveActor(Actor):
         self._pose = FrameTransformChannel("/pose", context=context)
         self._decisions = foxglove.Channel("/decision", schema=json_schema(m.Decision), context=context)
         self._trees = foxglove.Channel("/tree", schema=json_schema(m.TreeSnapshot), context=context)
-        self.subscribe_topic("frame", self._on_frame)
-        self.subscribe_topic("truth", self._on_truth)
-        self.subscribe_topic("decision", lambda msg: self._decisions.log(m.encode(msg)))
-        self.subscribe_topic("tree", lambda msg: self._trees.log(m.encode(msg)))
+        self.subscribe_topic(Topics.FRAME, self._on_frame)
+        self.subscribe_topic(Topics.TRUTH, self._on_truth)
+        self.subscribe_topic(Topics.DECISION, lambda msg: self._decisions.log(m.encode(msg)))
+        self.subscribe_topic(Topics.TREE, lambda msg: self._trees.log(m.encode(msg)))
         self.log.info("Foxglove live view of %s on ws://%s:%d", self.keys.root, HOST, self.port)
         maze = maze_update(self.world)
         next_maze = time.monotonic()

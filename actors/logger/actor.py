@@ -21,8 +21,10 @@ from typing import IO, Any
 
 import msgspec
 
-from bridge.actor import Actor, Publisher, Rejected
-from bridge.keys import actor_of, check_name
+from bridge.actor import Actor
+from bridge.dispatch import Rejected
+from bridge.keys import Topics, actor_of, check_name
+from bridge.publisher import Publisher
 from bridge.logs import passes
 from bridge.messages import Abort, LogRecord
 from actors.logger.format import colour_line, format_line
@@ -62,7 +64,7 @@ class LoggerActor(Actor):
         self._files: dict[str, IO[str]] = {}
         self._flush_scheduled = False
         self._last_rx = 0.0
-        self._stop_pub: Publisher | None = None
+        self._stop_pub: Publisher[Abort] | None = None
 
     def info(self) -> dict[str, Any]:
         return {**super().info(), "folder": str(self.folder), "received": self.received, "written": self.written,
@@ -71,10 +73,10 @@ class LoggerActor(Actor):
     def declare(self) -> None:
         # Before the token: every actor publishes the records it held once it sees the token.
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.subscribe(self.keys.logs, LogRecord, self._on_record, keyed=True)
+        self.subscribe_keyed(self.keys.logs, LogRecord, self._on_record)
 
     async def main(self) -> int:
-        self._stop_pub = self.topic_publisher("stop", block=True)
+        self._stop_pub = self.topic_publisher(Topics.STOP, block=True)
         await self.stop_requested.wait()
         return 0
 

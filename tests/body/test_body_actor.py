@@ -169,7 +169,7 @@ def test_a_failing_wheel_handler_is_a_counted_drop_not_a_dead_thread(caplog: pyt
     import logging
 
     from actors.body.actor import refusing
-    from bridge.actor import Rejected
+    from bridge.dispatch import Rejected
 
     taken: list[m.WheelCommand] = []
 

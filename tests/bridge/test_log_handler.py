@@ -9,7 +9,7 @@ import time
 import zenoh
 
 from bridge import messages as m
-from bridge.actor import ZenohLogHandler
+from bridge.log_handler import ZenohLogHandler
 from bridge.keys import Keys
 from tests.conftest import wait_for
 

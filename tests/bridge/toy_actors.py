@@ -29,6 +29,7 @@ import time
 
 from bridge.actor import Actor, run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge.keys import Topics
 from bridge.logs import TRACE
 from bridge.messages import Decision, Frame, LogRecord, Start, WheelCommand
 
@@ -39,9 +40,9 @@ class Pinger(Actor):
         self.count = count
 
     async def main(self) -> int:
-        pub = self.topic_publisher("frame")
+        pub = self.topic_publisher(Topics.FRAME)
         answers: asyncio.Queue[WheelCommand] = asyncio.Queue()
-        self.subscribe_topic("wheels", answers.put_nowait)
+        self.subscribe_topic(Topics.WHEELS, answers.put_nowait)
         for seq in range(self.count):
             frame = Frame(seq=seq, t_s=seq * 0.05, front_m=None, left_m=0.2, right_m=0.2, yaw_deg=90.0)
             while True:
@@ -58,12 +59,12 @@ class Pinger(Actor):
 
 class Ponger(Actor):
     async def main(self) -> int:
-        pub = self.topic_publisher("wheels")
+        pub = self.topic_publisher(Topics.WHEELS)
 
         def on_frame(frame: Frame) -> None:
             pub.put(WheelCommand(seq=frame.seq, left_rad_s=float(frame.seq), right_rad_s=0.0))
 
-        self.subscribe_topic("frame", on_frame)
+        self.subscribe_topic(Topics.FRAME, on_frame)
         await self.stop_requested.wait()
         print(f"ponger: accepted {self.rejects.accepted} rejected {self.rejects.rejected}", flush=True)
         return 0
@@ -124,9 +125,9 @@ class Batcher(Actor):
                 batches[0] += 1
             batches[1] = now
 
-        drain = self.batch_topic("decision", on_decision)
+        drain = self.batch_topic(Topics.DECISION, on_decision)
         done = asyncio.Event()
-        self.subscribe_topic("stop", lambda _abort: done.set())
+        self.subscribe_topic(Topics.STOP, lambda _abort: done.set())
         print("batcher: ready", flush=True)
         await done.wait()
         drain()  # everything queued before the stop request, at once
@@ -144,7 +145,7 @@ class Waiter(Actor):
 
     async def main(self) -> int:
         print("waiter: ready", flush=True)
-        frame = await self.first("frame", timeout_s=self.timeout_s)
+        frame = await self.first(Topics.FRAME, timeout_s=self.timeout_s)
         print(f"waiter: {frame.seq if isinstance(frame, Frame) else 'none'}", flush=True)
         await self.stop_requested.wait()
         return 0
@@ -153,7 +154,7 @@ class Waiter(Actor):
 class Poller(Actor):
     async def main(self) -> int:
         got: list[int] = []
-        poll = self.poll_topic("wheels", lambda cmd: got.append(cmd.seq))
+        poll = self.poll_topic(Topics.WHEELS, lambda cmd: got.append(cmd.seq))
         done = threading.Event()
 
         def take() -> None:
@@ -164,7 +165,7 @@ class Poller(Actor):
 
         thread = threading.Thread(target=take)
         thread.start()
-        self.subscribe_topic("stop", lambda _abort: poll.wake())
+        self.subscribe_topic(Topics.STOP, lambda _abort: poll.wake())
         print("poller: ready", flush=True)
         await self.stop_requested.wait()
         done.set()
@@ -195,11 +196,11 @@ class LateController(Actor):
         framed = asyncio.Event()
         agent_alive = asyncio.Event()
         self.subscribe(self.keys.log("agent"), LogRecord, on_log)
-        self.subscribe_topic("frame", lambda frame: framed.set())
+        self.subscribe_topic(Topics.FRAME, lambda frame: framed.set())
         self.watch_alive(lambda actor, alive: agent_alive.set() if actor == "agent" and alive else None)
         await asyncio.wait_for(asyncio.gather(framed.wait(), agent_alive.wait()), 30.0)
         await asyncio.sleep(self.subscribe_after_s)  # an agent that does not wait has sent Start by now
-        self.subscribe_topic("control", on_control)
+        self.subscribe_topic(Topics.CONTROL, on_control)
         arrived = await asyncio.wait_for(first, 20.0)
         for _ in range(100):
             if starting:

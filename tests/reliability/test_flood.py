@@ -21,7 +21,7 @@ from bridge.keys import TOPICS
 from bridge.session import Endpoints, open_session
 endpoint, root, rate = sys.argv[1], sys.argv[2], float(sys.argv[3])
 session = open_session(Endpoints(mode="peer", connect=(endpoint,)))
-keys = [f"{root}/{suffix}" for suffix, _ in TOPICS.values()]
+keys = [f"{root}/{topic.suffix}" for topic in TOPICS.values()]
 keys += [f"{root}/{kind}/{actor}" for kind in ("log", "heartbeat") for actor in ("agent", "body", "controller", "logger")]
 payloads = [b'{"type":"Frame","v":1}', b'[1,2,3]', b'{"type":"Abort","v":1,"reason":7}', b'not json']
 sent, t0 = 0, time.monotonic()

@@ -35,7 +35,7 @@ def test_deep_and_huge_payloads_on_every_key_leave_the_run_exactly_as_it_was(tmp
                         extra=("--insecure", "--priority", "NWES", "--speed", "8", "--severity", "mid",
                                "--store", str(tmp_path / "store.jsonl")))
     root = run.keys.root
-    suffixes = [suffix for suffix, _ in TOPICS.values()]
+    suffixes = [topic.suffix for topic in TOPICS.values()]
     suffixes += [f"{kind}/{actor}" for kind in ("log", "heartbeat") for actor in (*ACTORS, "launch")]
     suffixes.sort(key=lambda s: s not in SUBSCRIBED)  # the keys checked below first, while the run goes on
     try:

@@ -37,7 +37,7 @@ from actors.controller.core import Controller
 from actors.controller.base import MAX_BAD_FRAMES
 from actors.controller.enums import ControllerFailure
 from actors.controller.guard import BLIND_MARGIN, SensorGuard
-from bridge.actor import Rejected
+from bridge.dispatch import Rejected
 from bridge.keys import Keys
 from bridge.messages import (
     CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
