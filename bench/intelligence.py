@@ -19,7 +19,7 @@ from pathlib import Path
 from actors.agent.store import RunStore, StoredRun
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, RunResult
 from world.generator import generate_maze

@@ -29,7 +29,7 @@ from typing import Any
 from actors.agent.config import apply_overrides, load_config
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig
 from bridge.session import free_loopback_endpoint

@@ -52,7 +52,7 @@ class PeakMemory:
 def measure(*, sizes: list[int], bodies: list[str], seed: int, priority: str, out: Path) -> list[dict[str, Any]]:
     """One whole-system run per (body, size); the results rows plus memory and per-unit costs."""
     from actors.agent.config import load_config
-    from actors.body.robot_model import FREENOVE_4WD
+    from world.robot_model import FREENOVE_4WD
 
     cfg = load_config(ROOT / "config.conf")
     pitch_m = cfg.corridor_m + cfg.wall_m

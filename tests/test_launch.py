@@ -16,7 +16,7 @@ import pytest
 from actors.agent.config import apply_overrides, load_config
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.session import free_loopback_endpoint
 from tests.conftest import MAZE_1, REFERENCE, ROOT, wait_for

@@ -10,7 +10,7 @@ generated 4x4 to 16x16 mazes need at most 7.6 s per cell, the budget gives 20.6 
 
 from __future__ import annotations
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 from bridge.messages import ControllerConfig
 from world.geometry import World
 

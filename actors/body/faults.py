@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 
 from actors.body.registry import BodyCore
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 
 SENSORS: tuple[str, ...] = ("front", "left", "right")
 FaultKind = Literal["stuck", "dropout", "noise"]

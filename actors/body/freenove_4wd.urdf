@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  Freenove 4WD car (skid-steer), the geometry of actors/body/robot_model.py (FREENOVE_4WD).
+  Freenove 4WD car (skid-steer), the geometry of world/robot_model.py (FREENOVE_4WD).
   Frames follow REP 103: x forward, y left, z up. base_link sits at the wheel axle height
   (0.034 m above the floor) at the centre of the chassis. Wheels: radius 0.034 m, track 0.14 m
   (contact lines at y = +-0.07), wheelbase 0.16 m; continuous joints about +y, so a positive

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
 

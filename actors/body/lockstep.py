@@ -18,10 +18,7 @@ from typing import Any
 
 from bridge.messages import Frame, RunResult
 from actors.body.registry import BodyCore
-
-Wheels = tuple[float, float]
-"""Left and right wheel speed, rad/s."""
-
+from world.robot_model import Wheels
 
 def frame_of(core: BodyCore, seq: int) -> Frame:
     """The sensor frame a body core gives now, numbered seq."""
@@ -65,4 +62,5 @@ def run_lockstep(core: BodyCore, controller: Any, *, on_events: Callable[[list[A
         if on_events is not None:
             on_events(events)
         seq += 1
-    return controller.result
+    result: RunResult | None = controller.result
+    return result

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import footprint_corners, rect_overlaps
 

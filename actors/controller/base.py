@@ -14,11 +14,11 @@ import logging
 from collections.abc import Generator
 from typing import Any
 
-from actors.body.robot_model import RobotModel
+from world.robot_model import RobotModel, Wheels
 from actors.controller.enums import Command, ControllerFailure, Pair, pair_names
 from actors.controller.guard import ImpossibleFrames, SensorGuard
 from actors.controller.latency import LatencyPredictor
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Motion
 from actors.controller.tree import Tree
 from bridge.logs import TRACE
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot

@@ -22,13 +22,13 @@ import logging
 from collections.abc import Generator
 from typing import Any
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame
 from actors.controller.cellmap import CellMap, Side, neighbour
 from actors.controller.core import check_config
 from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
 from actors.controller.localisation import DeadReckoning
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Motion
 from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.strategies import Strategy, make_strategy
 from actors.controller.strategies.visit_tree import VisitTree

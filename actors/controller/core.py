@@ -11,14 +11,14 @@ from __future__ import annotations
 import logging
 from collections.abc import Generator
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Decision, Frame
 from actors.controller.enums import (
     Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
 )
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Motion
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree

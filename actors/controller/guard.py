@@ -32,7 +32,7 @@ from collections import deque
 
 import msgspec
 
-from actors.body.robot_model import RobotModel
+from world.robot_model import RobotModel
 from actors.controller.enums import ControllerFailure, angle_diff_deg
 from bridge.messages import Frame
 from world.maze_file import MAX_SIDE

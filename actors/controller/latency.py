@@ -14,8 +14,7 @@ import math
 
 import msgspec
 
-from actors.body.robot_model import RobotModel
-from actors.controller.motion import Wheels
+from world.robot_model import RobotModel, Wheels
 from bridge.messages import Frame
 
 

@@ -15,12 +15,10 @@ from __future__ import annotations
 
 import math
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from actors.controller.cellmap import STEP
 from actors.controller.enums import Compass, angle_diff_deg
 from world.maze_file import Cell
-
-Wheels = tuple[float, float]
 
 LOOP_FAILURE = "maze has loops; use tremaux or floodfill"
 """The failure reason of a tree run that explored into a cell it had already visited."""

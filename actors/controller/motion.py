@@ -11,15 +11,14 @@ import logging
 import math
 from collections.abc import Generator
 
-from actors.body.robot_model import RobotModel
+from world.robot_model import RobotModel, Wheels
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Frame
 from actors.controller.enums import Compass, angle_diff_deg
 
 log = logging.getLogger("controller")
 
-Wheels = tuple[float, float]
-STOP = (0.0, 0.0)
+STOP: Wheels = (0.0, 0.0)
 
 STOP_PAUSE_S = 0.2
 """Settle pause after a STOP."""

@@ -19,7 +19,7 @@ from foxglove.channels import FrameTransformChannel, SceneUpdateChannel
 from foxglove.messages import Timestamp
 from foxglove.websocket import WebSocketServer
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 from actors.foxglove.scene import maze_update, pose_transform, robot_update
 from bridge.actor import Actor
 from bridge.keys import Topics

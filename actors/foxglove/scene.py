@@ -26,7 +26,7 @@ from foxglove.messages import (
     Vector3,
 )
 
-from actors.body.robot_model import RobotModel
+from world.robot_model import RobotModel
 from bridge.messages import Frame, Truth
 from world.geometry import World
 

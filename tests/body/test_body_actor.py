@@ -108,7 +108,7 @@ def test_truths_come_in_batches_and_all_of_them_once_the_answers_stop(spawn, hub
 @pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
 def test_a_spin_turns_by_the_commanded_angle(spawn, hub, keys, kind: str) -> None:
     # Spin left at yaw rate 1 rad/s for 30 periods (1.5 rad = 85.9 degrees), then stop.
-    from actors.body.robot_model import FREENOVE_4WD
+    from world.robot_model import FREENOVE_4WD
 
     left, right = FREENOVE_4WD.wheels_for_twist(0.0, 1.0)
     driver = drive(spawn, hub, keys, kind, lambda f: (left, right) if f.seq < 30 else (0.0, 0.0), limit=60)

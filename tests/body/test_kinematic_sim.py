@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.robot_model import FREENOVE_4WD as MODEL
+from world.robot_model import FREENOVE_4WD as MODEL
 from world.geometry import World, build_world
 from world.maze_file import HEADING_DEG, STEP, load_maze
 from world.raycast import footprint_corners, rect_overlaps

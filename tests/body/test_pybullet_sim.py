@@ -19,7 +19,7 @@ from actors.body.pybullet_sim import (
     PyBulletSim,
     wall_tiles,
 )
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from world.generator import generate_maze
 from world.geometry import World, build_world
 from world.maze_file import load_maze

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.enums import Compass
 from actors.controller.localisation import DeadReckoning, LoopDetector
 from world.generator import generate_maze

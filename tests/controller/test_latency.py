@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.latency import LatencyPredictor
 from bridge.messages import Frame
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.enums import Compass, angle_diff_deg
 from actors.controller.motion import Motion
 from bridge.messages import ControllerConfig, Frame

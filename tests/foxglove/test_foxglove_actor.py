@@ -15,7 +15,7 @@ import psutil
 import pytest
 import zenoh
 
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.foxglove.scene import maze_update, sensor_rays
 from bridge import messages as m
 from bridge.keys import Keys

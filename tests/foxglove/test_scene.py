@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.foxglove.scene import WALL_HEIGHT_M, sensor_rays, wall_cubes, yaw_quaternion
 from bridge.messages import Frame
 from tests.conftest import MAZE_1

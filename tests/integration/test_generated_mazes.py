@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from bridge.messages import ControllerConfig
 from tests.integration.conftest import Trace, trace_run
 from world.cli import describe

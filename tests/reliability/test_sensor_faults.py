@@ -30,7 +30,7 @@ from actors.body.faults import Fault, FaultyBody, parse_fault
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.registry import body_kinds, get_body
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.actor import ControllerActor
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller

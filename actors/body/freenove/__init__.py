@@ -39,7 +39,7 @@ def make_freenove_core(
 ) -> FreenoveCore:
     """The car's body core. world gives the start heading (north without one) and, for the
     fake hardware, the maze the simulated car drives in; noise and seed apply to the fake."""
-    from actors.body.freenove.car import open_parts
+    from actors.body.freenove.hardware import open_parts
 
     settings = read_car_file(car_file, hardware=hardware)
     parts, truth = open_parts(settings=settings, hardware=hardware, world=world,

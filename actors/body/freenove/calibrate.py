@@ -30,7 +30,7 @@ from actors.body.freenove.settings import (
     DEFAULT_CAR_FILE, Calibration, CarSettings, SettingsError, WheelTable, load_settings, save_settings,
 )
 from actors.body.freenove.yaw import GyroYaw, wrap_deg
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 
 STOP_BEFORE_WALL_M = 0.25
 MIN_SPEED_RAD_S = 0.2
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
             from world.maze_file import load_maze
 
             world = build_world(load_maze(args.maze))
-        from actors.body.freenove.car import open_parts
+        from actors.body.freenove.hardware import open_parts
 
         parts, _ = open_parts(settings=settings, hardware=args.hardware, world=world)
     except (SettingsError, ValueError, OSError) as exc:

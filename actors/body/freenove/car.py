@@ -1,24 +1,23 @@
-"""Assemble a car's drivers from its settings: on the real bus and pins, or on the fakes.
+"""Assemble a car's drivers from its settings, on the real bus and pins or on the fakes'.
 
-The same assembly serves both, so the hardware double exercises the code the car runs; only
-the bus, the pin factory and the distance sensors differ.
+The same assembly serves both (actors.body.freenove.hardware picks one), so the
+hardware double exercises the code the car runs; only the bus, the pin factory and the
+distance sensors differ.
 """
 
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable
 from typing import Any
 
-from actors.body.freenove.core import CarParts, Truth
+from actors.body.freenove.core import CarParts
 from actors.body.freenove.pca9685 import PCA9685, Motors, PanServo, SMBusLike
 from actors.body.freenove.ranging import RAW_RANGE_M, DistanceSensorLike, FixedRangers, PanRangers
 from actors.body.freenove.settings import CarSettings
 from actors.body.freenove.tape import Tape
 from actors.body.freenove.yaw import MPU6050, CommandYaw, GyroYaw, YawSource, mpu6050_present
-from world.geometry import World
 
 log = logging.getLogger("body.freenove")
 
@@ -74,7 +73,7 @@ def _yaw(settings: CarSettings, bus: SMBusLike, start_yaw_deg: float) -> YawSour
 
 def real_bus_and_sensors(settings: CarSettings) -> tuple[SMBusLike, MakeSensor]:
     """The Pi's I2C bus and gpiozero distance sensors on the default pin factory (lgpio)."""
-    from gpiozero import DistanceSensor
+    from gpiozero import DistanceSensor  # type: ignore[import-untyped]  # gpiozero ships no type hints
     from smbus2 import SMBus
 
     try:
@@ -85,26 +84,7 @@ def real_bus_and_sensors(settings: CarSettings) -> tuple[SMBusLike, MakeSensor]:
 
     def make_sensor(name: str, pins: tuple[int, int]) -> DistanceSensorLike:
         trigger, echo = pins
-        return DistanceSensor(echo=echo, trigger=trigger, max_distance=RAW_RANGE_M, partial=True)
+        sensor: DistanceSensorLike = DistanceSensor(echo=echo, trigger=trigger, max_distance=RAW_RANGE_M, partial=True)
+        return sensor
 
     return bus, make_sensor
-
-
-def open_parts(
-    *, settings: CarSettings, hardware: str, world: World | None, noise_sigma_m: float = 0.0, seed: int = 0,
-) -> tuple[CarParts, Callable[[], Truth] | None]:
-    """The car's drivers on the real hardware or on the fake (then also its ground truth).
-    The start heading is the maze's (north without one)."""
-    start_yaw_deg = math.degrees(world.start_pose[2]) if world is not None else 90.0
-    if hardware == "real":
-        bus, make_sensor = real_bus_and_sensors(settings)
-        return build_parts(settings=settings, bus=bus, make_sensor=make_sensor, start_yaw_deg=start_yaw_deg), None
-    if hardware != "fake":
-        raise ValueError(f"hardware {hardware!r} must be 'real' or 'fake'")
-    if world is None:
-        raise ValueError("the fake Freenove hardware needs a maze (--maze)")
-    from actors.body.freenove.fake import fake_parts
-
-    parts, car = fake_parts(settings=settings, world=world, start_yaw_deg=start_yaw_deg,
-                            noise_sigma_m=noise_sigma_m, seed=seed)
-    return parts, car.truth

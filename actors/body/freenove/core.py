@@ -25,7 +25,7 @@ from actors.body.freenove.ranging import Reading, window
 from actors.body.freenove.settings import Calibration
 from actors.body.freenove.tape import Tape
 from actors.body.freenove.yaw import YawSource
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 
 WATCHDOG_S = 0.3
 WATCH_MARGIN_S = 0.001

@@ -28,7 +28,7 @@ from actors.body.freenove.core import CarParts
 from actors.body.freenove.ranging import RAW_RANGE_M
 from actors.body.freenove.settings import Calibration, CarSettings, Wiring
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import cast_rays, footprint_corners, rect_overlaps
 

@@ -16,7 +16,7 @@ import threading
 from typing import Protocol
 
 from actors.body.freenove.pca9685 import PanServo
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 
 Reading = tuple[float | None, float | None, float | None]
 RAW_RANGE_M = 2.0

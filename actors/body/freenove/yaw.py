@@ -15,7 +15,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from actors.body.freenove.pca9685 import SMBusLike
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 
 MPU6050_ADDRESS = 0x68
 CONFIG = 0x1A

@@ -8,7 +8,7 @@ import pytest
 
 from actors.body.freenove import yaw as y
 from actors.body.freenove.fake import FakeMPU6050, FakeSMBus
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 
 
 class Clock:

@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TypeAlias
+
+Wheels: TypeAlias = tuple[float, float]
+"""Left and right wheel speeds, rad/s (skid-steer: the two wheels of a side turn together)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,7 +75,7 @@ class RobotModel:
         r = self.wheel_radius_m
         return r * (left_rad_s + right_rad_s) / 2.0, r * (right_rad_s - left_rad_s) / self.track_m
 
-    def wheels_for_twist(self, speed_m_s: float, yaw_rate_rad_s: float) -> tuple[float, float]:
+    def wheels_for_twist(self, speed_m_s: float, yaw_rate_rad_s: float) -> Wheels:
         """Left and right wheel speeds (rad/s) that produce the given twist."""
         r = self.wheel_radius_m
         half = yaw_rate_rad_s * self.track_m / 2.0
