@@ -21,6 +21,7 @@ from actors.body.lockstep import run_lockstep
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig
 from bridge.session import free_loopback_endpoint
+from world.enums import Compass
 from world.geometry import build_world
 from world.maze_file import load_maze
 
@@ -31,8 +32,7 @@ TARGET_WALL_S = 10.0
 
 
 def in_process(priority: str, speed: float) -> tuple[float, float]:
-    names = {"N": "NORTH", "S": "SOUTH", "E": "EAST", "W": "WEST"}
-    config = ControllerConfig(priority_list=[names[c] for c in priority], speed=speed)
+    config = ControllerConfig(priority_list=[Compass.parse(c).name for c in priority], speed=speed)
     t0 = time.perf_counter()
     result = run_lockstep(KinematicSim(world=build_world(load_maze(MAZE_1))), Controller(config=config))
     assert result is not None

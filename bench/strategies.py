@@ -29,7 +29,7 @@ from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
-from actors.controller.enums import Compass
+from world.enums import Compass
 from actors.controller.localisation import LOOP_FAILURE
 from actors.controller.strategies.floodfill import shortest_known_path
 from bridge.messages import ControllerConfig, Decision

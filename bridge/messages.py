@@ -12,6 +12,8 @@ from typing import Literal, TypeAlias, TypeVar, Union, cast
 
 import msgspec
 
+from world.enums import Mode, Position, State
+
 SCHEMA_VERSION = 1
 """Bump on any change that is not a pure addition of an optional trailing field."""
 
@@ -99,9 +101,10 @@ class Decision(Message, frozen=True):
 
     seq: int
     t_s: float
-    mode: str
-    state: str
-    position: str
+    mode: Mode
+    state: State
+    position: Position
+    """Mode, state and position go on the wire as their names (world.enums: StrEnum values)."""
     candidates: list[CommandPair]
     chosen: CommandPair
     node: str

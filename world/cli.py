@@ -13,12 +13,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from world.enums import Compass
 from world.generator import generate_maze
 from world.loops import generate_loop_maze
 from world.geometry import build_world
-from world.maze_file import HEADING_DEG, Maze, MazeError, format_maze, load_maze
-
-_COMPASS = {deg: name for name, deg in zip(("EAST", "NORTH", "WEST", "SOUTH"), HEADING_DEG.values())}
+from world.maze_file import Maze, MazeError, format_maze, load_maze
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,7 +73,7 @@ def describe(maze: Maze) -> str:
         ["".join(row) for row in lines]
         + [
             f"size: {maze.width}x{maze.height}",
-            f"start: {maze.start} facing {_COMPASS[maze.start_heading_deg]}",
+            f"start: {maze.start} facing {Compass(maze.start_heading_deg).name}",
             f"exit: {exit_text}",
             f"dead ends: {dead_ends}",
             f"shortest path: {len(path)} cells, {world.shortest_path_m():.2f} m",

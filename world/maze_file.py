@@ -17,13 +17,16 @@ from typing import TypeAlias
 import networkx as nx
 import numpy as np
 
+from world.enums import CLOCKWISE
+
 Cell: TypeAlias = tuple[int, int]
 """(column, row); column 0 = west, row 0 = south (the bottom line of the file)."""
 
-SIDES = ("N", "E", "S", "W")
-HEADING_DEG = {"E": 0.0, "N": 90.0, "W": 180.0, "S": -90.0}
-"""Compass convention of the report: EAST = 0, NORTH = 90, WEST = 180, SOUTH = -90."""
-STEP: dict[str, Cell] = {"N": (0, 1), "E": (1, 0), "S": (0, -1), "W": (-1, 0)}
+SIDES = tuple(c.letter for c in CLOCKWISE)
+"""The sides of a cell as the file names them: N, E, S, W (world.enums.Compass's initials)."""
+HEADING_DEG = {c.letter: c.value for c in CLOCKWISE}
+"""Side -> its heading in the report's convention (world.enums.Compass)."""
+STEP: dict[str, Cell] = {c.letter: c.step for c in CLOCKWISE}
 MAX_SIDE = 64
 MAX_FILE_BYTES = 1024 * 1024
 """The largest maze file read: a 64 x 64 maze is 33 KB (more with comments); a bigger file is refused unread."""

@@ -22,11 +22,12 @@ import msgspec
 from bridge.keys import check_name
 from bridge.logs import SEVERITIES
 from bridge.messages import ControllerConfig
+from world.enums import Compass
 
 if TYPE_CHECKING:
     from world.geometry import World
 
-COMPASS_NAMES: tuple[str, ...] = ("NORTH", "SOUTH", "EAST", "WEST")
+COMPASS_NAMES: tuple[str, ...] = tuple(c.name for c in Compass)
 DEFAULT_LISTEN = "tcp/127.0.0.1:0"
 """What an empty ``[ZENOH] listen`` means: loopback only, an ephemeral port."""
 
@@ -36,7 +37,7 @@ MAX_CONFIG_BYTES = 1024 * 1024
 _INT = re.compile(r"[+-]?\d+")
 _FLOAT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _ENDPOINT = re.compile(r"[a-z][a-z0-9+\-]*/\S+")
-_BY_LETTER = {name[0]: name for name in COMPASS_NAMES}
+_BY_LETTER = {c.letter: c.name for c in Compass}
 
 
 class ConfigError(ValueError):
@@ -262,7 +263,7 @@ def apply_overrides(
             parsed[option] = SPECS[OVERRIDES[option]].parse(text, base=Path.cwd())
         except _Invalid as exc:
             raise ConfigError(f"--{option} {text}: {exc}") from None
-    changes = {"maze_file": parsed.pop("maze")} if "maze" in parsed else {}
+    changes: dict[str, Any] = {"maze_file": parsed.pop("maze")} if "maze" in parsed else {}
     robot = msgspec.structs.replace(
         cfg.robot, **{OVERRIDES[option][1]: value for option, value in parsed.items()}
     )

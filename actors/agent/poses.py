@@ -12,6 +12,7 @@ from collections import deque
 from collections.abc import Iterable
 
 from bridge.messages import Decision, Truth
+from world.enums import State
 
 RECENT_FRAMES = 4096
 """How many of the newest truths are kept by frame for decisions that come after them."""
@@ -51,7 +52,7 @@ class PoseLog:
         in that cycle makes the next one current). None after ``finish``."""
         if self._finished:
             return
-        if decision.state == "SENSING":
+        if decision.state is State.SENSING:
             truth = self._recent.get(decision.seq)
             if truth is not None:
                 self._place(self._node_before, truth)

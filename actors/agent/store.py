@@ -20,13 +20,15 @@ from typing import Any
 
 import msgspec
 
+from world.enums import Compass
+
 DEFAULT_STORE = Path("runs") / "store.jsonl"
 """The default store, relative to the project folder (launch passes it absolute)."""
 FASTEST_FRACTION = 0.25
 """best_priority votes among this fraction of the eligible runs, the fastest by robot time per
 cell (at least one run)."""
 
-_NAMES = {name[0]: name for name in ("NORTH", "SOUTH", "EAST", "WEST")}
+_NAMES = {c.letter: c.name for c in Compass}
 
 
 class StoreError(ValueError):

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
@@ -83,7 +84,7 @@ class KinematicSim:
         front, left, right = (float(dist[k]) if lo <= dist[k] <= hi else None for k in self._order)
         footprint = self._corners(self._x, self._y, self._yaw)
         gate = bool(rect_overlaps(self._world.gate_box, footprint)[0])
-        return front, left, right, _wrap_deg(self._yaw), gate
+        return front, left, right, wrap_deg(math.degrees(self._yaw)), gate
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Integrate one control period of these wheel speeds; refuse a move into a wall."""
@@ -108,7 +109,7 @@ class KinematicSim:
 
     def truth(self) -> tuple[float, float, float, float, int, bool]:
         """(x_m, y_m, yaw_deg, distance_m travelled, contact events, in_contact now)."""
-        yaw_deg = _wrap_deg(self._yaw)
+        yaw_deg = wrap_deg(math.degrees(self._yaw))
         return self._x, self._y, yaw_deg, self._distance_m, self._contacts, self._in_contact
 
     def close(self) -> None:
@@ -120,9 +121,3 @@ class KinematicSim:
     def _refresh_boxes(self) -> None:
         self._near_at = (self._x, self._y)
         self._near = boxes_near(self._world.wall_boxes, self._x, self._y, self._near_radius_m)
-
-
-def _wrap_deg(yaw_rad: float) -> float:
-    """Degrees in (-180, 180]."""
-    deg = math.remainder(math.degrees(yaw_rad), 360.0)
-    return 180.0 if deg == -180.0 else deg

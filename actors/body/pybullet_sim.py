@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import footprint_corners, rect_overlaps
@@ -190,7 +191,7 @@ class PyBulletSim:
         x, y, yaw = self._pose()
         corners = footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
         gate = bool(rect_overlaps(self._world.gate_box, corners)[0])
-        return front, left, right, _wrap_deg(yaw), gate
+        return front, left, right, wrap_deg(math.degrees(yaw)), gate
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Run one control period (an integer number of physics steps) at these wheel speeds."""
@@ -213,7 +214,7 @@ class PyBulletSim:
 
     def truth(self) -> tuple[float, float, float, float, int, bool]:
         """(x_m, y_m, yaw_deg, distance_m travelled, contact events, in_contact now)."""
-        return self._x, self._y, _wrap_deg(self._yaw), self._distance_m, self._contacts, self._in_contact
+        return self._x, self._y, wrap_deg(math.degrees(self._yaw)), self._distance_m, self._contacts, self._in_contact
 
     def close(self) -> None:
         """Disconnect from the physics server (idempotent)."""
@@ -480,9 +481,3 @@ def _rotate(q: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, f
     vx, vy, vz = v
     tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
     return (vx + qw * tx + qy * tz - qz * ty, vy + qw * ty + qz * tx - qx * tz, vz + qw * tz + qx * ty - qy * tx)
-
-
-def _wrap_deg(yaw_rad: float) -> float:
-    """Degrees in (-180, 180] (compass convention: EAST 0, NORTH 90)."""
-    deg = math.remainder(math.degrees(yaw_rad), 360.0)
-    return 180.0 if deg == -180.0 else deg

@@ -15,7 +15,8 @@ from collections.abc import Generator
 from typing import Any
 
 from world.robot_model import RobotModel, Wheels
-from actors.controller.enums import Command, ControllerFailure, Pair, pair_names
+from actors.controller.enums import ControllerFailure, Pair, pair_names
+from world.enums import Command
 from actors.controller.guard import ImpossibleFrames, SensorGuard
 from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion

@@ -26,7 +26,8 @@ from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame
 from actors.controller.cellmap import CellMap, Side, neighbour
 from actors.controller.core import check_config
-from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
+from actors.controller.enums import ControllerFailure, Pair, pair_names
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.localisation import DeadReckoning
 from actors.controller.motion import STOP, Motion
 from actors.controller.base import ControllerBase, snapshot_due
@@ -204,8 +205,9 @@ class CellController(ControllerBase):
                                   for s in self.cell_map.open_sides(cell)]
         chosen: Pair = (Command.RUN if side is heading else Command.ROTATE, side)
         self._events.append(Decision(
-            seq=frame.seq, t_s=frame.t_s, mode=self.strategy.mode,
-            state="SENSING" if node_cell else "RUNNING", position="JUNCTION" if node_cell else "CORRIDOR",
+            seq=frame.seq, t_s=frame.t_s, mode=Mode(self.strategy.mode),
+            state=State.SENSING if node_cell else State.RUNNING,
+            position=Position.JUNCTION if node_cell else Position.CORRIDOR,
             candidates=[pair_names(p) for p in candidates], chosen=pair_names(chosen),
             node=self.tree.current.name, cycle=self.cycles))
         log.debug("cell %s facing %s: %s, open %s, chosen %s, node %s", cell, heading.name, self.strategy.mode,

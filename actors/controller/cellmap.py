@@ -12,13 +12,12 @@ from __future__ import annotations
 from enum import Enum
 from typing import Any
 
-from actors.controller.enums import Compass
+from world.enums import CLOCKWISE, Compass
 from world.maze_file import Cell, Maze
 
-STEP: dict[Compass, Cell] = {Compass.NORTH: (0, 1), Compass.EAST: (1, 0),
-                             Compass.SOUTH: (0, -1), Compass.WEST: (-1, 0)}
-SIDES = (Compass.NORTH, Compass.EAST, Compass.SOUTH, Compass.WEST)
+SIDES = CLOCKWISE
 """The four sides of a cell, in the maze files' N, E, S, W order."""
+STEP: dict[Compass, Cell] = {side: side.step for side in SIDES}
 _BY_LETTER = {side.letter: side for side in SIDES}
 
 

@@ -14,9 +14,8 @@ from collections.abc import Generator
 from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Decision, Frame
-from actors.controller.enums import (
-    Command, Compass, ControllerFailure, Mode, Pair, Position, State, pair_names,
-)
+from actors.controller.enums import ControllerFailure, Pair, pair_names
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
 from actors.controller.motion import STOP, Motion
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
@@ -238,8 +237,8 @@ class Controller(ControllerBase):
 
     def _publish_decision(self, frame: Frame, candidates: list[Pair], chosen: Pair) -> None:
         st = self.status
-        decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=st.mode.name, state=st.state.name,
-                            position=st.position.name,
+        decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=st.mode, state=st.state,
+                            position=st.position,
                             candidates=[pair_names(p) for p in candidates],
                             chosen=pair_names(chosen), node=self.tree.current.name, cycle=self.cycles)
         self._events.append(decision)

@@ -33,7 +33,8 @@ from collections import deque
 import msgspec
 
 from world.robot_model import RobotModel
-from actors.controller.enums import ControllerFailure, angle_diff_deg
+from actors.controller.enums import ControllerFailure
+from world.enums import angle_diff_deg
 from bridge.messages import Frame
 from world.maze_file import MAX_SIDE
 

@@ -17,7 +17,7 @@ import math
 
 from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from actors.controller.cellmap import STEP
-from actors.controller.enums import Compass, angle_diff_deg
+from world.enums import Compass, angle_diff_deg
 from world.maze_file import Cell
 
 LOOP_FAILURE = "maze has loops; use tremaux or floodfill"

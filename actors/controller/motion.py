@@ -14,7 +14,7 @@ from collections.abc import Generator
 from world.robot_model import RobotModel, Wheels
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Frame
-from actors.controller.enums import Compass, angle_diff_deg
+from world.enums import Compass, angle_diff_deg
 
 log = logging.getLogger("controller")
 

@@ -14,9 +14,8 @@ from dataclasses import dataclass
 
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Frame
-from actors.controller.enums import (
-    Command, Compass, ControllerFailure, Mode, NodeType, Pair, Position, State,
-)
+from actors.controller.enums import ControllerFailure, NodeType, Pair
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.tree import SLOT_ORDER, Tree
 
 log = logging.getLogger("controller")

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
+from actors.controller.enums import ControllerFailure, NodeType, Slot
+from world.enums import Compass
 
 SLOT_ORDER = (Slot.LEFT, Slot.MID, Slot.RIGHT)
 """Depth-first export order of the children."""

@@ -12,7 +12,7 @@ from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import frame_of, run_lockstep
 from actors.controller.cell_controller import CellController
 from actors.controller.cellmap import neighbour
-from actors.controller.enums import Compass
+from world.enums import Compass
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, RunResult, TreeSnapshot
 from controller_helpers import MAZE_1, FakeBody, drive, oracle_run
 from world.generator import generate_maze

@@ -10,7 +10,7 @@ import pytest
 
 from actors.body.kinematic_sim import KinematicSim
 from world.robot_model import FREENOVE_4WD
-from actors.controller.enums import Compass
+from world.enums import Compass
 from actors.controller.localisation import DeadReckoning, LoopDetector
 from world.generator import generate_maze
 from world.geometry import World, build_world

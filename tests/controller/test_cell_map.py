@@ -8,7 +8,7 @@ import json
 import pytest
 
 from actors.controller.cellmap import SIDES, CellMap, Side, neighbour, side_toward
-from actors.controller.enums import Compass
+from world.enums import Compass
 from world.loops import generate_loop_maze
 from world.maze_file import format_maze
 

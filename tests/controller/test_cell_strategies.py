@@ -12,7 +12,8 @@ import msgspec
 import pytest
 
 from actors.controller.cellmap import SIDES, CellMap, Side, neighbour
-from actors.controller.enums import Compass, ControllerFailure
+from actors.controller.enums import ControllerFailure
+from world.enums import Compass
 from actors.controller.strategies import by_priority, make_strategy
 from actors.controller.strategies.floodfill import Floodfill, flood, shortest_known_path
 from actors.controller.strategies.tremaux import Tremaux

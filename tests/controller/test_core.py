@@ -11,7 +11,8 @@ import pytest
 
 from actors.controller.base import Performed
 from actors.controller.core import Controller
-from actors.controller.enums import Command, Compass, Mode, NodeType, Position, State
+from actors.controller.enums import NodeType
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.policy import Status
 from bridge.messages import ControllerConfig, Decision, TreeSnapshot
 from controller_helpers import MAZE_1, FakeBody, drive, run_kinematic
@@ -52,7 +53,7 @@ def test_a_decision_every_cycle_and_a_snapshot_whenever_the_tree_changes() -> No
     assert len(decisions) == result.cycles
     seqs = [d.seq for d in decisions]
     assert seqs == sorted(set(seqs))  # every cycle consumes at least one frame
-    assert {d.mode for d in decisions} == {m.name for m in Mode}
+    assert {d.mode for d in decisions} == {Mode.EXPLORING, Mode.ESCAPING}  # the tree search's two
     assert {d.state for d in decisions} <= {s.name for s in State}
     assert {d.position for d in decisions} <= {p.name for p in Position}
     assert all(c[0] in Command.__members__ for d in decisions for c in d.candidates)

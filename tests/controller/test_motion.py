@@ -7,7 +7,7 @@ import math
 import pytest
 
 from world.robot_model import FREENOVE_4WD
-from actors.controller.enums import Compass, angle_diff_deg
+from world.enums import Compass, angle_diff_deg
 from actors.controller.motion import Motion
 from bridge.messages import ControllerConfig, Frame
 from controller_helpers import FakeBody

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from actors.controller.enums import (
-    Command, Compass, ControllerFailure, Mode, NodeType, Position, State,
-)
+from actors.controller.enums import ControllerFailure, NodeType
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.tree import Tree
 from bridge.messages import ControllerConfig, Frame

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
+from actors.controller.enums import ControllerFailure, NodeType, Slot
+from world.enums import Compass
 from actors.controller.tree import Tree, slot_of
 
 N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST

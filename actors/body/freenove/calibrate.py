@@ -29,7 +29,8 @@ from actors.body.freenove.pca9685 import MAX_DUTY, WHEELS
 from actors.body.freenove.settings import (
     DEFAULT_CAR_FILE, Calibration, CarSettings, SettingsError, WheelTable, load_settings, save_settings,
 )
-from actors.body.freenove.yaw import GyroYaw, wrap_deg
+from actors.body.freenove.yaw import GyroYaw
+from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 
 STOP_BEFORE_WALL_M = 0.25

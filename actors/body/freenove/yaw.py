@@ -15,6 +15,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 from actors.body.freenove.pca9685 import SMBusLike
+from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 
 MPU6050_ADDRESS = 0x68
@@ -35,12 +36,6 @@ class YawSource(Protocol):
     def command(self, left_rad_s: float, right_rad_s: float, now_s: float) -> None: ...
 
     def read(self, now_s: float) -> float: ...
-
-
-def wrap_deg(deg: float) -> float:
-    """Degrees in (-180, 180]."""
-    deg = math.remainder(deg, 360.0)
-    return 180.0 if deg == -180.0 else deg
 
 
 def mpu6050_present(bus: SMBusLike, address: int = MPU6050_ADDRESS) -> bool:

@@ -11,7 +11,7 @@ from typing import Protocol
 
 from bridge.messages import ControllerConfig
 from actors.controller.cellmap import CellMap
-from actors.controller.enums import Compass
+from world.enums import Compass
 from world.maze_file import Cell
 
 

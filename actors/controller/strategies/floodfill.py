@@ -20,7 +20,8 @@ import logging
 from collections import deque
 
 from actors.controller.cellmap import SIDES, CellMap, Side, neighbour, side_toward
-from actors.controller.enums import Compass, ControllerFailure
+from actors.controller.enums import ControllerFailure
+from world.enums import Compass
 from world.maze_file import MAX_SIDE, Cell
 
 log = logging.getLogger("controller")

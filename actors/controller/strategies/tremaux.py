@@ -14,7 +14,8 @@ from __future__ import annotations
 import logging
 
 from actors.controller.cellmap import CellMap, neighbour
-from actors.controller.enums import Compass, ControllerFailure
+from actors.controller.enums import ControllerFailure
+from world.enums import Compass
 from actors.controller.strategies import by_priority
 from world.maze_file import Cell
 

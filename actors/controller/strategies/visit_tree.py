@@ -21,7 +21,8 @@ passage the robot is on, or the child standing for it while that end is unknown.
 from __future__ import annotations
 
 from actors.controller.cellmap import CellMap, neighbour
-from actors.controller.enums import Compass, NodeType
+from actors.controller.enums import NodeType
+from world.enums import Compass
 from actors.controller.tree import Node, Tree
 from world.maze_file import Cell
 

@@ -12,7 +12,7 @@ from actors.body.freenove.calibrate import Calibrator, calibrate, main, side_tab
 from actors.body.freenove.fake import fake_parts
 from actors.body.freenove.pca9685 import WHEELS
 from actors.body.freenove.settings import Calibration, CarSettings, WheelTable, Wiring, load_settings, save_settings
-from actors.body.freenove.yaw import wrap_deg
+from world.enums import wrap_deg
 from tests.conftest import MAZE_1
 
 # The simulated car's true wheels: a dead band, a knee, and a right side 7 % faster than the left.

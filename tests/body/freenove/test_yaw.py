@@ -71,7 +71,3 @@ def test_without_imu_the_heading_follows_the_commanded_spin() -> None:
     est.command(0.0, 0.0, 2.0)
     assert est.read(5.0) == pytest.approx(math.degrees(1.0))  # turned until t=2, then stopped
 
-
-@pytest.mark.parametrize(("deg", "wrapped"), [(180.0, 180.0), (-180.0, 180.0), (190.0, -170.0), (-540.0, 180.0), (45.0, 45.0)])
-def test_wrap_deg(deg: float, wrapped: float) -> None:
-    assert y.wrap_deg(deg) == wrapped
