@@ -18,13 +18,13 @@ from pathlib import Path
 from actors.agent.console import LiveStatus
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.cli import add_zenoh_args, security_argv, security_from_args
-from bridge.keys import Keys
+from bridge.keys import Keys, Topics
+from bridge.prologue import one_line
 from bridge.launches import RegistryError, register_launch, registry_dir
 from bridge.security import Security
 from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 from bridge.tap import Tap
-from bridge.tools import zenoh_message
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 
 HERE = Path(__file__).resolve().parent
@@ -202,7 +202,7 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: 
     return [ActorSpec(name=spec.name, argv=spec.argv, env=secrets.environ(spec.name)) for spec in specs]
 
 
-RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
+RECORDED_TOPICS = (Topics.TRUTH, Topics.DECISION, Topics.TREE, Topics.MAP, Topics.RESULT)
 """What launch keeps of a run on the hub, to write its results if the agent cannot."""
 
 
@@ -313,7 +313,7 @@ def _run(args: argparse.Namespace, *, cfg, world, keys: Keys, planned: Path,  # 
     try:  # without --listen, the first free port from 7447: a second launch just works
         hub_session, hub = open_hub(hub_endpoints, search=args.listen is None)
     except ConnectionError as exc:
-        print(f"launch: {zenoh_message(exc)}", file=sys.stderr)
+        print(f"launch: {one_line(exc)}", file=sys.stderr)
         return 2
     try:  # only now: every check passed and the hub is ours
         out = (args.out.absolute() if args.out else default_out(cfg.maze_file, cfg.robot.priority_list))

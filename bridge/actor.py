@@ -221,7 +221,7 @@ class Actor:
                     pass
             return None
         finally:
-            sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+            sub.undeclare()
 
     def watch_alive(self, on_change: Callable[[str, bool], None]) -> None:
         """Call on_change(actor, alive) for every liveliness change of this robot's actors."""
@@ -417,7 +417,7 @@ class Actor:
             except (zenoh.ZError, RuntimeError):
                 pass
         if self.session is not None:
-            self.session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves close unannotated
+            self.session.close()
 
 
 def _nice_every_thread(increment: int, *, keep: int | None = None) -> None:

@@ -12,14 +12,15 @@ import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import NoReturn
+from typing import TypedDict
 
 from bridge.access import ACCESS_FILE, ENV_ACCESS, ENV_CREDENTIALS, ENV_USERS, ENV_ZID, USERS_FILE, credentials_file
 from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
 from bridge.launches import LaunchEntry, attach, launch_of_hub
 from bridge.logs import SEVERITIES
+from bridge.prologue import fail
 from bridge.security import OPTIONS, Security, check_tls_files
-from bridge.session import EPHEMERAL_LOOPBACK, Endpoints
+from bridge.session import DEFAULT_HUB, EPHEMERAL_LOOPBACK, Endpoints
 
 SECURITY_OPTIONS: dict[str, str] = OPTIONS
 """Security field -> its command-line option (launch forwards them to the actors it starts)."""
@@ -60,6 +61,17 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
     secure.add_argument("--users", type=Path, default=None, metavar="FILE",
                         help="file of user:password lines: the only peers this session admits")
     parser.set_defaults(_default_connect=default_connect, _attach=attach, _prog=parser.prog, _role=role)
+
+
+def key_tool_parser(prog: str, description: str, *,
+                    duration_help: str = "exit after this many seconds") -> argparse.ArgumentParser:
+    """The parser of a tool on a key expression (mp-echo, mp-hz, mp-record): KEYEXPR, --duration
+    and the Zenoh options, joining the newest running launch by default."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
+    parser.add_argument("--duration", type=float, default=None, help=duration_help)
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
+    return parser
 
 
 def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
@@ -104,11 +116,6 @@ def security_argv(security: Security | None) -> list[str]:
     return argv
 
 
-def _exit_bad_input(prog: str, message: object) -> NoReturn:
-    print(f"{prog}: {message}", file=sys.stderr)
-    raise SystemExit(2)
-
-
 def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
     """The Endpoints the parsed options describe. A bad security file or endpoint is a user error,
     like a bad option to argparse: one line ``<prog>: <what is wrong>`` on stderr, exit status 2."""
@@ -131,8 +138,21 @@ def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
         if entry is not None:
             endpoints = Endpoints(mode=args.mode, listen=listen, connect=connect, security=security)
     except ValueError as exc:
-        _exit_bad_input(prog, exc)
+        fail(prog, exc)
     return endpoints
+
+
+class ActorOptions(TypedDict):
+    """What every actor's constructor takes from the command line (``Actor(**actor_options(args))``)."""
+
+    keys: Keys
+    endpoints: Endpoints
+    severity: str
+
+
+def actor_options(args: argparse.Namespace) -> ActorOptions:
+    """The robot, endpoints and severity of the options of ``add_actor_args``."""
+    return ActorOptions(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
 
 
 def keys_from_args(args: argparse.Namespace) -> Keys:

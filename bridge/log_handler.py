@@ -96,7 +96,7 @@ class ZenohLogHandler(logging.Handler):
                 self._publish_pending(held_too=True)  # a frame being answered at shutdown keeps none back
                 self._closed = True
                 try:
-                    self._pub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+                    self._pub.undeclare()
                 except zenoh.ZError:
                     pass
         super().close()

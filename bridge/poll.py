@@ -57,7 +57,7 @@ class Poll(Generic[M]):
             self._session.put(self._key, b"", attachment=_WAKE, allowed_destination=zenoh.Locality.SESSION_LOCAL)
 
     def undeclare(self) -> None:
-        self._sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+        self._sub.undeclare()
 
     def _take(self, sample: zenoh.Sample) -> None:
         attachment = sample.attachment

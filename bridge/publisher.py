@@ -37,4 +37,9 @@ class Publisher(Generic[M]):
     @property
     def matching(self) -> bool:
         """Whether some subscriber (in any process of the network) would receive a put now."""
-        return bool(self._pub.matching_status.matching)  # type: ignore[attr-defined]  # zenoh's stub says bool; it is a MatchingStatus
+        return matching(self._pub)
+
+
+def matching(pub: zenoh.Publisher) -> bool:
+    """Whether some subscriber (in any process of the network) would receive a put on pub now."""
+    return bool(pub.matching_status.matching)  # type: ignore[attr-defined]  # the stub says bool; it is a MatchingStatus

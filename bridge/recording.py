@@ -32,9 +32,10 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from bridge import messages as m
-from bridge.cli import add_zenoh_args, endpoints_from_args
+from bridge.cli import add_zenoh_args, endpoints_from_args, key_tool_parser
 from bridge.session import DEFAULT_HUB, Endpoints, zenoh_config
-from bridge.tools import zenoh_message
+from bridge.prologue import fail, one_line, refuse
+from bridge.publisher import matching
 
 ENCODING_KEY = "zenoh.encoding"
 """Channel metadata entry holding the Zenoh encoding of the channel's samples."""
@@ -127,7 +128,7 @@ class McapRecorder:
 
     def finish(self) -> None:
         """Write the summary and indexes (the file is only complete after this)."""
-        self._writer.finish()
+        self._writer.finish()  # type: ignore[no-untyped-call]  # mcap's Writer.finish is unannotated
 
 
 def read_recording(path: Path) -> Iterator[RecordedSample]:
@@ -153,9 +154,7 @@ def _session(prog: str, endpoints: Endpoints) -> zenoh.Session:
     try:
         return zenoh.open(cfg)
     except zenoh.ZError as exc:
-        print(f"{prog}: cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: "
-              f"{zenoh_message(exc)}", file=sys.stderr)
-        raise SystemExit(2) from None
+        fail(prog, f"cannot open a Zenoh session listening on {', '.join(endpoints.listen) or '-'}: {one_line(exc)}")
 
 
 def _stop_on_signals() -> threading.Event:
@@ -167,19 +166,16 @@ def _stop_on_signals() -> threading.Event:
 
 def record_main(argv: list[str] | None = None) -> int:
     """mp-record [--out FILE.mcap] [--duration S] [KEYEXPR]: write Zenoh traffic to MCAP."""
-    parser = argparse.ArgumentParser(prog="mp-record", description="Record every sample on a key expression to an MCAP file (Foxglove opens it).")
-    parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
+    parser = key_tool_parser("mp-record", "Record every sample on a key expression to an MCAP file (Foxglove opens it).",
+                             duration_help="stop after this many seconds (default: on Ctrl-C)")
     parser.add_argument("--out", type=Path, default=None, help="MCAP file to write (default: recording-<time>.mcap here)")
-    parser.add_argument("--duration", type=float, default=None, help="stop after this many seconds (default: on Ctrl-C)")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     endpoints = endpoints_from_args(args)  # before the file: a bad option leaves no empty recording
     out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
     try:
         stream = open(out, "wb")
     except OSError as exc:
-        print(f"mp-record: cannot write {out}: {exc.strerror}", file=sys.stderr)
-        return 2
+        return refuse(f"cannot write {out}: {exc.strerror}", prog="mp-record")
     stop = _stop_on_signals()
     session = _session("mp-record", endpoints)
     samples: queue.SimpleQueue[RecordedSample] = queue.SimpleQueue()
@@ -259,7 +255,7 @@ def _await_subscriber(session: zenoh.Session, key: str, stop: threading.Event) -
     probe = session.declare_publisher(key)
     try:
         deadline = time.monotonic() + SETTLE_S
-        while not probe.matching_status.matching and time.monotonic() < deadline:
+        while not matching(probe) and time.monotonic() < deadline:
             if stop.wait(0.01):
                 return
     finally:
@@ -279,11 +275,9 @@ def replay_main(argv: list[str] | None = None) -> int:
     try:
         next(iter(read_recording(args.file)), None)  # a missing or broken file fails before joining
     except OSError as exc:
-        print(f"mp-replay: cannot read {args.file}: {exc.strerror}", file=sys.stderr)
-        return 2
+        return refuse(f"cannot read {args.file}: {exc.strerror}", prog="mp-replay")
     except ValueError as exc:
-        print(f"mp-replay: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc, prog="mp-replay")
     stop = _stop_on_signals()
     session = _session("mp-replay", endpoints)
     try:
@@ -301,8 +295,7 @@ def replay_main(argv: list[str] | None = None) -> int:
         count = replay(session, read_recording(args.file), speed=None if args.as_fast_as_possible else args.speed, stop=stop)
         stop.wait(DRAIN_S)
     except ValueError as exc:
-        print(f"mp-replay: {exc}", file=sys.stderr)
-        return 2
+        return refuse(exc, prog="mp-replay")
     finally:
         session.close()
     print(f"mp-replay: {count} messages from {args.file} in {time.monotonic() - began:.1f} s", file=sys.stderr)

@@ -35,7 +35,7 @@ class Latest(Generic[M]):
             return None
 
     def undeclare(self) -> None:
-        self._sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+        self._sub.undeclare()
 
 
 class Subscription(Generic[M]):
@@ -53,4 +53,4 @@ class Subscription(Generic[M]):
         self._sub = session.declare_subscriber(key, on_sample)
 
     def undeclare(self) -> None:
-        self._sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+        self._sub.undeclare()

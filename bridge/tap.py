@@ -14,7 +14,7 @@ from typing import Any
 import zenoh
 
 from bridge import messages as m
-from bridge.keys import TOPICS, Keys
+from bridge.keys import Keys, Topic
 
 DRAIN_PERIOD_S = 0.1
 RING_CAPACITY = 65536
@@ -24,18 +24,18 @@ RING_CAPACITY = 65536
 class Tap:
     """Keeps every sample of some topics; ``messages()`` decodes them, in arrival order per topic."""
 
-    def __init__(self, *, keys: Keys, topics: tuple[str, ...]) -> None:
+    def __init__(self, *, keys: Keys, topics: tuple[Topic[Any], ...]) -> None:
         self.keys = keys
         self.topics = topics
-        self._subs: dict[str, Any] = {}
-        self._raw: dict[str, list[bytes]] = {topic: [] for topic in topics}
+        self._subs: dict[str, zenoh.Subscriber[zenoh.handlers.Handler[zenoh.Sample]]] = {}
+        self._raw: dict[str, list[bytes]] = {topic.name: [] for topic in topics}
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def attach(self, session: zenoh.Session) -> None:
         for topic in self.topics:
-            self._subs[topic] = session.declare_subscriber(self.keys.topic(topic), zenoh.handlers.RingChannel(RING_CAPACITY))
+            self._subs[topic.name] = session.declare_subscriber(self.keys.topic(topic), zenoh.handlers.RingChannel(RING_CAPACITY))
         self._thread = threading.Thread(target=self._run, name="tap", daemon=True)
         self._thread.start()
 
@@ -58,10 +58,9 @@ class Tap:
             raw = {topic: list(payloads) for topic, payloads in self._raw.items()}
         out: list[m.Message] = []
         for topic in self.topics:
-            kind = TOPICS[topic][1]
-            for payload in raw[topic]:
+            for payload in raw[topic.name]:
                 try:
-                    out.append(m.decode(payload, kind))
+                    out.append(topic.decode(payload))
                 except m.SchemaError:
                     pass
         return out

@@ -9,42 +9,27 @@ on stderr naming the file or option at fault, and exit status 2.
 from __future__ import annotations
 
 import argparse
-import re
 import signal
-import sys
 import threading
 import time
 from collections import defaultdict
-from typing import NoReturn
+from collections.abc import Callable
 
 import msgspec
 import zenoh
 
 from bridge import messages as m
-from bridge.cli import add_zenoh_args, endpoints_from_args, keys_from_args
+from bridge.cli import add_zenoh_args, endpoints_from_args, key_tool_parser, keys_from_args
 from bridge.keys import Keys, actor_of
+from bridge.prologue import fail, one_line
 from bridge.session import DEFAULT_HUB, open_session
-
-
-def _fail(prog: str, message: object) -> NoReturn:
-    print(f"{prog}: {message}", file=sys.stderr)
-    raise SystemExit(2)
-
-
-_ZENOH_WHERE = re.compile(r"\s+at \S+\.rs:\d+\.?")
-"""The Rust source locations Zenoh appends to its errors (noise to a user)."""
-
-
-def zenoh_message(text: object) -> str:
-    """A Zenoh error as one line for a user: without Rust source locations."""
-    return " ".join(_ZENOH_WHERE.sub("", str(text)).split()).rstrip(".")
 
 
 def _keys(prog: str, args: argparse.Namespace) -> Keys:
     try:
         return keys_from_args(args)
     except ValueError as exc:
-        _fail(prog, exc)
+        fail(prog, exc)
 
 
 def _session(prog: str, args: argparse.Namespace) -> zenoh.Session:
@@ -54,15 +39,16 @@ def _session(prog: str, args: argparse.Namespace) -> zenoh.Session:
     try:
         return open_session(endpoints)
     except ConnectionError as exc:
-        _fail(prog, zenoh_message(exc))
+        fail(prog, one_line(exc))
 
 
-def _subscribe(prog: str, session: zenoh.Session, keyexpr: str, callback: object) -> zenoh.Subscriber:
+def _subscribe(prog: str, session: zenoh.Session, keyexpr: str,
+               callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber[None]:
     try:
-        return session.declare_subscriber(keyexpr, callback)  # type: ignore[arg-type]
+        return session.declare_subscriber(keyexpr, callback)
     except zenoh.ZError as exc:
         session.close()
-        _fail(prog, f"key expression {keyexpr!r}: {zenoh_message(exc)}")
+        fail(prog, f"key expression {keyexpr!r}: {one_line(exc)}")
 
 
 def decode_sample(sample: zenoh.Sample) -> str:
@@ -77,11 +63,8 @@ def decode_sample(sample: zenoh.Sample) -> str:
 
 def echo_main(argv: list[str] | None = None) -> int:
     """mp-echo KEYEXPR: print every sample, one line each, with time and key."""
-    parser = argparse.ArgumentParser(prog="mp-echo", description="Print every sample on a key expression, decoded.")
-    parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
+    parser = key_tool_parser("mp-echo", "Print every sample on a key expression, decoded.")
     parser.add_argument("--count", type=int, default=None, help="exit after this many samples")
-    parser.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     args = parser.parse_args(argv)
     session = _session(parser.prog, args)
     seen = 0
@@ -109,10 +92,7 @@ def echo_main(argv: list[str] | None = None) -> int:
 
 def hz_main(argv: list[str] | None = None) -> int:
     """mp-hz KEYEXPR: message rate per key, printed every second."""
-    parser = argparse.ArgumentParser(prog="mp-hz", description="Print the rate of every key matching a key expression.")
-    parser.add_argument("keyexpr", nargs="?", default="mp/**")
-    parser.add_argument("--duration", type=float, default=None, help="exit after this many seconds")
-    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
+    parser = key_tool_parser("mp-hz", "Print the rate of every key matching a key expression.")
     args = parser.parse_args(argv)
     session = _session(parser.prog, args)
     counts: dict[str, int] = defaultdict(int)

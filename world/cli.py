@@ -13,10 +13,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from bridge.prologue import refuse
 from world.enums import Compass
 from world.generator import generate_maze
 from world.loops import generate_loop_maze
-from world.geometry import build_world
+from world.geometry import World, build_world
 from world.maze_file import Maze, MazeError, format_maze, load_maze
 
 
@@ -49,9 +50,21 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(describe(load_maze(args.file, allow_loops=args.allow_loops)))
     except (MazeError, ValueError, OSError) as exc:
-        print(exc, file=sys.stderr)
-        return 2
+        return refuse(exc, prog=None)  # the error names its file:line:column
     return 0
+
+
+def add_world_args(parser: argparse.ArgumentParser, *, maze_help: str) -> None:
+    """--maze, --corridor-m, --wall-m: the world an actor started alone runs in."""
+    parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help=maze_help)
+    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
+    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+
+
+def world_from_args(args: argparse.Namespace) -> World:
+    """The world of the options of ``add_world_args`` (a maze with loops is welcome).
+    MazeError/ValueError, OSError: a bad maze file or size, in one line."""
+    return build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
 
 
 def describe(maze: Maze) -> str:

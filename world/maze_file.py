@@ -10,6 +10,7 @@ line begin with a space. Every problem is a one-line :class:`MazeError` naming l
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeAlias
@@ -27,6 +28,8 @@ SIDES = tuple(c.letter for c in CLOCKWISE)
 HEADING_DEG = {c.letter: c.value for c in CLOCKWISE}
 """Side -> its heading in the report's convention (world.enums.Compass)."""
 STEP: dict[str, Cell] = {c.letter: c.step for c in CLOCKWISE}
+_Fail: TypeAlias = "Callable[[int, int | None, str], MazeError]"
+"""fail(line, column, what): the error of a file at that place."""
 MAX_SIDE = 64
 MAX_FILE_BYTES = 1024 * 1024
 """The largest maze file read: a 64 x 64 maze is 33 KB (more with comments); a bigger file is refused unread."""
@@ -226,7 +229,7 @@ def parse_maze(text: str, *, source: str = "<string>", allow_loops: bool = False
             raise fail(i + 1, full + 1, what)
     rows = [ln.ljust(full) for ln in lines]
     for i, ln in enumerate(rows):
-        _check_line(ln, i % 2 == 0, lambda col, what, i=i: fail(i + 1, col + 1, what))
+        _check_line(ln, i % 2 == 0, fail, row=i + 1)
 
     h = np.array([[rows[2 * (height - j)][4 * c + 1] == "-" for c in range(width)]
                   for j in range(height + 1)])
@@ -272,31 +275,31 @@ def parse_maze(text: str, *, source: str = "<string>", allow_loops: bool = False
     return maze
 
 
-def _check_line(line: str, posts: bool, fail) -> None:
-    """Check one padded line character by character; posts = an even (post and wall) line."""
+def _check_line(line: str, posts: bool, fail: _Fail, *, row: int) -> None:
+    """Check one padded line (number row) character by character; posts = an even (post and wall) line."""
     for col, ch in enumerate(line):
         if ch not in _ALPHABET:
-            raise fail(col, f"unknown character {ch!r}")
+            raise fail(row, col + 1, f"unknown character {ch!r}")
         k = col % 4
         if posts:
             if k == 0 and ch != "o":
-                raise fail(col, "missing post 'o'" if ch == " " else f"expected 'o', found {ch!r}")
+                raise fail(row, col + 1, "missing post 'o'" if ch == " " else f"expected 'o', found {ch!r}")
             if k == 1:
                 seg = line[col : col + 3]
                 bad = next((j for j, x in enumerate(seg) if x not in _ALPHABET), None)
                 if bad is not None:
-                    raise fail(col + bad, f"unknown character {seg[bad]!r}")
+                    raise fail(row, col + bad + 1, f"unknown character {seg[bad]!r}")
                 if seg not in ("---", "   "):
-                    raise fail(col, f"broken wall {seg!r}: expected '---' or '   ' between posts")
+                    raise fail(row, col + 1, f"broken wall {seg!r}: expected '---' or '   ' between posts")
         elif k == 0 and ch not in "| ":
-            raise fail(col, f"expected '|' or ' ' between cells, found {ch!r}")
+            raise fail(row, col + 1, f"expected '|' or ' ' between cells, found {ch!r}")
         elif k == 2 and ch not in _MARKERS:
-            raise fail(col, f"expected a cell marker (S G ^ > v < or space), found {ch!r}")
+            raise fail(row, col + 1, f"expected a cell marker (S G ^ > v < or space), found {ch!r}")
         elif k in (1, 3) and ch != " ":
-            raise fail(col, f"expected ' ' inside a cell, found {ch!r}")
+            raise fail(row, col + 1, f"expected ' ' inside a cell, found {ch!r}")
 
 
-def _check_topology(maze: Maze, allow_loops: bool, fail) -> None:
+def _check_topology(maze: Maze, allow_loops: bool, fail: _Fail) -> None:
     """Exit reachable from the start; when a tree is required, no loop and every cell reachable."""
     g = maze.graph()
     reach = nx.node_connected_component(g, maze.start)

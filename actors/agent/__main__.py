@@ -5,12 +5,12 @@ Exit status: 0 solved, 1 failed (run.json says why), 2 bad input.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from bridge.actor import run_actor
-from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge import prologue
+from bridge.cli import actor_options, add_actor_args
 from bridge.session import DEFAULT_HUB
 from actors.agent.actor import AgentActor
 from actors.agent.config import ConfigError, apply_overrides, load_config
@@ -18,8 +18,7 @@ from actors.agent.store import DEFAULT_STORE, RunStore
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m actors.agent", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m actors.agent", __doc__)
     parser.add_argument("--config", type=Path, default=Path("config.conf"), help="config file (default %(default)s)")
     parser.add_argument("--maze", type=Path, default=None, help="maze file override")
     parser.add_argument("--out", type=Path, required=True, help="results folder")
@@ -42,14 +41,13 @@ def main(argv: list[str] | None = None) -> int:
                               intelligence=args.intelligence, seed=args.seed, strategy=args.strategy, maze=args.maze)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     except (ConfigError, ValueError, OSError) as exc:
-        print(f"agent: {exc}", file=sys.stderr)
-        return 2
+        return prologue.refuse(exc, prog="agent")
     overrides = {"priority": args.priority, "speed": args.speed, "intelligence": args.intelligence,
                  "seed": args.seed, "strategy": args.strategy, "maze": args.maze}
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
                        store=RunStore(path=args.store),
                        overrides={k: str(v) for k, v in overrides.items() if v is not None},
-                       keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
+                       **actor_options(args))
     return run_actor(actor)
 
 

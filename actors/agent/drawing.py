@@ -30,6 +30,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from world.geometry import World
+from bridge.prologue import refuse
 
 ROOT = "root"
 TYPE_NAMES: dict[str, str] = {
@@ -226,7 +227,7 @@ def draw_trajectory(
     track = np.asarray(poses, dtype=float).reshape(-1, 3)
     if len(track) >= 2:
         segments = np.stack([track[:-1, 1:], track[1:, 1:]], axis=1)
-        line = LineCollection(segments, cmap="plasma", linewidths=2.2, zorder=3, capstyle="round")
+        line = LineCollection(list(segments), cmap="plasma", linewidths=2.2, zorder=3, capstyle="round")
         line.set_array((track[:-1, 0] + track[1:, 0]) / 2.0)
         ax.add_collection(line)
         fig.colorbar(line, ax=ax, label="robot time (s)", shrink=0.8, pad=0.02)
@@ -295,8 +296,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"{args.file}: {name}: {exc}") from None
             print(target)
     except (ValueError, OSError) as exc:
-        print(f"mp-draw: {_one_line(exc)}", file=sys.stderr)
-        return 2
+        return refuse(_one_line(exc), prog="mp-draw")
     return 0
 
 

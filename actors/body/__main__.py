@@ -8,26 +8,25 @@ ca.pem --credentials laptop.txt --users users.txt`` (docs/security.md).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import sys
 from pathlib import Path
 
 from bridge.access import peer_body_access, write_access_file
 from bridge.actor import run_actor
+from bridge import prologue
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.body.actor import BodyActor
-from actors.body.registry import body_kinds, get_body
+from actors.body.faults import FaultyBody, parse_fault
+from actors.body.registry import BodyCore, body_kinds, get_body
+from world.cli import add_world_args, world_from_args
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m actors.body", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m actors.body", __doc__)
     parser.add_argument("--kind", default="pybullet", choices=body_kinds(), help="body kind (default %(default)s)")
-    parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file (simulated bodies)")
-    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
-    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+    add_world_args(parser, maze_help="maze file (simulated bodies)")
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="sensor noise sigma, metres")
     parser.add_argument("--seed", type=int, default=0, help="noise seed")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
@@ -43,18 +42,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     kind = get_body(args.kind)
     try:
-        from world.geometry import build_world
-        from world.maze_file import load_maze
-
-        from actors.body.faults import FaultyBody, parse_fault
-
-        world = build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
+        world = world_from_args(args)
         faults = [parse_fault(text) for text in args.fault]
     except ValueError as exc:
-        print(f"body: {exc}", file=sys.stderr)
-        return 2
+        return prologue.refuse(exc, prog="body")
 
-    def make_core():  # type: ignore[no-untyped-def]
+    def make_core() -> BodyCore:
         core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
                          hardware=args.hardware, car_file=args.car)
         return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core

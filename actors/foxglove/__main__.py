@@ -7,36 +7,27 @@ machine, forward the port (ssh -L 8765:127.0.0.1:8765 host).
 
 from __future__ import annotations
 
-import argparse
 import sys
-from pathlib import Path
 
 from bridge.actor import run_actor
-from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge import prologue
+from bridge.cli import actor_options, add_actor_args
 from bridge.session import DEFAULT_HUB
 from actors.foxglove.actor import DEFAULT_PORT, FoxgloveActor
+from world.cli import add_world_args, world_from_args
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m actors.foxglove", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file of the run (default %(default)s)")
-    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
-    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+    parser = prologue.parser("python -m actors.foxglove", __doc__)
+    add_world_args(parser, maze_help="maze file of the run (default %(default)s)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="websocket port on 127.0.0.1 (default %(default)s; 0: any free port)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,), attach=True, role="foxglove")
     args = parser.parse_args(argv)
     try:
-        from world.geometry import build_world
-        from world.maze_file import load_maze
-
-        world = build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
+        world = world_from_args(args)
     except (ValueError, OSError) as exc:
-        print(f"foxglove: {exc}", file=sys.stderr)
-        return 2
-    actor = FoxgloveActor(world=world, port=args.port, keys=keys_from_args(args),
-                          endpoints=endpoints_from_args(args), severity=args.severity)
-    return run_actor(actor)
+        return prologue.refuse(exc, prog="foxglove")
+    return run_actor(FoxgloveActor(world=world, port=args.port, **actor_options(args)))
 
 
 if __name__ == "__main__":

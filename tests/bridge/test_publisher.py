@@ -44,7 +44,7 @@ def test_a_message_of_another_type_is_refused_and_nothing_is_sent(hub: zenoh.Ses
     assert wait_for(lambda: len(got) == 1, timeout_s=5)
     time.sleep(0.1)
     assert got == [("application/json;WheelCommand", m.encode(WHEELS))]  # the Frame never went out
-    sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+    sub.undeclare()
 
 
 def test_a_union_topic_takes_each_member_and_names_them_all(hub: zenoh.Session, keys: Keys) -> None:
@@ -60,4 +60,4 @@ def test_a_union_topic_takes_each_member_and_names_them_all(hub: zenoh.Session, 
     assert wait_for(lambda: len(got) == 3, timeout_s=5)
     assert [Topics.CONTROL.decode(payload) for _, payload in got] == sent
     assert [encoding for encoding, _ in got] == [f"application/json;{type(msg).__name__}" for msg in sent]
-    sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+    sub.undeclare()

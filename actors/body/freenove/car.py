@@ -73,7 +73,7 @@ def _yaw(settings: CarSettings, bus: SMBusLike, start_yaw_deg: float) -> YawSour
 
 def real_bus_and_sensors(settings: CarSettings) -> tuple[SMBusLike, MakeSensor]:
     """The Pi's I2C bus and gpiozero distance sensors on the default pin factory (lgpio)."""
-    from gpiozero import DistanceSensor  # type: ignore[import-untyped]  # gpiozero ships no type hints
+    from gpiozero import DistanceSensor
     from smbus2 import SMBus
 
     try:
