@@ -11,11 +11,11 @@ stops short of a corner cell's centre (safe_dist) and sees the gate with its nos
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import tempfile
 from pathlib import Path
 
+from bridge import prologue
 from actors.agent.store import RunStore, StoredRun
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
@@ -39,7 +39,7 @@ def run_in_process(maze: Maze, config: ControllerConfig) -> tuple[RunResult, flo
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.intelligence", description=__doc__.split("\n")[0])
+    parser = prologue.parser("python -m bench.intelligence", __doc__)
     parser.add_argument("--mazes", type=int, default=20, help="number of generated mazes (default %(default)s)")
     parser.add_argument("--speed", type=float, default=8.0, help="wheel speed, rad/s (default %(default)s)")
     args = parser.parse_args(argv)

@@ -20,7 +20,6 @@ are killed at the end whatever happens (and end themselves if this process dies)
 
 from __future__ import annotations
 
-import argparse
 import collections
 import json
 import os
@@ -37,6 +36,7 @@ from typing import Any
 
 import psutil
 
+from bridge import prologue
 from bench.suite import LAUNCH, ROOT, RunSpec, robot_name, run_one, suite_mazes
 
 MAZE_1 = ROOT / "mazes" / "maze_1.txt"
@@ -224,8 +224,7 @@ def print_table(quiet: list[dict[str, Any]], loaded: list[dict[str, Any]], *, ho
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.load", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.load", __doc__)
     parser.add_argument("--hogs", type=int, default=4, help="CPU-bound processes beside the second pass (default %(default)s)")
     parser.add_argument("--quick", action="store_true", help="Maze_1 SWEN on the kinematic body only")
     parser.add_argument("--fault", action="store_true", help="also stop the controller mid-run and time launch's verdict")

@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
@@ -39,7 +40,7 @@ def in_process(priority: str, speed: float) -> tuple[float, float]:
     return time.perf_counter() - t0, result.t_s
 
 
-def whole_system(priority: str, speed: float) -> tuple[float, dict]:
+def whole_system(priority: str, speed: float) -> tuple[float, dict[str, Any]]:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "launch.py", "--body", "kinematic", "--maze", str(MAZE_1), "--priority", priority,

@@ -16,7 +16,6 @@ default's cost over it is printed the same two ways. Asserts nothing.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import subprocess
@@ -26,6 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bridge import prologue
 from actors.agent.config import apply_overrides, load_config
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
@@ -81,7 +81,7 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
     return wall_s, gate
 
 
-def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[dict, float, int]:
+def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[dict[str, Any], float, int]:
     """``launch.py --body pybullet`` as a subprocess (insecure: ``--insecure``, no authentication
     nor access control): run.json, launch wall s, exit status."""
     argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--maze", str(MAZE_1), "--priority", priority,
@@ -166,8 +166,7 @@ def report(fig: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.maze1_pybullet", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.maze1_pybullet", __doc__)
     parser.add_argument("--speed", type=float, default=None,
                         help="wheel speed, rad/s (default: the report's for this run, 10)")
     parser.add_argument("--repeat", type=int, default=REPEATS, help="runs of each kind (default %(default)s)")

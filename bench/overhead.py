@@ -15,12 +15,12 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from bridge import prologue
 from bench.suite import ROOT, RunSpec, run_batch, suite_mazes
 
 
@@ -41,8 +41,7 @@ def throughput(*, count: int, jobs: int, priority: str, out: Path) -> dict[str, 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.overhead", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.overhead", __doc__)
     parser.add_argument("--priority", default="SWEN", help="priority list of the throughput runs (default %(default)s)")
     parser.add_argument("--repeat", type=int, default=3, help="overhead runs of each kind (default %(default)s)")
     parser.add_argument("--rtt-count", type=int, default=3000, help="round trips timed (default %(default)s)")

@@ -22,6 +22,7 @@ import threading
 import time
 from pathlib import Path
 
+from bridge import prologue
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.actor import Actor, run_actor
 from bridge.keys import Keys, Topics
@@ -143,8 +144,7 @@ def stats(samples: list[float]) -> tuple[float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.roundtrip", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.roundtrip", __doc__)
     parser.add_argument("--count", type=int, default=3000)
     parser.add_argument("--role", choices=("echo", "raw-echo"), default=None, help=argparse.SUPPRESS)
     parser.add_argument("--hub", default=None, help=argparse.SUPPRESS)

@@ -12,7 +12,6 @@ prints where the time goes.
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import pstats
 import subprocess
@@ -21,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bridge import prologue
 from bench.suite import ROOT, RunSpec, robot_name, run_one, sim_bodies, suite_mazes
 from bridge.messages import RunResult
 
@@ -136,8 +136,7 @@ def profile(*, body: str, size: int, seed: int, priority: str, out: Path, top: i
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.scale", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.scale", __doc__)
     parser.add_argument("--sizes", nargs="+", type=int, default=[8, 16, 32], help="square maze sides (default 8 16 32)")
     parser.add_argument("--bodies", nargs="+", choices=sim_bodies(), default=["kinematic", "pybullet"])
     parser.add_argument("--seed", type=int, default=1, help="seed of the generated mazes (default %(default)s)")

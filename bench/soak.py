@@ -12,7 +12,6 @@ segments follows how many peer links Zenoh's gossip opened, and is shown, not ju
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import subprocess
@@ -23,6 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import psutil
+
+from bridge import prologue
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("launch", "logger", "body", "controller", "agent")
@@ -48,7 +49,7 @@ class RunFigures:
 
 def _name(proc: psutil.Process) -> str | None:
     try:
-        argv = proc.cmdline()
+        argv: list[str] = proc.cmdline()
     except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
         return None
     for k, arg in enumerate(argv[:-1]):
@@ -149,8 +150,7 @@ def growth(runs: list[RunFigures], metric: str, name: str, *, window: int = 5) -
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.soak", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.soak", __doc__)
     parser.add_argument("--runs", type=int, default=30)
     parser.add_argument("--maze", type=Path, default=ROOT / "mazes" / "maze_1.txt")
     parser.add_argument("--body", default="kinematic")

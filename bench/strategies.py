@@ -18,20 +18,21 @@ can be under 1: the shortest path is counted centre to centre, and the gate sees
 
 from __future__ import annotations
 
-import argparse
 import logging
 import multiprocessing
 import statistics
 import time
 from dataclasses import dataclass
+from typing import Any, Literal
 
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.registry import get_body
+from actors.body.registry import BodyCore, get_body
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
-from world.enums import Compass
+from world.enums import Compass, Mode
 from actors.controller.localisation import LOOP_FAILURE
 from actors.controller.strategies.floodfill import shortest_known_path
+from bridge import prologue
 from bridge.messages import ControllerConfig, Decision
 from world.generator import generate_maze
 from world.geometry import build_world
@@ -63,7 +64,10 @@ class Outcome:
     wall_s: float = 0.0
 
 
-def run(job: tuple[Maze, str, str]) -> Outcome:
+Strategy = Literal["tree", "tremaux", "floodfill"]
+
+
+def run(job: tuple[Maze, Strategy, str]) -> Outcome:
     """Explore maze with strategy on body (a pool worker)."""
     maze, strategy, body = job
     logging.disable(logging.CRITICAL)  # failures are counted and printed by report()
@@ -72,7 +76,8 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
     config = ControllerConfig(strategy=strategy, speed=10.0, rot_speed=4.0, priority_list=PRIORITY,
                               start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
     ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
-    marks: dict[str, float] = {}
+    marks: dict[Mode, float] = {}
+    """Where (distance, metres) each mode was first decided."""
     delayed = DelayedWheels(core=sim)
     t0 = time.perf_counter()
     try:
@@ -80,26 +85,37 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
             wheels = ctl.step(frame_of(sim, seq))
             for event in ctl.drain_events():
                 if isinstance(event, Decision) and event.mode not in marks:
-                    marks[event.mode] = sim.truth()[3]
+                    marks[event.mode] = _distance_m(sim)
             delayed.step(wheels)
             if ctl.finished:
                 break
-        truth = sim.truth()
+        truth = _truth(sim)
     finally:
         sim.close()
     result = ctl.result
-    extra = {}
+    extra: dict[str, Any] = {}
     if isinstance(ctl, CellController):
         extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
-        if "SPEED_RUN" in marks:
+        if Mode.SPEED_RUN in marks:
             known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
-            extra.update(search_m=marks["RETURNING"], speed_run_m=truth[3] - marks["SPEED_RUN"],
+            extra.update(search_m=marks[Mode.RETURNING], speed_run_m=truth[3] - marks[Mode.SPEED_RUN],
                          map_holds_shortest=known is not None and len(known) == len(world.shortest_path_cells()))
     return Outcome(maze=maze.name, strategy=strategy, body=body,
                    solved=result is not None and result.solved,
                    failure=result.failure if result is not None else f"not finished in {MAX_PERIODS} periods",
                    contacts=truth[4], shortest_m=world.shortest_path_m(), distance_m=truth[3],
                    robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
+
+
+def _truth(sim: BodyCore) -> tuple[float, float, float, float, int, bool]:
+    """A simulated body's ground truth (x, y, yaw, distance, contacts, in contact)."""
+    truth = sim.truth()
+    assert truth is not None, "a simulated body tells its ground truth"
+    return truth
+
+
+def _distance_m(sim: BodyCore) -> float:
+    return _truth(sim)[3]
 
 
 def _stats(label: str, ratios: list[float]) -> str:
@@ -124,8 +140,8 @@ def report(outcomes: list[Outcome]) -> None:
                   f"{sum(o.robot_s for o in runs):.0f} s robot time, {sum(o.wall_s for o in runs):.0f} s wall")
             print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
             if strategy == "floodfill":
-                print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
-                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest]
+                print(_stats("search run / shortest path", [(o.search_m or 0.0) / o.shortest_m for o in solved if o.search_m]))
+                held = [(o.speed_run_m or 0.0) / o.shortest_m for o in solved if o.map_holds_shortest]
                 print(_stats("speed run / shortest path (map holds it)", held))
                 print(f"  speed run target <= {SPEED_RUN_TARGET}: "
                       f"{'met' if held and max(held) <= SPEED_RUN_TARGET else 'NOT met'} "
@@ -142,15 +158,16 @@ def report(outcomes: list[Outcome]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.strategies", description=__doc__.split("\n")[0])
+    parser = prologue.parser("python -m bench.strategies", __doc__)
     parser.add_argument("--pybullet", type=int, default=0, metavar="N",
                         help="also run Trémaux and flood fill on the first N contest mazes with the PyBullet body")
     args = parser.parse_args(argv)
     loops = contest_mazes()
     perfect = [generate_maze(width=16, height=16, seed=seed) for seed in range(20)]
-    jobs = [(m, s, "kinematic") for s in ("tremaux", "floodfill", "tree") for m in loops]
+    strategies: tuple[Strategy, ...] = ("tremaux", "floodfill", "tree")
+    jobs: list[tuple[Maze, Strategy, str]] = [(m, s, "kinematic") for s in strategies for m in loops]
     jobs += [(m, "tree", "kinematic") for m in perfect]
-    jobs = [(m, s, "pybullet") for s in ("tremaux", "floodfill") for m in loops[:args.pybullet]] + jobs
+    jobs = [(m, s, "pybullet") for s in strategies[:2] for m in loops[:args.pybullet]] + jobs
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(2) as pool:
         outcomes = list(pool.imap_unordered(run, jobs))

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bridge import prologue
 from bridge.session import free_loopback_endpoint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -330,7 +331,7 @@ def sim_bodies() -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mp-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("mp-bench", __doc__)
     parser.add_argument("--shipped", action=argparse.BooleanOptionalAction, default=True, help="include mazes/*.txt (default: yes)")
     parser.add_argument("--sizes", nargs="*", type=_size, default=[(8, 8)], metavar="WxH", help="generated maze sizes (default 8x8)")
     parser.add_argument("--count", type=int, default=5, help="generated mazes per size (default %(default)s)")

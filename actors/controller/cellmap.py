@@ -100,7 +100,8 @@ class CellMap:
         """{"visited": [[c, r]...], "walls": [[c, r, "N"|"E"]...], "openings": [...]}, sorted.
 
         Each side appears once, as the NORTH or EAST side of its south or west cell."""
-        walls, openings = [], []
+        walls: list[list[int | str]] = []
+        openings: list[list[int | str]] = []
         for (cell, side), state in sorted(self._sides.items(), key=lambda kv: (kv[0][0], kv[0][1].letter)):
             (walls if state is Side.WALL else openings).append([cell[0], cell[1], side.letter])
         return {"visited": [[c, r] for c, r in sorted(self.visited)], "walls": walls, "openings": openings}

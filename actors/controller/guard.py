@@ -167,7 +167,7 @@ class SensorGuard:
             return
         frames = [f for f, _ in self._recent]
         series = {name: [getattr(f, name) for f in frames] for name in ("front_m", "left_m", "right_m")}
-        still = {name: None not in values and max(values) - min(values) < STUCK_SPREAD_M  # type: ignore[type-var, operator]
+        still = {name: None not in values and max(values) - min(values) < STUCK_SPREAD_M
                  for name, values in series.items()}
         if not any(still.values()):
             return

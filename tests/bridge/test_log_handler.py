@@ -14,13 +14,13 @@ from bridge.keys import Keys
 from tests.conftest import wait_for
 
 
-def _listen(hub: zenoh.Session, keys: Keys) -> tuple[list[str], zenoh.Subscriber]:
+def _listen(hub: zenoh.Session, keys: Keys) -> tuple[list[str], zenoh.Subscriber[None]]:
     got: list[str] = []
     lock = threading.Lock()
 
     def on_sample(sample: zenoh.Sample) -> None:
         with lock:
-            got.append(m.decode(sample.payload.to_bytes(), m.LogRecord).message)
+            got.append(m.decode_as(sample.payload.to_bytes(), (m.LogRecord,)).message)
 
     return got, hub.declare_subscriber(keys.log("toy"), on_sample)
 
@@ -29,7 +29,7 @@ def _emit(handler: ZenohLogHandler, text: str) -> None:
     handler.handle(logging.LogRecord("controller", logging.INFO, __file__, 1, text, None, None))
 
 
-def test_records_logged_during_a_hold_go_out_in_order_when_it_ends(hub, keys: Keys) -> None:
+def test_records_logged_during_a_hold_go_out_in_order_when_it_ends(hub: zenoh.Session, keys: Keys) -> None:
     got, sub = _listen(hub, keys)
     handler = ZenohLogHandler(session=hub, keys=keys, component="toy")
     handler.logger_ready()
@@ -49,7 +49,7 @@ def test_records_logged_during_a_hold_go_out_in_order_when_it_ends(hub, keys: Ke
     sub.undeclare()
 
 
-def test_closing_during_a_hold_publishes_what_it_held(hub, keys: Keys) -> None:
+def test_closing_during_a_hold_publishes_what_it_held(hub: zenoh.Session, keys: Keys) -> None:
     """An actor stopped while it answers a frame loses none of the records of that frame."""
     got, sub = _listen(hub, keys)
     handler = ZenohLogHandler(session=hub, keys=keys, component="toy")

@@ -26,6 +26,7 @@ import logging
 import sys
 import threading
 import time
+from typing import Any
 
 from bridge.actor import Actor, run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
@@ -35,7 +36,7 @@ from bridge.messages import Decision, Frame, LogRecord, Start, WheelCommand
 
 
 class Pinger(Actor):
-    def __init__(self, *, count: int, **kw):
+    def __init__(self, *, count: int, **kw: Any) -> None:
         super().__init__(**kw)
         self.count = count
 
@@ -71,7 +72,7 @@ class Ponger(Actor):
 
 
 class Chatter(Actor):
-    def __init__(self, *, count: int, **kw):
+    def __init__(self, *, count: int, **kw: Any) -> None:
         super().__init__(**kw)
         self.count = count
 
@@ -85,7 +86,7 @@ class Chatter(Actor):
 
 
 class Sleeper(Actor):
-    def __init__(self, *, freeze_after_s: float | None, exit_after_s: float | None, busy: bool = False, **kw):
+    def __init__(self, *, freeze_after_s: float | None, exit_after_s: float | None, busy: bool = False, **kw: Any) -> None:
         super().__init__(**kw)
         self.freeze_after_s = freeze_after_s
         self.exit_after_s = exit_after_s
@@ -139,7 +140,7 @@ class Batcher(Actor):
 
 
 class Waiter(Actor):
-    def __init__(self, *, timeout_s: float, **kw):
+    def __init__(self, *, timeout_s: float, **kw: Any) -> None:
         super().__init__(**kw)
         self.timeout_s = timeout_s
 
@@ -176,7 +177,7 @@ class Poller(Actor):
 
 
 class LateController(Actor):
-    def __init__(self, *, subscribe_after_s: float, **kw):
+    def __init__(self, *, subscribe_after_s: float, **kw: Any) -> None:
         super().__init__(**kw)
         self.subscribe_after_s = subscribe_after_s
 

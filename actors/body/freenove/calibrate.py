@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from bridge import prologue
 from actors.body.freenove.core import CarParts
 from actors.body.freenove.pca9685 import MAX_DUTY, WHEELS
 from actors.body.freenove.settings import (
@@ -179,8 +180,7 @@ def _duties(text: str) -> list[int]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="mp-calibrate", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("mp-calibrate", __doc__)
     parser.add_argument("--car", type=Path, default=DEFAULT_CAR_FILE, help="car file to update (default %(default)s)")
     parser.add_argument("--hardware", default="real", choices=("real", "fake"), help="the car, or its simulated double")
     parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze of the fake hardware")
@@ -206,8 +206,7 @@ def main(argv: list[str] | None = None) -> int:
 
         parts, _ = open_parts(settings=settings, hardware=args.hardware, world=world)
     except (SettingsError, ValueError, OSError) as exc:
-        print(f"mp-calibrate: {exc}", file=sys.stderr)
-        return 2
+        return prologue.refuse(exc, prog="mp-calibrate")
     try:
         calibrator = Calibrator(parts=parts, settle_s=args.settle_s)
         if not calibrator.has_imu:
