@@ -52,7 +52,7 @@ class PoseLog:
         in that cycle makes the next one current). None after ``finish``."""
         if self._finished:
             return
-        if decision.state is State.SENSING:
+        if decision.state == State.SENSING:
             truth = self._recent.get(decision.seq)
             if truth is not None:
                 self._place(self._node_before, truth)
