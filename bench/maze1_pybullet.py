@@ -16,7 +16,6 @@ default's cost over it is printed the same two ways. Asserts nothing.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import subprocess
@@ -26,10 +25,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bridge import prologue
 from actors.agent.config import apply_overrides, load_config
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig
 from bridge.session import free_loopback_endpoint
@@ -166,8 +166,7 @@ def report(fig: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.maze1_pybullet", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.maze1_pybullet", __doc__)
     parser.add_argument("--speed", type=float, default=None,
                         help="wheel speed, rad/s (default: the report's for this run, 10)")
     parser.add_argument("--repeat", type=int, default=REPEATS, help="runs of each kind (default %(default)s)")

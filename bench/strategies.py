@@ -18,7 +18,6 @@ can be under 1: the shortest path is counted centre to centre, and the gate sees
 
 from __future__ import annotations
 
-import argparse
 import logging
 import multiprocessing
 import statistics
@@ -30,10 +29,11 @@ from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.readings import GroundTruth
 from actors.body.registry import BodyCore, get_body
 from actors.controller.cell_controller import CellController
-from actors.controller.enums import Compass
+from world.enums import Compass, Mode
 from actors.controller.localisation import LOOP_FAILURE
 from actors.controller.strategies import make_controller, strategies
 from actors.controller.strategies.floodfill import shortest_known_path
+from bridge import prologue
 from bridge.messages import ControllerConfig, Decision
 from world.generator import generate_maze
 from world.geometry import build_world
@@ -84,7 +84,8 @@ def run(job: Job) -> Outcome:
     config = ControllerConfig(strategy=strategy, speed=10.0, rot_speed=4.0, priority_list=PRIORITY,
                               start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
     ctl = make_controller(config)
-    marks: dict[str, float] = {}
+    marks: dict[Mode, float] = {}
+    """Where (distance, metres) each mode was first decided."""
     delayed = DelayedWheels(core=sim)
     t0 = time.perf_counter()
     try:
@@ -103,15 +104,22 @@ def run(job: Job) -> Outcome:
     extra: dict[str, Any] = {}
     if isinstance(ctl, CellController):
         extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
-        if "SPEED_RUN" in marks:
+        if Mode.SPEED_RUN in marks:
             known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
-            extra.update(search_m=marks["RETURNING"], speed_run_m=truth.distance_m - marks["SPEED_RUN"],
+            extra.update(search_m=marks[Mode.RETURNING], speed_run_m=truth.distance_m - marks[Mode.SPEED_RUN],
                          map_holds_shortest=known is not None and len(known) == len(world.shortest_path_cells()))
     return Outcome(maze=maze.name, strategy=strategy, body=body,
                    solved=result is not None and result.solved,
                    failure=result.failure if result is not None else f"not finished in {MAX_PERIODS} periods",
                    contacts=truth.contacts, shortest_m=world.shortest_path_m(), distance_m=truth.distance_m,
                    robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
+
+
+def _truth(sim: BodyCore) -> GroundTruth:
+    """A simulated body's ground truth."""
+    truth = sim.truth()
+    assert truth is not None, "a simulated body tells its ground truth"
+    return truth
 
 
 def _stats(label: str, ratios: list[float]) -> str:
@@ -136,7 +144,7 @@ def report(outcomes: list[Outcome]) -> None:
                   f"{sum(o.robot_s for o in runs):.0f} s robot time, {sum(o.wall_s for o in runs):.0f} s wall")
             print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
             if any(o.search_m is not None for o in runs):
-                print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
+                print(_stats("search run / shortest path", [(o.search_m or 0.0) / o.shortest_m for o in solved if o.search_m]))
                 held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest and o.speed_run_m is not None]
                 print(_stats("speed run / shortest path (map holds it)", held))
                 print(f"  speed run target <= {SPEED_RUN_TARGET}: "
@@ -155,7 +163,7 @@ def report(outcomes: list[Outcome]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.strategies", description=__doc__.split("\n")[0])
+    parser = prologue.parser("python -m bench.strategies", __doc__)
     parser.add_argument("--pybullet", type=int, default=0, metavar="N",
                         help="also run the strategies for mazes with loops on the first N contest mazes with the "
                         "PyBullet body")

@@ -17,7 +17,7 @@ from actors.agent.config import apply_overrides, load_config
 from actors.body.registry import body_kinds
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from actors.controller.strategies import strategy_names
 from bridge.session import free_loopback_endpoint

@@ -46,15 +46,15 @@ def generate_maze(*, width: int, height: int, seed: int) -> Maze:
     exit_cell = max(sorted(boundary), key=lambda cell: depth[cell])
     c, r = exit_cell
     outer = [s for s, (dc, dr) in STEP.items() if not (0 <= c + dc < width and 0 <= r + dr < height)]
-    side = outer[int(rng.integers(len(outer)))]
-    if side in ("N", "S"):
-        h[r + (side == "N"), c] = False
+    exit_side: str = outer[int(rng.integers(len(outer)))]
+    if exit_side in ("N", "S"):
+        h[r + (exit_side == "N"), c] = False
     else:
-        v[r, c + (side == "E")] = False
+        v[r, c + (exit_side == "E")] = False
 
     return Maze(
         width=width, height=height, h_walls=h, v_walls=v, start=start,
-        start_heading_deg=HEADING_DEG[opening], exit=(exit_cell, side),
+        start_heading_deg=HEADING_DEG[opening], exit=(exit_cell, exit_side),
         name=f"gen_{width}x{height}_s{seed}",
     )
 

@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import networkx as nx  # type: ignore[import-untyped]  # networkx ships no type hints (types-networkx is no dependency)
+import networkx as nx
 import numpy as np
 from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
@@ -30,6 +30,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from actors.controller.tree import parse_edges
 from world.geometry import World
+from bridge.prologue import refuse
 
 ROOT = "root"
 TYPE_NAMES: dict[str, str] = {
@@ -291,8 +292,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"{args.file}: {name}: {exc}") from None
             print(target)
     except (ValueError, OSError) as exc:
-        print(f"mp-draw: {_one_line(exc)}", file=sys.stderr)
-        return 2
+        return refuse(_one_line(exc), prog="mp-draw")
     return 0
 
 

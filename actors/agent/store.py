@@ -29,6 +29,7 @@ FASTEST_FRACTION = 0.25
 cell (at least one run)."""
 
 
+
 class StoreError(ValueError):
     """An unreadable store; the message is one line naming the file and line."""
 

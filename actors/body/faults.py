@@ -23,7 +23,7 @@ import numpy as np
 
 from actors.body.readings import GroundTruth, SensorReading
 from actors.body.registry import BodyCore
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 
 SENSORS: tuple[str, ...] = ("front", "left", "right")
 FaultKind = Literal["stuck", "dropout", "noise"]

@@ -15,7 +15,8 @@ import math
 import numpy as np
 
 from actors.body.readings import ControlClock, GroundTruth, SensorReading
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.enums import wrap_deg
+from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
 
@@ -74,7 +75,7 @@ class KinematicSim(ControlClock):
         front, left, right = (float(dist[k]) if lo <= dist[k] <= hi else None for k in self._order)
         footprint = self._corners(self._x, self._y, self._yaw)
         gate = bool(rect_overlaps(self._world.gate_box, footprint)[0])
-        return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=_wrap_deg(self._yaw), gate=gate)
+        return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(self._yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Integrate one control period of these wheel speeds; refuse a move into a wall."""
@@ -99,7 +100,7 @@ class KinematicSim(ControlClock):
 
     def truth(self) -> GroundTruth:
         """The pose now, the distance travelled and the wall contacts."""
-        return GroundTruth(x_m=self._x, y_m=self._y, yaw_deg=_wrap_deg(self._yaw), distance_m=self._distance_m,
+        return GroundTruth(x_m=self._x, y_m=self._y, yaw_deg=wrap_deg(math.degrees(self._yaw)), distance_m=self._distance_m,
                            contacts=self._contacts, in_contact=self._in_contact)
 
     def close(self) -> None:
@@ -111,9 +112,3 @@ class KinematicSim(ControlClock):
     def _refresh_boxes(self) -> None:
         self._near_at = (self._x, self._y)
         self._near = boxes_near(self._world.wall_boxes, self._x, self._y, self._near_radius_m)
-
-
-def _wrap_deg(yaw_rad: float) -> float:
-    """Degrees in (-180, 180]."""
-    deg = math.remainder(math.degrees(yaw_rad), 360.0)
-    return 180.0 if deg == -180.0 else deg

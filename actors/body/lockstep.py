@@ -18,10 +18,7 @@ from typing import Any, Protocol
 
 from bridge.messages import Frame, RunResult
 from actors.body.registry import BodyCore
-
-Wheels = tuple[float, float]
-"""Left and right wheel speed, rad/s."""
-
+from world.robot_model import Wheels
 
 class Stepped(Protocol):
     """What ``run_lockstep`` drives: a controller fed one frame per tick."""
@@ -80,4 +77,5 @@ def run_lockstep(core: BodyCore, controller: Stepped, *, on_events: Callable[[li
         if on_events is not None:
             on_events(events)
         seq += 1
-    return controller.result
+    result: RunResult | None = controller.result
+    return result

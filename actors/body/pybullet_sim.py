@@ -29,10 +29,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pybullet as p  # type: ignore[import-not-found]  # a C extension without type hints
+import pybullet as p
 
 from actors.body.readings import ControlClock, GroundTruth, SensorReading
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.enums import wrap_deg
+from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import footprint_corners, rect_overlaps
 
@@ -181,7 +182,7 @@ class PyBulletSim(ControlClock):
         x, y, yaw = self._pose()
         corners = footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
         gate = bool(rect_overlaps(self._world.gate_box, corners)[0])
-        return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=_wrap_deg(yaw), gate=gate)
+        return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         """Run one control period (an integer number of physics steps) at these wheel speeds."""
@@ -204,7 +205,7 @@ class PyBulletSim(ControlClock):
 
     def truth(self) -> GroundTruth:
         """The pose now, the distance travelled and the wall contacts."""
-        return GroundTruth(x_m=self._x, y_m=self._y, yaw_deg=_wrap_deg(self._yaw), distance_m=self._distance_m,
+        return GroundTruth(x_m=self._x, y_m=self._y, yaw_deg=wrap_deg(math.degrees(self._yaw)), distance_m=self._distance_m,
                            contacts=self._contacts, in_contact=self._in_contact)
 
     def close(self) -> None:
@@ -472,9 +473,3 @@ def _rotate(q: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, f
     vx, vy, vz = v
     tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
     return (vx + qw * tx + qy * tz - qz * ty, vy + qw * ty + qz * tx - qx * tz, vz + qw * tz + qx * ty - qy * tx)
-
-
-def _wrap_deg(yaw_rad: float) -> float:
-    """Degrees in (-180, 180] (compass convention: EAST 0, NORTH 90)."""
-    deg = math.remainder(math.degrees(yaw_rad), 360.0)
-    return 180.0 if deg == -180.0 else deg

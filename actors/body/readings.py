@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from actors.body.robot_model import RobotModel
+from world.robot_model import RobotModel
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -21,11 +21,12 @@ from typing import Any, Protocol
 
 import msgspec
 
-from actors.body.robot_model import RobotModel
-from actors.controller.enums import Command, Compass, ControllerFailure, Pair, pair_names
+from world.robot_model import RobotModel, Wheels
+from actors.controller.enums import ControllerFailure, Pair, pair_names
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.guard import SensorGuard, frame_fault
 from actors.controller.latency import LatencyPredictor
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Motion
 from actors.controller.tree import Tree
 from bridge.logs import TRACE
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
@@ -249,7 +250,7 @@ class ControllerBase:
         """What the log line of a performed pair ends with (the controller's state)."""
         return ""
 
-    def _publish_decision(self, frame: Frame, *, mode: str, state: str, position: str,
+    def _publish_decision(self, frame: Frame, *, mode: Mode, state: State, position: Position,
                           candidates: list[Pair], chosen: Pair) -> Decision:
         """Queue the decision of this cycle, at the tree's current node."""
         decision = Decision(seq=frame.seq, t_s=frame.t_s, mode=mode, state=state, position=position,

@@ -23,13 +23,14 @@ import logging
 from collections.abc import Generator
 from typing import Any
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from bridge.messages import CellMapSnapshot, ControllerConfig, Frame
 from actors.controller.cellmap import CellMap, Side, neighbour
 from actors.controller.core import check_config
-from actors.controller.enums import Command, Compass, ControllerFailure, Pair
+from actors.controller.enums import ControllerFailure, Pair
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.localisation import DeadReckoning
-from actors.controller.motion import STOP, Wheels
+from actors.controller.motion import STOP
 from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.strategies.registry import CellDecider, make_strategy, strategy_class
 from actors.controller.strategies.visit_tree import VisitTree
@@ -185,8 +186,9 @@ class CellController(ControllerBase):
         candidates: list[Pair] = [(Command.RUN if s is heading else Command.ROTATE, s)
                                   for s in self.cell_map.open_sides(cell)]
         chosen: Pair = (Command.RUN if side is heading else Command.ROTATE, side)
-        self._publish_decision(frame, mode=self.strategy.mode, state="SENSING" if node_cell else "RUNNING",
-                               position="JUNCTION" if node_cell else "CORRIDOR", candidates=candidates, chosen=chosen)
+        self._publish_decision(frame, mode=Mode(self.strategy.mode), state=State.SENSING if node_cell else State.RUNNING,
+                               position=Position.JUNCTION if node_cell else Position.CORRIDOR, candidates=candidates,
+                               chosen=chosen)
         log.debug("cell %s facing %s: %s, open %s, chosen %s, node %s", cell, heading.name, self.strategy.mode,
                   [s.name for s in self.cell_map.open_sides(cell)], side.name, self.tree.current.name)
         self._publish_tree(frame)

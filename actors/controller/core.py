@@ -12,12 +12,14 @@ from __future__ import annotations
 import logging
 from collections.abc import Generator
 
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from bridge.logs import TRACE
 from bridge.messages import ControllerConfig, Frame
-from actors.controller.enums import Command, Compass, ControllerFailure, Mode, Pair, Position, State
+from actors.controller.enums import ControllerFailure, Pair
+from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
-from actors.controller.motion import STOP, Wheels
+from actors.controller.motion import STOP
+from world.robot_model import Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree
@@ -208,7 +210,7 @@ class Controller(ControllerBase):
 
     def _decided(self, frame: Frame, candidates: list[Pair], chosen: Pair) -> None:
         st = self.status
-        decision = self._publish_decision(frame, mode=st.mode.name, state=st.state.name, position=st.position.name,
+        decision = self._publish_decision(frame, mode=st.mode, state=st.state, position=st.position,
                                           candidates=candidates, chosen=chosen)
         if log.isEnabledFor(TRACE):
             log.log(TRACE, "cycle %d t=%.2f %s candidates %s chosen %s node %s front %s left %s "

@@ -16,7 +16,8 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
+from actors.controller.enums import ControllerFailure, NodeType, Slot
+from world.enums import Compass
 
 SLOT_ORDER = (Slot.LEFT, Slot.MID, Slot.RIGHT)
 """Depth-first export order of the children."""

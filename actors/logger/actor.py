@@ -27,8 +27,10 @@ from typing import IO, Any
 
 import msgspec
 
-from bridge.actor import Actor, Publisher, Rejected
-from bridge.keys import actor_of, check_name
+from bridge.actor import Actor
+from bridge.dispatch import Rejected
+from bridge.keys import Topics, actor_of, check_name
+from bridge.publisher import Publisher
 from bridge.logs import OwnRecordsOnly, passes
 from bridge.messages import Abort, LogRecord
 from actors.logger.format import colour_line, format_line
@@ -68,7 +70,7 @@ class LoggerActor(Actor):
         self._files: dict[str, IO[str]] = {}
         self._flush_scheduled = False
         self._last_rx = 0.0
-        self._stop_pub: Publisher | None = None
+        self._stop_pub: Publisher[Abort] | None = None
         self._io = threading.RLock()
         """Held by every file operation: the logger's own records are written on the thread that
         makes them."""
@@ -114,10 +116,10 @@ class LoggerActor(Actor):
             early, self._early = self._early or [], None
         for rec in early:
             self.write_own(rec)
-        self.subscribe(self.keys.logs, LogRecord, self._on_record, keyed=True)
+        self.subscribe_keyed(self.keys.logs, LogRecord, self._on_record)
 
     async def main(self) -> int:
-        self._stop_pub = self.topic_publisher("stop", block=True)
+        self._stop_pub = self.topic_publisher(Topics.STOP, block=True)
         await self.stop_requested.wait()
         return 0
 

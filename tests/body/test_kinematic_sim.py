@@ -10,7 +10,7 @@ import pytest
 
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.readings import GroundTruth, SensorReading
-from actors.body.robot_model import FREENOVE_4WD as MODEL
+from world.robot_model import FREENOVE_4WD as MODEL
 from world.geometry import World, build_world
 from world.maze_file import HEADING_DEG, STEP, load_maze
 from world.raycast import footprint_corners, rect_overlaps

@@ -13,7 +13,7 @@ from typing import Any
 
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.base import ControllerBase
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, Decision, Frame, RunResult, TreeSnapshot

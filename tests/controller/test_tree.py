@@ -7,7 +7,8 @@ from typing import Any
 
 import pytest
 
-from actors.controller.enums import Compass, ControllerFailure, NodeType, Slot
+from actors.controller.enums import ControllerFailure, NodeType, Slot
+from world.enums import Compass
 from actors.controller.tree import Edge, Tree, parse_edges, slot_of
 
 N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST

@@ -16,7 +16,7 @@ from typing import Literal
 
 import pytest
 
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.tree import parse_edges
 from bridge.messages import ControllerConfig
 from tests.integration.conftest import Trace, trace_run

@@ -32,14 +32,14 @@ from actors.body.kinematic_sim import KinematicSim
 from actors.body.readings import GroundTruth, SensorReading
 from actors.body.registry import body_kinds, get_body
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.actor import ControllerActor
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
 from actors.controller.base import MAX_BAD_FRAMES
 from actors.controller.enums import ControllerFailure
 from actors.controller.guard import BLIND_MARGIN, SensorGuard
-from bridge.actor import Rejected
+from bridge.dispatch import Rejected
 from bridge.keys import Keys
 from bridge.messages import (
     CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,

@@ -29,7 +29,7 @@ from actors.body.freenove.ranging import RAW_RANGE_M
 from actors.body.freenove.settings import Calibration, CarSettings, Wiring
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.readings import GroundTruth
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
 from world.raycast import cast_rays, footprint_corners, rect_overlaps
 
@@ -179,7 +179,7 @@ class FakeCar:
         model: RobotModel = FREENOVE_4WD, noise_sigma_m: float = 0.0, seed: int = 0,
         gyro_bias_dps: float = 0.4, with_imu: bool = True,
     ) -> None:
-        from gpiozero.pins.mock import MockFactory  # type: ignore[import-untyped]  # gpiozero ships no type hints
+        from gpiozero.pins.mock import MockFactory
 
         self.world = world
         self.wiring = wiring

@@ -182,7 +182,7 @@ def _wiring(raw: Any) -> Wiring:
         raise ValueError("wiring must be a JSON object")
     names = {f.name for f in dataclasses.fields(Wiring)}
     _only(raw, names, "wiring.")
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+    kwargs: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
     for key, value in kwargs.items():
         default = getattr(Wiring(), key)
         if isinstance(default, tuple) and not (isinstance(value, tuple) and len(value) == len(default)

@@ -10,7 +10,7 @@ from typing import ClassVar
 
 from actors.controller.cell_controller import CellController
 from actors.controller.cellmap import CellMap
-from actors.controller.enums import Compass
+from world.enums import Compass
 from actors.controller.strategies.registry import CellDecider, ControllerFactory, Strategy
 from bridge.messages import ControllerConfig
 from world.maze_file import Cell

@@ -20,9 +20,10 @@ import logging
 from collections import deque
 
 from actors.controller.cellmap import SIDES, CellMap, Side, neighbour, side_toward
-from actors.controller.enums import Compass, ControllerFailure
+from actors.controller.enums import ControllerFailure
 from actors.controller.strategies.cell import CellStrategy
 from bridge.messages import ControllerConfig
+from world.enums import Compass
 from world.maze_file import MAX_SIDE, Cell
 
 log = logging.getLogger("controller")
@@ -59,7 +60,8 @@ def shortest_known_path(cmap: CellMap, start: Cell, heading: Compass,
         if (cells, turns) > best[(cell, facing)]:
             continue
         if cell in goals:
-            path, state = [], (cell, facing)
+            path: list[Cell] = []
+            state: tuple[Cell, Compass] | None = (cell, facing)
             while state is not None:
                 path.append(state[0])
                 state = came[state]

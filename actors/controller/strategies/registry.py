@@ -14,7 +14,7 @@ import pkgutil
 from typing import Any, ClassVar, Protocol
 
 from actors.controller.cellmap import CellMap
-from actors.controller.enums import Compass
+from world.enums import Compass
 from actors.registry import register
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
 from world.maze_file import Cell
@@ -33,6 +33,14 @@ class RunController(Protocol):
 
     def step(self, frame: Frame) -> tuple[float, float]:
         """The wheel speeds (left, right rad/s) answering this frame."""
+        ...
+
+    def refuse(self, frame: Frame) -> str | None:
+        """Why this frame is impossible (it is then never handled), or None."""
+        ...
+
+    def tick(self, frame: Frame) -> tuple[float, float]:
+        """The wheel speeds answering a frame the gate admitted."""
         ...
 
     def drain_events(self) -> list[Decision | TreeSnapshot | CellMapSnapshot]: ...

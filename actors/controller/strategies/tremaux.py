@@ -14,8 +14,9 @@ from __future__ import annotations
 import logging
 
 from actors.controller.cellmap import CellMap, neighbour
-from actors.controller.enums import Compass, ControllerFailure
+from actors.controller.enums import ControllerFailure
 from actors.controller.strategies.cell import CellStrategy, by_priority
+from world.enums import Compass
 from world.maze_file import Cell
 
 log = logging.getLogger("controller")
