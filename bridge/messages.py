@@ -12,6 +12,8 @@ from typing import Literal, TypeAlias, Union
 
 import msgspec
 
+from world import dimensions
+
 SCHEMA_VERSION = 1
 """Bump on any change that is not a pure addition of an optional trailing field."""
 
@@ -177,7 +179,7 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     intelligence: Literal["low", "mid", "high"] = "low"
     auto_balancing: bool = True
     seed: int = 0
-    junction_distance_m: float = 0.235
+    junction_distance_m: float = dimensions.JUNCTION_DISTANCE_M
     """Half the corridor width: how far past a side opening the junction centre lies."""
     time_budget_s: float = 3600.0
     """Robot-time budget; exceeding it ends the run cleanly as a failure."""
@@ -185,7 +187,7 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """Intelligence high: the compass actions of a known root -> FINAL branch (empty: explore)."""
     strategy: Literal["tree", "tremaux", "floodfill"] = "tree"
     """tree: the report's algorithm; tremaux / floodfill: cell-map strategies for mazes with loops."""
-    cell_pitch_m: float = 0.57
+    cell_pitch_m: float = dimensions.CELL_PITCH_M
     """Corridor plus wall: the distance between cell centres, for dead reckoning on the cell grid."""
     start_cell: tuple[int, int] = (0, 0)
     """The start cell in maze coordinates (column, row from the south-west)."""

@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import networkx as nx
 import numpy as np
 
+from world.dimensions import CORRIDOR_M, CORRIDOR_RANGE_M, MIN_WALL_M, WALL_M, cell_pitch_m, junction_distance_m
 from world.maze_file import STEP, Cell, Maze
-
-CORRIDOR_RANGE_M = (0.45, 0.50)
-MIN_WALL_M = 0.10
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -38,6 +37,11 @@ class World:
     start_pose: tuple[float, float, float]
     """(x_m, y_m, yaw_rad): the start cell's centre and heading."""
 
+    @property
+    def junction_distance_m(self) -> float:
+        """How far past a side opening the junction centre lies (world.dimensions)."""
+        return junction_distance_m(corridor_m=self.corridor_m)
+
     def cell_center(self, cell: Cell) -> tuple[float, float]:
         """Centre of cell (c, r) in metres."""
         half = self.wall_m + self.corridor_m / 2.0
@@ -53,7 +57,9 @@ class World:
 
     def shortest_path_cells(self) -> list[Cell]:
         """Cells from the start to the nearest exit cell along the maze's corridors."""
-        lengths, paths = nx.single_source_dijkstra(self.maze.graph(), self.maze.start)
+        # Without a target, networkx answers (lengths, paths) by node; its stubs also allow a float.
+        lengths, paths = cast(tuple[dict[Cell, float], dict[Cell, list[Cell]]],
+                              nx.single_source_dijkstra(self.maze.graph(), self.maze.start))
         reachable = [cell for cell in self.maze.exit_cells if cell in lengths]
         return paths[min(reachable, key=lambda cell: (lengths[cell], cell))]
 
@@ -64,14 +70,14 @@ class World:
         return (len(cells) - 1) * self.pitch_m + out
 
 
-def build_world(maze: Maze, *, corridor_m: float = 0.47, wall_m: float = 0.10) -> World:
+def build_world(maze: Maze, *, corridor_m: float = CORRIDOR_M, wall_m: float = WALL_M) -> World:
     """Turn a maze into metric geometry; refuse dimensions outside the report's ranges."""
     lo, hi = CORRIDOR_RANGE_M
     if not lo <= corridor_m <= hi:
         raise ValueError(f"corridor_m={corridor_m} is outside the report's range {lo}..{hi} m")
     if not wall_m >= MIN_WALL_M:
         raise ValueError(f"wall_m={wall_m} is below the report's minimum {MIN_WALL_M} m")
-    pitch = corridor_m + wall_m
+    pitch = cell_pitch_m(corridor_m=corridor_m, wall_m=wall_m)
     boxes = _wall_boxes(maze, pitch, wall_m)
     boxes.setflags(write=False)
     gate = _gate_box(maze, pitch, wall_m)

@@ -17,8 +17,9 @@ from bridge.access import peer_body_access, write_access_file
 from bridge.actor import run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
+from world.dimensions import add_dimension_args
 from actors.body.actor import BodyActor
-from actors.body.registry import body_kinds, get_body
+from actors.body.registry import BodyCore, body_kinds, get_body
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,8 +27,7 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--kind", default="pybullet", choices=body_kinds(), help="body kind (default %(default)s)")
     parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file (simulated bodies)")
-    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
-    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+    add_dimension_args(parser)
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="sensor noise sigma, metres")
     parser.add_argument("--seed", type=int, default=0, help="noise seed")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"body: {exc}", file=sys.stderr)
         return 2
 
-    def make_core():  # type: ignore[no-untyped-def]
+    def make_core() -> BodyCore:
         core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
                          hardware=args.hardware, car_file=args.car)
         return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core

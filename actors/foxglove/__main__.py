@@ -14,6 +14,7 @@ from pathlib import Path
 from bridge.actor import run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
+from world.dimensions import add_dimension_args
 from actors.foxglove.actor import DEFAULT_PORT, FoxgloveActor
 
 
@@ -21,8 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m actors.foxglove", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file of the run (default %(default)s)")
-    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
-    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+    add_dimension_args(parser)
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="websocket port on 127.0.0.1 (default %(default)s; 0: any free port)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,), attach=True, role="foxglove")
     args = parser.parse_args(argv)
