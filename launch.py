@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import argparse
 import atexit
-import json
 import math
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
 
 from actors.agent.console import LiveStatus
 from bridge.access import LaunchSecrets, make_secrets
@@ -27,6 +27,10 @@ from bridge.tap import Tap
 from bridge.tools import zenoh_message
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 
+if TYPE_CHECKING:
+    from actors.agent.config import AppConfig
+    from world.geometry import World
+
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
 RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
@@ -39,11 +43,12 @@ MAX_NOISE_M = 1.0
 class OneLineParser(argparse.ArgumentParser):
     """argparse, but a bad option is one line on stderr (exit 2), as every other bad input."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"launch: {message} (see --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from actors.agent.config import add_override_args
     from actors.body.registry import body_kinds
 
     parser = OneLineParser(
@@ -53,18 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit status: 0 solved, 1 run failed or an actor died, 2 bad input, 130 interrupted.",
     )
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="config file (default: config.conf beside launch.py)")
-    parser.add_argument("--maze", type=Path, default=None, help="maze file in the micromouse text format (default: [MAZE] file of the config)")
     parser.add_argument(
         "--body", default="pybullet", choices=(*body_kinds(), "remote"),
         help="body kind (default %(default)s); 'remote' starts no body and waits for one started elsewhere, e.g. on the car",
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
-    parser.add_argument("--priority", default=None, help="priority list override: SWEN or SOUTH,WEST,EAST,NORTH")
-    parser.add_argument("--speed", default=None, help="wheel speed override, rad/s (5-10)")
-    parser.add_argument("--intelligence", default=None, choices=("low", "mid", "high"), help="intelligence override")
-    parser.add_argument("--seed", type=int, default=None, help="seed for intelligence mid and sensor noise")
-    parser.add_argument("--strategy", default=None, choices=("tree", "tremaux", "floodfill"),
-                        help="strategy override: the report's tree search, or tremaux / floodfill for mazes with loops")
+    add_override_args(parser)
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a sensor fault into a simulated body (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
@@ -74,7 +73,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
                         help="freenove body: the car's hardware (default) or its hardware-free double")
     parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
-    parser.add_argument("--severity", default=None, choices=("none", "low", "mid", "high"), help="log severity override")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
                         help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
@@ -87,8 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--insecure", action="store_true",
                         help="no per-launch credentials nor access control: any process on this machine can read "
                         "and steer the run (the behaviour before they existed; see docs/security.md)")
-    add_zenoh_args(parser)
-    parser.set_defaults(listen=None)
+    add_zenoh_args(parser, config_section="ZENOH")
     return parser
 
 
@@ -156,15 +153,18 @@ def folder_fault(path: Path) -> str | None:
     return None
 
 
-def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: ignore[no-untyped-def]
+def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str,
                 secrets: LaunchSecrets | None = None) -> list[ActorSpec]:
-    """The command lines of the four actors, all connected to the hub; with secrets, each gets
-    its role's files through its environment."""
+    """The command lines of the four actors, all connected to the hub (args: after
+    take_config_network); with secrets, each gets its role's files through its environment."""
+    from actors.agent.config import override_argv
+
     py = sys.executable
-    common = ["--robot", args.robot, "--namespace", args.namespace, "--connect", hub, "--severity", cfg.severity,
-              *security_argv(security_from_args(args, environ={}))]
+    network = ["--robot", args.robot, "--namespace", args.namespace, "--mode", args.mode, "--connect", hub,
+               *security_argv(security_from_args(args, environ={}))]
     for endpoint in args.connect or ():
-        common += ["--connect", endpoint]
+        network += ["--connect", endpoint]
+    common = [*network, "--severity", cfg.severity]
     specs = [
         ActorSpec(
             name="logger",
@@ -190,12 +190,10 @@ def actor_specs(args: argparse.Namespace, *, cfg, out: Path, hub: str,  # type: 
         specs.append(ActorSpec(name="foxglove", argv=[
             py, "-m", "actors.foxglove", "--maze", str(cfg.maze_file), "--corridor-m", str(cfg.corridor_m),
             "--wall-m", str(cfg.wall_m), *common]))
-    agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--maze", str(cfg.maze_file), "--out", str(out),
-             "--body", args.body, "--store", str(args.store.resolve()), *common]
-    for opt in ("priority", "speed", "intelligence", "seed", "strategy"):
-        value = getattr(args, opt)
-        if value is not None:
-            agent += [f"--{opt}", str(value)]
+    # The agent loads the same file with every override at launch's value (--maze, --severity...):
+    # its configuration is launch's, whatever the file says by the time it reads it.
+    agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--out", str(out), "--body", args.body,
+             "--store", str(args.store.resolve()), *override_argv(cfg), *network]
     specs.append(ActorSpec(name="agent", argv=agent))
     if secrets is None:
         return specs
@@ -206,7 +204,8 @@ RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
 """What launch keeps of a run on the hub, to write its results if the agent cannot."""
 
 
-def write_backup(out: Path, *, tap: Tap, cfg, world, body: str, reason: str, wall_time_s: float) -> str | None:  # type: ignore[no-untyped-def]
+def write_backup(out: Path, *, tap: Tap, cfg: AppConfig, world: World, body: str, reason: str,
+                 wall_time_s: float) -> str | None:
     """The results of a run whose agent wrote none (it died): the run as far as launch heard it.
     None, or why run.json could not be written (a full disk: the reason, in one line)."""
     import dataclasses
@@ -229,25 +228,39 @@ def write_backup(out: Path, *, tap: Tap, cfg, world, body: str, reason: str, wal
 
 
 def summary(out: Path) -> list[str]:
-    """The three-line summary of a run from its run.json."""
-    record = json.loads((out / "run.json").read_text())
-    verdict = "SOLVED" if record["solved"] else f"FAILED: {record['failure']}"
-    priority = "".join(p[0] for p in record["priority_list"])
-    num = {k: "-" if record[k] is None else f"{record[k]:.{d}f}"  # null: not measured (e.g. the agent died)
-           for k, d in (("sim_time_s", 1), ("wall_time_s", 1), ("distance_m", 2), ("shortest_path_m", 2))}
+    """The three-line summary of a run from its run.json (ValueError: not a run record)."""
+    from actors.agent.results import read_run_json
+
+    record = read_run_json(out / "run.json")
+    verdict = "SOLVED" if record.solved else f"FAILED: {record.failure}"
+    priority = "".join(p[0] for p in record.priority_list)
+
+    def num(value: float | None, decimals: int) -> str:
+        return "-" if value is None else f"{value:.{decimals}f}"  # None: not measured (e.g. the agent died)
+
     return [
-        f"{record['maze']} on the {record['body']} body, {record['strategy']}, priority {priority}, "
-        f"intelligence {record['intelligence']}: "
-        f"{verdict} ({num['sim_time_s']} s robot time, {num['wall_time_s']} s wall)",
-        f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {num['distance_m']} m "
-        f"(shortest {num['shortest_path_m']} m), rotations {record['rotations']}, balance {record['balance_events']}, "
-        f"collisions {record['collisions']}",
+        f"{record.maze} on the {record.body} body, {record.strategy}, priority {priority}, "
+        f"intelligence {record.intelligence}: "
+        f"{verdict} ({num(record.sim_time_s, 1)} s robot time, {num(record.wall_time_s, 1)} s wall)",
+        f"nodes {record.number_of_nodes}, dead ends {record.number_of_dead_end}, distance {num(record.distance_m, 2)} m "
+        f"(shortest {num(record.shortest_path_m, 2)} m), rotations {record.rotations}, balance {record.balance_events}, "
+        f"collisions {record.collisions}",
         f"results: {out}/ ({', '.join(f for f in RESULT_FILES if (out / f).exists())})",
     ]
 
 
+def take_config_network(args: argparse.Namespace, cfg: AppConfig) -> None:
+    """Set the Zenoh options that were not given to the config's [ZENOH] keys: an option
+    overrides its key. args.listen stays None when neither names one (launch then searches a
+    free hub port from DEFAULT_HUB)."""
+    args.namespace = args.namespace or cfg.namespace
+    args.mode = args.mode or cfg.zenoh_mode
+    args.connect = args.connect or list(cfg.zenoh_connect) or None
+    args.listen = args.listen or list(cfg.zenoh_listen) or None
+
+
 def main(argv: list[str] | None = None) -> int:
-    from actors.agent.config import ConfigError, apply_overrides, load_config
+    from actors.agent.config import ConfigError, apply_overrides, given_overrides, load_config
     from actors.body.faults import parse_fault
     from world.geometry import build_world
     from world.maze_file import MazeError, load_maze
@@ -255,14 +268,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        cfg = load_config(args.config)
-        cfg = apply_overrides(cfg, priority=args.priority, speed=args.speed, intelligence=args.intelligence,
-                              strategy=args.strategy,
-                              seed=args.seed, maze=args.maze)
-        if args.severity is not None:
-            import dataclasses
-
-            cfg = dataclasses.replace(cfg, severity=args.severity)
+        cfg = apply_overrides(load_config(args.config), **given_overrides(args))
+        listen_where = "--listen" if args.listen else f"{cfg.source}: [ZENOH] listen ="
+        take_config_network(args, cfg)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
         if args.fault and args.body in ("remote", "freenove"):
             raise ValueError(f"--fault needs a simulated body (kinematic, pybullet), not --body {args.body}")
@@ -271,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         keys = Keys(robot=args.robot, namespace=args.namespace)
         hub = (args.listen or [DEFAULT_HUB])[0]
         if hub.endswith(":0"):
-            raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
+            raise ValueError(f"{listen_where} {hub}: the hub needs a fixed port for the actors to connect to")
         explicit = security_from_args(args, environ={})
         check_options(args)
         planned = (args.out or default_out(cfg.maze_file, cfg.robot.priority_list, claim=False)).absolute()
@@ -301,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
             secrets.remove()
 
 
-def _run(args: argparse.Namespace, *, cfg, world, keys: Keys, planned: Path,  # type: ignore[no-untyped-def]
+def _run(args: argparse.Namespace, *, cfg: AppConfig, world: World, keys: Keys, planned: Path,
          secrets: LaunchSecrets | None, security: Security | None) -> int:
     """Open the hub, run the actors, write what the agent could not; the exit status."""
     try:
@@ -319,7 +327,7 @@ def _run(args: argparse.Namespace, *, cfg, world, keys: Keys, planned: Path,  # 
         out = (args.out.absolute() if args.out else default_out(cfg.maze_file, cfg.robot.priority_list))
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        hub_session.close()
+        hub_session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Session.close unannotated
         print(f"launch: --out {planned}: cannot be created ({exc.strerror})", file=sys.stderr)
         return 2
     out = out.resolve()
@@ -350,7 +358,11 @@ def _run(args: argparse.Namespace, *, cfg, world, keys: Keys, planned: Path,  # 
             print(f"launch: {unwritten}", file=sys.stderr)
             return 130 if outcome.status == 130 else 1
     if (out / "run.json").exists():
-        print("\n".join(summary(out)))
+        try:
+            print("\n".join(summary(out)))
+        except ValueError as exc:
+            print(f"launch: {exc}", file=sys.stderr)
+            return 130 if outcome.status == 130 else 1
     if outcome.status == 130:
         return 130
     if outcome.failed_actor is not None:

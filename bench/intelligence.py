@@ -16,7 +16,7 @@ import statistics
 import tempfile
 from pathlib import Path
 
-from actors.agent.store import RunStore, StoredRun
+from actors.agent.store import RunStore, StoredRun, final_route
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
 from actors.body.robot_model import FREENOVE_4WD
@@ -55,11 +55,10 @@ def main(argv: list[str] | None = None) -> int:
             shortest_m = build_world(maze).shortest_path_m()
             first, first_m = run_in_process(maze, low)
             if first.solved:
-                record = {"solved": True, "maze": maze.name, "priority_list": PRIORITY, "intelligence": "low",
-                          "sim_time_s": first.t_s, "distance_m": first_m,
-                          "number_of_dead_end": first.number_of_dead_end, "tree_dict": first.tree_dict}
-                store.append(StoredRun.from_record(record, maze_hash=key, cells=maze.width * maze.height,
-                                                   guided=False))
+                store.append(StoredRun(maze_hash=key, maze=maze.name, cells=maze.width * maze.height,
+                                       priority_list=PRIORITY, intelligence="low", guided=False, sim_time_s=first.t_s,
+                                       distance_m=first_m, number_of_dead_end=first.number_of_dead_end,
+                                       route=final_route(first.tree_dict)))
             route = store.best_route(key) or []
             second, second_m = run_in_process(maze, ControllerConfig(
                 speed=args.speed, priority_list=PRIORITY, intelligence="high", route=route))

@@ -37,6 +37,7 @@ from typing import Any
 
 import psutil
 
+from actors.agent.results import read_run_json
 from bench.suite import LAUNCH, ROOT, RunSpec, robot_name, run_one, suite_mazes
 
 MAZE_1 = ROOT / "mazes" / "maze_1.txt"
@@ -85,11 +86,11 @@ def hogs(count: int) -> Iterator[list[subprocess.Popen[bytes]]]:
             proc.wait()
 
 
-def tree_of(out: Path) -> Any:
+def tree_of(out: Path) -> dict[str, dict[str, str]] | None:
     """The run's tree_dict, None without a run.json."""
     try:
-        return json.loads((out / "run.json").read_text())["tree_dict"]
-    except (OSError, ValueError, KeyError):
+        return read_run_json(out / "run.json").tree_dict
+    except (OSError, ValueError):
         return None
 
 

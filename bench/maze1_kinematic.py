@@ -9,13 +9,13 @@ the same run in one process (controller and kinematic body in lockstep, no Zenoh
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from actors.agent.results import RunRecord, read_run_json
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
 from actors.controller.core import Controller
@@ -39,22 +39,24 @@ def in_process(priority: str, speed: float) -> tuple[float, float]:
     return time.perf_counter() - t0, result.t_s
 
 
-def whole_system(priority: str, speed: float) -> tuple[float, dict]:
+def whole_system(priority: str, speed: float) -> tuple[float, RunRecord]:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "launch.py", "--body", "kinematic", "--maze", str(MAZE_1), "--priority", priority,
                         "--speed", str(speed), "--listen", free_loopback_endpoint(), "--out", out],
                        cwd=ROOT, check=True, capture_output=True)
         wall = time.perf_counter() - t0
-        return wall, json.loads((Path(out) / "run.json").read_text())
+        return wall, read_run_json(Path(out) / "run.json")
 
 
 def main() -> int:
     for priority, speed in RUNS.items():
         base_wall, base_robot = in_process(priority, speed)
         wall, record = whole_system(priority, speed)
-        robot = record["sim_time_s"]
-        print(f"Maze_1 {priority} speed {speed:g}: robot time {robot:.1f} s, solved {record['solved']}")
+        if record.sim_time_s is None:
+            raise SystemExit(f"Maze_1 {priority}: the run has no robot time ({record.failure})")
+        robot = record.sim_time_s
+        print(f"Maze_1 {priority} speed {speed:g}: robot time {robot:.1f} s, solved {record.solved}")
         print(f"  launch to results written : {wall:6.2f} s wall  (target < {TARGET_WALL_S:.0f} s: {'met' if wall < TARGET_WALL_S else 'NOT met'})")
         print(f"  wall / robot time         : {wall / robot:6.4f}  ({robot / wall:.0f}x real time)")
         print(f"  baseline, one process     : {base_wall:6.2f} s wall for {base_robot:.1f} s robot time")

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from actors.agent.config import apply_overrides, load_config
+from actors.agent.results import RunRecord, read_run_json
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
 from actors.body.robot_model import FREENOVE_4WD
@@ -81,7 +82,7 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
     return wall_s, gate
 
 
-def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[dict, float, int]:
+def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = False) -> tuple[RunRecord, float, int]:
     """``launch.py --body pybullet`` as a subprocess (insecure: ``--insecure``, no authentication
     nor access control): run.json, launch wall s, exit status."""
     argv = [sys.executable, str(ROOT / "launch.py"), "--body", "pybullet", "--maze", str(MAZE_1), "--priority", priority,
@@ -95,7 +96,7 @@ def whole_system(priority: str, speed: float, out: Path, *, insecure: bool = Fal
     run_json = out / "run.json"
     if not run_json.exists():
         raise SystemExit(f"launch.py exited {proc.returncode} without run.json: {proc.stderr.strip()[-500:]}")
-    return json.loads(run_json.read_text()), wall_s, proc.returncode
+    return read_run_json(run_json), wall_s, proc.returncode
 
 
 def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, Any]:
@@ -114,14 +115,14 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
             bare.append(bare_s)
             ctl.append(in_process(world, config)[1])
             run, launch_s, status = whole_system(priority, config.speed, Path(tmp) / f"run{k}")
-            if not run["solved"]:
-                raise SystemExit(f"the whole-system run {k + 1} failed: {run['failure']}")
-            system.append(run["wall_time_s"])
+            if not run.solved or run.wall_time_s is None:
+                raise SystemExit(f"the whole-system run {k + 1} failed: {run.failure}")
+            system.append(run.wall_time_s)
             launch.append(launch_s)
             open_run, _, _ = whole_system(priority, config.speed, Path(tmp) / f"open{k}", insecure=True)
-            if not open_run["solved"]:
-                raise SystemExit(f"the --insecure run {k + 1} failed: {open_run['failure']}")
-            insecure.append(open_run["wall_time_s"])
+            if not open_run.solved or open_run.wall_time_s is None:
+                raise SystemExit(f"the --insecure run {k + 1} failed: {open_run.failure}")
+            insecure.append(open_run.wall_time_s)
     return {"ref": ref, "priority": priority, "config": config, "maze": app.maze_file.name, "run": run,
             "status": status, "steps": len(commands), "ctl_solved": ctl_solved, "bare_gate": bare_gate,
             "bare": bare, "ctl": ctl, "system": system, "launch": launch, "insecure": insecure,
@@ -133,23 +134,24 @@ def measure(*, speed: float | None = None, repeat: int = REPEATS) -> dict[str, A
 
 def report(fig: dict[str, Any]) -> None:
     """Print what ``measure`` found, against the targets."""
-    ref, config, run = fig["ref"], fig["config"], fig["run"]
+    ref, config = fig["ref"], fig["config"]
+    run: RunRecord = fig["run"]
     bare_wall_s, ctl_wall_s, wall_s, launch_wall_s = min(fig["bare"]), min(fig["ctl"]), min(fig["system"]), min(fig["launch"])
-    robot_s = run["sim_time_s"]
+    robot_s = run.sim_time_s or 0.0  # measure() refuses an unsolved run
     periods = round(robot_s / FREENOVE_4WD.control_period_s)
     print(f"{RUN}: {fig['maze']}, priority {fig['priority']}, speed {config.speed:g} rad/s, rot_speed "
           f"{config.rot_speed:g} rad/s (the report's: {ref['speed']:g}, {ref['rotation_speed']:g}), "
           "pybullet body")
-    print(f"solved (whole system)            : {run['solved']} "
-          f"(exit status {fig['status']}; failure {run['failure']})")
+    print(f"solved (whole system)            : {run.solved} "
+          f"(exit status {fig['status']}; failure {run.failure})")
     print(f"robot time to the exit           : {robot_s:.1f} s (original {ref['execution_time_sec']:.1f} s; "
           f"target < {TARGET_ROBOT_S:g} s)")
     print(f"wall time (run.json)             : {wall_s:.2f} s{_samples(fig['system'])}")
     print(f"wall time of launch.py           : {launch_wall_s:.2f} s "
           f"(start-up and results included){_samples(fig['launch'])}")
     print(f"real-time factor                 : {robot_s / wall_s:.1f}x (target >= {TARGET_RTF:g}x)")
-    print(f"balance_events                   : {run['balance_events']} (original 10; target 0)")
-    print(f"collisions                       : {run['collisions']} (target 0)")
+    print(f"balance_events                   : {run.balance_events} (original 10; target 0)")
+    print(f"collisions                       : {run.collisions} (target 0)")
     print(f"control periods                  : {periods} whole system, {fig['steps']} in process "
           f"(solved {fig['ctl_solved']}; the replay ends in the gate: {fig['bare_gate']})")
     print(f"bare PyBullet loop (sense+apply) : {bare_wall_s:.2f} s{_samples(fig['bare'])}")

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from actors.agent.results import read_run_json
 from bridge.session import free_loopback_endpoint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -144,15 +145,15 @@ def row_of(spec: RunSpec, *, out: Path, status: int | None, launch_wall_s: float
         lines = (out / "launch.txt").read_text(errors="replace").strip().splitlines() if (out / "launch.txt").exists() else []
         row["failure"] = f"timed out after {timeout_s:g} s" if status is None else (lines[-1] if lines else f"exit status {status}")
         return row
-    record = json.loads(record_path.read_text())
-    distance, shortest = record["distance_m"], record["shortest_path_m"]
-    robot_s, wall_s = record["sim_time_s"], record["wall_time_s"]
+    record = read_run_json(record_path)
+    distance, shortest = record.distance_m, record.shortest_path_m
+    robot_s, wall_s = record.sim_time_s, record.wall_time_s
     row.update(
-        solved=bool(record["solved"]) and status is not None,
-        failure=record["failure"] if status is not None else f"timed out after {timeout_s:g} s",
-        nodes=record["number_of_nodes"], dead_ends=record["number_of_dead_end"], distance_m=distance,
+        solved=record.solved and status is not None,
+        failure=record.failure if status is not None else f"timed out after {timeout_s:g} s",
+        nodes=record.number_of_nodes, dead_ends=record.number_of_dead_end, distance_m=distance,
         shortest_path_m=shortest, distance_ratio=round(distance / shortest, 4) if distance and shortest else None,
-        rotations=record["rotations"], balance_events=record["balance_events"], collisions=record["collisions"],
+        rotations=record.rotations, balance_events=record.balance_events, collisions=record.collisions,
         robot_time_s=robot_s, wall_time_s=wall_s,
         real_time_factor=round(robot_s / wall_s, 2) if robot_s and wall_s else None,
     )

@@ -26,28 +26,36 @@ SECURITY_OPTIONS: dict[str, str] = OPTIONS
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
-                   attach: bool = False, role: str = "tools") -> None:
+                   attach: bool = False, role: str = "tools", config_section: str | None = None) -> None:
     """--robot, --namespace, --connect, --listen, --mode.
 
     With attach, no --connect means the hub of the newest running launch (bridge.launches), and
     default_connect only when none runs. A session that joins a registered launch without
-    security options of its own takes that launch's files of role (bridge.access).
+    security options of its own takes that launch's files of role (bridge.access). With
+    config_section, --namespace, --connect, --listen and --mode default to None: the keys of that
+    name in that section of a config file give them (launch's [ZENOH]), and their help says so.
     """
     group = parser.add_argument_group("zenoh")
     default = ", ".join(default_connect) or "none"
     if attach:
         default = f"the hub of the newest running launch, else {default}"
+    defaults = {"namespace": f"default {DEFAULT_NAMESPACE}", "connect": f"default {default}",
+                "listen": f"default {EPHEMERAL_LOOPBACK}: loopback only", "mode": "default peer"}
+    if config_section is not None:
+        defaults = {option: f"default: [{config_section}] {option} of the config file" for option in defaults}
     group.add_argument("--robot", default=DEFAULT_ROBOT, help="robot name: every key is <namespace>/<robot>/... (default %(default)s)")
-    group.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="key namespace (default %(default)s)")
+    group.add_argument("--namespace", default=DEFAULT_NAMESPACE, help=f"key namespace ({defaults['namespace']})")
     group.add_argument(
         "--connect", action="append", default=None, metavar="ENDPOINT",
-        help=f"Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeatable; default {default})",
+        help=f"Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeatable; {defaults['connect']})",
     )
     group.add_argument(
         "--listen", action="append", default=None, metavar="ENDPOINT",
-        help=f"Zenoh endpoint to listen on (repeatable; default {EPHEMERAL_LOOPBACK}: loopback only)",
+        help=f"Zenoh endpoint to listen on (repeatable; {defaults['listen']})",
     )
-    group.add_argument("--mode", default="peer", choices=("peer", "client", "router"), help="Zenoh mode (default %(default)s)")
+    group.add_argument("--mode", default="peer", choices=("peer", "client", "router"), help=f"Zenoh mode ({defaults['mode']})")
+    if config_section is not None:
+        parser.set_defaults(namespace=None, mode=None)
     secure = parser.add_argument_group("security (a car on Wi-Fi: see docs/security.md)")
     secure.add_argument("--tls-ca", type=Path, default=None, dest="tls_ca", metavar="FILE",
                         help="CA certificate (PEM) that signed the certificate of the tls/ peers to connect to")

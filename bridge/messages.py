@@ -8,7 +8,7 @@ so a stock Zenoh subscriber prints readable JSON and tools can decode without kn
 
 from __future__ import annotations
 
-from typing import Literal, TypeAlias, Union
+from typing import Any, Literal, TypeAlias, Union
 
 import msgspec
 
@@ -269,8 +269,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in ALL_MESSAGES}
 
 _ENCODER = msgspec.json.Encoder()
-_DECODERS: dict[object, msgspec.json.Decoder] = {}
-_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]
+_DECODERS: dict[object, msgspec.json.Decoder[Any]] = {}
+_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]  # a Union of the tuple, made at run time
 
 
 def encode(msg: Message) -> bytes:
@@ -283,7 +283,7 @@ def encoding_of(msg_type: type[Message]) -> str:
     return f"application/json;{msg_type.__name__}"
 
 
-def _decoder(msg_type: object) -> msgspec.json.Decoder:
+def _decoder(msg_type: object) -> msgspec.json.Decoder[Any]:
     dec = _DECODERS.get(msg_type)
     if dec is None:
         dec = _DECODERS[msg_type] = msgspec.json.Decoder(msg_type)
@@ -301,7 +301,7 @@ def decode(payload: bytes, msg_type: object = _ANY) -> Message:
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise SchemaError(f"payload too large: {len(payload)} bytes (at most {MAX_PAYLOAD_BYTES})")
     try:
-        msg = _decoder(msg_type).decode(payload)
+        msg: Message = _decoder(msg_type).decode(payload)
     except msgspec.ValidationError as exc:
         version = _peek_version(payload)
         if version is not None and version != SCHEMA_VERSION:

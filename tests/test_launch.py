@@ -145,3 +145,113 @@ def test_intelligence_high_follows_the_route_of_a_previous_solved_run(tmp_path: 
     assert low["number_of_dead_end"] == 8 and high["number_of_dead_end"] == 0
     assert high["distance_m"] <= 1.05 * high["shortest_path_m"]
     assert all(label.endswith(("E)", "F)")) for children in high["tree_dict"].values() for label in children.values())
+
+
+def zenoh_config(tmp_path: Path, **keys: str) -> Path:
+    """A copy of the shipped config.conf with these [ZENOH] keys set (and the maze file absolute)."""
+    lines, section = [], ""
+    for line in (ROOT / "config.conf").read_text(encoding="utf-8").splitlines():
+        if line.startswith("["):
+            section = line.strip("[]")
+        key = line.split("=", 1)[0].strip() if "=" in line and not line.startswith("#") else ""
+        if section == "ZENOH" and key in keys:
+            line = f"{key} = {keys[key]}"
+        elif (section, key) == ("MAZE", "file"):
+            line = f"file = {MAZE_1}"
+        lines.append(line)
+    path = tmp_path / "config.conf"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def test_the_zenoh_section_places_the_hub_the_keys_and_the_actors_mode(tmp_path: Path) -> None:
+    """[ZENOH] listen is where the hub listens, namespace where every key lives, mode the actors'
+    Zenoh mode: a tools session on that hub hears the run under that namespace, and none under mp/."""
+    import zenoh
+
+    from bridge.cli import launch_security
+    from bridge.session import Endpoints, open_session
+    from tests.reliability.helpers import actor_processes, registered
+
+    hub = free_loopback_endpoint()
+    config = zenoh_config(tmp_path, listen=hub, namespace="alt", mode="client")
+    proc = subprocess.Popen([sys.executable, "launch.py", "--config", str(config), "--body", "kinematic",
+                             "--store", str(STORE), "--out", str(tmp_path / "run")],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        entry = registered(proc)
+        assert (entry.hub, entry.namespace, entry.robot) == (hub, "alt", "robot1")
+        session = open_session(Endpoints(connect=(hub,), security=launch_security(entry, role="tools")))
+        heard: dict[str, int] = {"alt": 0, "mp": 0}
+
+        def count(sample: zenoh.Sample) -> None:
+            heard[str(sample.key_expr).split("/", 1)[0]] += 1
+
+        subs = [session.declare_subscriber(f"{ns}/**", count) for ns in heard]
+        assert wait_for(lambda: len(actor_processes(proc.pid)) == 4, timeout_s=30)
+        modes = {name: child.cmdline() for name, child in actor_processes(proc.pid).items()}
+        out, err = proc.communicate(timeout=120)
+        for sub in subs:
+            sub.undeclare()  # type: ignore[no-untyped-call]  # zenoh's stub leaves undeclare unannotated
+        session.close()  # type: ignore[no-untyped-call]  # and Session.close
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert err.splitlines()[0] == f"hub {hub}"
+    assert heard["alt"] > 100 and heard["mp"] == 0, heard
+    for name, argv in modes.items():
+        assert argv[argv.index("--mode") + 1] == "client" and argv[argv.index("--namespace") + 1] == "alt", name
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["solved"] is True
+
+
+def test_zenoh_options_override_the_section(tmp_path: Path) -> None:
+    hub = free_loopback_endpoint()
+    config = zenoh_config(tmp_path, listen=free_loopback_endpoint(), namespace="alt", mode="client")
+    proc = subprocess.Popen([sys.executable, "launch.py", "--config", str(config), "--body", "kinematic",
+                             "--store", str(STORE), "--out", str(tmp_path / "run"), "--listen", hub,
+                             "--namespace", "cli", "--mode", "peer"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    from tests.reliability.helpers import actor_processes, registered
+
+    try:
+        entry = registered(proc)
+        assert (entry.hub, entry.namespace) == (hub, "cli")
+        assert wait_for(lambda: "agent" in actor_processes(proc.pid), timeout_s=30)
+        argv = actor_processes(proc.pid)["agent"].cmdline()
+        assert argv[argv.index("--mode") + 1] == "peer" and argv[argv.index("--namespace") + 1] == "cli"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+
+
+def test_a_zenoh_listen_without_a_fixed_port_names_the_key(tmp_path: Path) -> None:
+    config = zenoh_config(tmp_path, listen="tcp/127.0.0.1:0")
+    done = subprocess.run([sys.executable, "launch.py", "--config", str(config), "--body", "kinematic",
+                           "--out", str(tmp_path / "run")], cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 2
+    assert done.stderr == (f"launch: {config}: [ZENOH] listen = tcp/127.0.0.1:0: the hub needs a fixed port for "
+                           "the actors to connect to\n")
+    assert not (tmp_path / "run").exists()
+
+
+def test_every_override_reaches_the_agent_at_launchs_value(tmp_path: Path) -> None:
+    """The agent is started with each option of the override list at launch's value, so that it
+    runs with launch's configuration: the options given, the file's keys for the others."""
+    from actors.agent.config import OVERRIDES
+    from tests.reliability.helpers import actor_processes
+
+    proc = subprocess.Popen([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", "kinematic",
+                             "--store", str(STORE), "--out", str(tmp_path / "run"), "--priority", "SWEN",
+                             "--seed", "5", "--severity", "low"],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_for(lambda: "agent" in actor_processes(proc.pid), timeout_s=30)
+        argv = actor_processes(proc.pid)["agent"].cmdline()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+    given = {option: argv[argv.index(f"--{option}") + 1] for option in OVERRIDES}
+    assert given == {"priority": "SOUTH, WEST, EAST, NORTH", "speed": "8.0", "intelligence": "low", "seed": "5",
+                     "strategy": "tree", "maze": str(MAZE_1), "severity": "low"}

@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 
 from bridge.actor import run_actor
-from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
+from bridge.cli import add_zenoh_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.agent.actor import AgentActor
-from actors.agent.config import ConfigError, apply_overrides, load_config
+from actors.agent.config import ConfigError, add_override_args, apply_overrides, given_overrides, load_config
 from actors.agent.store import DEFAULT_STORE, RunStore
 
 
@@ -21,35 +21,27 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m actors.agent", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", type=Path, default=Path("config.conf"), help="config file (default %(default)s)")
-    parser.add_argument("--maze", type=Path, default=None, help="maze file override")
     parser.add_argument("--out", type=Path, required=True, help="results folder")
     parser.add_argument("--analysis-file", type=Path, default=None, help="data_analysis.conf to append to (default: in --out)")
     parser.add_argument("--body", default="unknown", help="body kind, for the results")
-    parser.add_argument("--priority", default=None)
-    parser.add_argument("--speed", type=float, default=None)
-    parser.add_argument("--intelligence", default=None)
-    parser.add_argument("--seed", type=int, default=None)
-    parser.add_argument("--strategy", default=None)
     parser.add_argument("--store", type=Path, default=DEFAULT_STORE,
                         help="store of solved runs, intelligence high learns from it (default %(default)s)")
-    add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="agent")
+    add_override_args(parser)  # --severity among them: the agent's own log severity too
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), role="agent")
     args = parser.parse_args(argv)
+    overrides = given_overrides(args)
     try:
         from world.geometry import build_world
         from world.maze_file import load_maze
 
-        cfg = apply_overrides(load_config(args.config), priority=args.priority, speed=args.speed,
-                              intelligence=args.intelligence, seed=args.seed, strategy=args.strategy, maze=args.maze)
+        cfg = apply_overrides(load_config(args.config), **overrides)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     except (ConfigError, ValueError, OSError) as exc:
         print(f"agent: {exc}", file=sys.stderr)
         return 2
-    overrides = {"priority": args.priority, "speed": args.speed, "intelligence": args.intelligence,
-                 "seed": args.seed, "strategy": args.strategy, "maze": args.maze}
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
-                       store=RunStore(path=args.store),
-                       overrides={k: str(v) for k, v in overrides.items() if v is not None},
-                       keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
+                       store=RunStore(path=args.store), overrides=overrides,
+                       keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=cfg.severity)
     return run_actor(actor)
 
 

@@ -24,9 +24,9 @@ import msgspec
 from bridge.actor import BATCH_PERIOD_S, Actor, Publisher
 from bridge.messages import Abort, ControllerConfig, Configure, Decision, LogSeverity, Message, Start
 from actors.agent.budget import robot_time_budget_s
-from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
+from actors.agent.config import FIELDS, OVERRIDES, AppConfig, ConfigError, apply_overrides, for_maze, load_config, value_of
 from actors.agent.recorder import RunRecorder
-from actors.agent.results import ResultWrites
+from actors.agent.results import ResultWrites, RunRecord
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
@@ -75,7 +75,7 @@ class AgentActor(Actor):
         """Watched actors whose token went (monotonic time), until launch says why or the grace ends."""
         self.failure: str | None = None
         self._changed = asyncio.Event()
-        self.record: dict[str, Any] | None = None
+        self.record: RunRecord | None = None
         self._drains: tuple[Callable[[], None], ...] = ()
 
     # --- what the agent hears ------------------------------------------------------------
@@ -154,7 +154,7 @@ class AgentActor(Actor):
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat; at the
             # base priority: the run is over, and at nice +10 beside other work it crawls.
             self.record = await self.at_base_priority(functools.partial(self._write_results, wall_time_s=wall_end - wall_start))
-        return 0 if self.record["solved"] else 1
+        return 0 if self.record.solved else 1
 
     async def _result_after_abort(self) -> None:
         """Wait (up to ABORT_RESULT_S) for the controller's result of the aborted run: it holds
@@ -283,18 +283,20 @@ class AgentActor(Actor):
                               cfg.robot.speed, cfg.robot.rot_speed, ", ".join(cfg.robot.priority_list),
                               cfg.robot.intelligence)
             if cfg.severity != self.config.severity:
-                severity.put(LogSeverity(severity=cfg.severity))  # type: ignore[arg-type]
+                severity.put(LogSeverity(severity=cfg.severity))  # type: ignore[arg-type]  # SPECS let only SEVERITIES in
                 self.log.info("log severity now %s", cfg.severity)
             if (cfg.maze_file, cfg.corridor_m, cfg.wall_m) != (self.config.maze_file, self.config.corridor_m, self.config.wall_m):
                 self.log.warning("[MAZE] edits apply to the next run, not this one")
+            if any(value_of(cfg, "ZENOH", key) != value_of(self.config, "ZENOH", key) for s, key in FIELDS if s == "ZENOH"):
+                self.log.warning("[ZENOH] edits apply to the next launch, not this one")
             self.config = cfg
 
     # --- results -------------------------------------------------------------------------
 
-    def _write_results(self, *, wall_time_s: float) -> dict[str, Any]:
+    def _write_results(self, *, wall_time_s: float) -> RunRecord:
         record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure)
         writes = ResultWrites(log=self.log)  # a failing disk: one line a file, the rest still tried
-        if record["solved"] and self.store is not None:
+        if record.solved and self.store is not None:
             store = self.store
             try:
                 writes.write(store.path, lambda: store.append(StoredRun.from_record(
@@ -306,17 +308,11 @@ class AgentActor(Actor):
                                       writes=writes)
         writes.check()  # a needed file failed: the agent ends with that one line, exit status 1
         self.log.info("results written to %s (section %s): %s", self.out, section,
-                      "solved" if record["solved"] else f"failed: {record['failure']}")
+                      "solved" if record.solved else f"failed: {record.failure}")
         return record
-
-
-_OVERRIDE_FIELD = {"priority": "priority_list", "speed": "speed", "intelligence": "intelligence", "seed": "seed",
-                   "strategy": "strategy"}
 
 
 def _same(old: AppConfig, new: AppConfig, option: str) -> bool:
     """Whether the file left the key behind a command-line option unchanged."""
-    if option == "maze":
-        return old.maze_file == new.maze_file
-    field = _OVERRIDE_FIELD[option]
-    return getattr(old.robot, field) == getattr(new.robot, field)
+    override = OVERRIDES[option]
+    return value_of(old, override.section, override.key) == value_of(new, override.section, override.key)

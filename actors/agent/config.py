@@ -1,18 +1,21 @@
 """Load and validate ``config.conf`` (SPEC §8) and apply command-line overrides.
 
-Every key of the file is described once, in ``SPECS`` (kind and allowed range or choices); the
-file loader and the override validator both parse through it, so a range is never typed twice.
+Every key of the file is described once, in ``SPECS`` (kind and allowed range or choices), and
+every command-line option that overrides a key once, in ``OVERRIDES``: launch and the agent add
+those options from it and parse them through the same table, so a range is never typed twice.
 A bad file or option raises ConfigError with a one-line message naming the file, section, key,
 the bad value and what is allowed, e.g. ``config.conf: [ROBOT] speed = 12: out of range 5–10``.
 """
 
 from __future__ import annotations
 
+import argparse
 import configparser
 import dataclasses
 import hashlib
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -22,13 +25,14 @@ import msgspec
 from bridge.keys import check_name
 from bridge.logs import SEVERITIES
 from bridge.messages import ControllerConfig
+from world.dimensions import CORRIDOR_RANGE_M, MIN_WALL_M, junction_distance_m
 
 if TYPE_CHECKING:
     from world.geometry import World
 
 COMPASS_NAMES: tuple[str, ...] = ("NORTH", "SOUTH", "EAST", "WEST")
-DEFAULT_LISTEN = "tcp/127.0.0.1:0"
-"""What an empty ``[ZENOH] listen`` means: loopback only, an ephemeral port."""
+MAX_WALL_M = 0.20
+"""The thickest wall config.conf accepts (the report's documented range starts at MIN_WALL_M)."""
 
 MAX_CONFIG_BYTES = 1024 * 1024
 """The largest config file read: config.conf is 3 KB; a bigger file is refused unread."""
@@ -147,8 +151,8 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "strategy"): Spec(kind="choice", choices=("tree", "tremaux", "floodfill")),
     ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
     ("MAZE", "file"): Spec(kind="file"),
-    ("MAZE", "corridor_m"): Spec(kind="float", lo=0.45, hi=0.50, fmt=".2f"),
-    ("MAZE", "wall_m"): Spec(kind="float", lo=0.10, hi=0.20, fmt=".2f"),
+    ("MAZE", "corridor_m"): Spec(kind="float", lo=CORRIDOR_RANGE_M[0], hi=CORRIDOR_RANGE_M[1], fmt=".2f"),
+    ("MAZE", "wall_m"): Spec(kind="float", lo=MIN_WALL_M, hi=MAX_WALL_M, fmt=".2f"),
     ("UTILITY", "log_folder"): Spec(kind="text"),
     ("UTILITY", "ext"): Spec(kind="name"),
     ("UTILITY", "severity"): Spec(kind="choice", choices=SEVERITIES),
@@ -164,15 +168,47 @@ The [ROBOT] keys are the field names of bridge.messages.ControllerConfig.
 
 SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(section for section, _ in SPECS))
 
-OVERRIDES: dict[str, tuple[str, str]] = {
-    "priority": ("ROBOT", "priority_list"),
-    "speed": ("ROBOT", "speed"),
-    "intelligence": ("ROBOT", "intelligence"),
-    "seed": ("ROBOT", "seed"),
-    "strategy": ("ROBOT", "strategy"),
-    "maze": ("MAZE", "file"),
+FIELDS: dict[tuple[str, str], str] = {
+    ("MAZE", "maze_number"): "maze_number",
+    ("MAZE", "file"): "maze_file",
+    ("MAZE", "corridor_m"): "corridor_m",
+    ("MAZE", "wall_m"): "wall_m",
+    ("UTILITY", "log_folder"): "log_folder",
+    ("UTILITY", "ext"): "log_ext",
+    ("UTILITY", "severity"): "severity",
+    ("ZENOH", "mode"): "zenoh_mode",
+    ("ZENOH", "connect"): "zenoh_connect",
+    ("ZENOH", "listen"): "zenoh_listen",
+    ("ZENOH", "namespace"): "namespace",
 }
-"""Command-line option (without ``--``) -> the key it overrides."""
+"""Key -> the AppConfig field that holds it; a [ROBOT] key is the ControllerConfig field of its name."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Override:
+    """A command-line option that overrides one key of the file, parsed as the file's value is."""
+
+    section: str
+    key: str
+    help: str
+    metavar: str | None = None
+
+    @property
+    def spec(self) -> Spec:
+        return SPECS[self.section, self.key]
+
+
+OVERRIDES: dict[str, Override] = {
+    "priority": Override(section="ROBOT", key="priority_list", help="priority list: SWEN or SOUTH,WEST,EAST,NORTH"),
+    "speed": Override(section="ROBOT", key="speed", help="wheel speed, rad/s"),
+    "intelligence": Override(section="ROBOT", key="intelligence", help="intelligence"),
+    "seed": Override(section="ROBOT", key="seed", help="seed of intelligence mid and of the simulated sensor noise"),
+    "strategy": Override(section="ROBOT", key="strategy",
+                         help="the report's tree search, or tremaux / floodfill for mazes with loops"),
+    "maze": Override(section="MAZE", key="file", help="maze file in the micromouse text format", metavar="FILE"),
+    "severity": Override(section="UTILITY", key="severity", help="log severity"),
+}
+"""Command-line option (without ``--``) -> the key it overrides: the one list of such options."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -190,9 +226,11 @@ class AppConfig:
     log_ext: str
     severity: str
     zenoh_mode: str
+    """The Zenoh mode of the actors launch starts (its hub is a router)."""
     zenoh_connect: list[str]
+    """Where launch's hub and actors connect besides the hub (empty: nowhere)."""
     zenoh_listen: list[str]
-    """Never empty: an empty ``listen`` in the file becomes [DEFAULT_LISTEN]."""
+    """Where launch's hub listens (empty: the first free port from bridge.session.DEFAULT_HUB)."""
     namespace: str
     source: Path
     """The config file this was loaded from (absolute), for hot reload."""
@@ -236,45 +274,68 @@ def load_config(path: Path) -> AppConfig:
     return _build(values, source=path.resolve())
 
 
-def apply_overrides(
-    cfg: AppConfig,
-    *,
-    priority: str | None = None,
-    speed: str | float | None = None,
-    intelligence: str | None = None,
-    seed: str | int | None = None,
-    strategy: str | None = None,
-    maze: str | Path | None = None,
-) -> AppConfig:
-    """cfg with the command-line options that were given; same ranges as the file.
+def add_override_args(parser: argparse.ArgumentParser) -> None:
+    """One option per entry of OVERRIDES, as text (apply_overrides parses it as the file's value);
+    a key of choices offers them, so that --help lists them."""
+    for option, override in OVERRIDES.items():
+        spec = override.spec
+        allowed = f", {spec.range_text}" if spec.kind in ("int", "float") else ""
+        parser.add_argument(f"--{option}", default=None, choices=spec.choices or None, metavar=override.metavar,
+                            help=f"{override.help}{allowed} (default: [{override.section}] {override.key} "
+                                 "of the config file)")
+
+
+def given_overrides(args: argparse.Namespace) -> dict[str, str]:
+    """The override options given on a command line parsed with add_override_args: option -> text."""
+    return {option: str(value) for option in OVERRIDES if (value := getattr(args, option)) is not None}
+
+
+def override_argv(cfg: AppConfig) -> list[str]:
+    """Every override option with cfg's value, as a command line: another process that loads
+    the same file and applies these has the same configuration (launch -> agent)."""
+    argv: list[str] = []
+    for option, override in OVERRIDES.items():
+        value = value_of(cfg, override.section, override.key)
+        argv += [f"--{option}", ", ".join(value) if isinstance(value, list) else str(value)]
+    return argv
+
+
+def apply_overrides(cfg: AppConfig, /, **options: object) -> AppConfig:
+    """cfg with the command-line options that were given (option name of OVERRIDES -> its value,
+    None: not given); same parsing and ranges as the file.
 
     A relative ``maze`` path is taken from the current directory. Pass the option text as typed
     so that an error quotes it, e.g. ``--speed 12: out of range 5–10``.
     """
-    given = {"priority": priority, "speed": speed, "intelligence": intelligence, "seed": seed, "strategy": strategy,
-             "maze": maze}
-    parsed: dict[str, object] = {}
-    for option, raw in given.items():
+    unknown = sorted(set(options) - set(OVERRIDES))
+    if unknown:
+        raise TypeError(f"apply_overrides: no option {unknown[0]!r} (known: {', '.join(OVERRIDES)})")
+    changes: dict[tuple[str, str], object] = {}
+    for option, raw in options.items():
         if raw is None:
             continue
+        override = OVERRIDES[option]
         text = str(raw).strip()
         try:
-            parsed[option] = SPECS[OVERRIDES[option]].parse(text, base=Path.cwd())
+            changes[override.section, override.key] = override.spec.parse(text, base=Path.cwd())
         except _Invalid as exc:
             raise ConfigError(f"--{option} {text}: {exc}") from None
-    changes = {"maze_file": parsed.pop("maze")} if "maze" in parsed else {}
-    robot = msgspec.structs.replace(
-        cfg.robot, **{OVERRIDES[option][1]: value for option, value in parsed.items()}
-    )
-    return dataclasses.replace(cfg, robot=robot, **changes)
+    return _replace(cfg, changes)
+
+
+def value_of(cfg: AppConfig, section: str, key: str) -> object:
+    """The value of a key of the file in cfg."""
+    return getattr(cfg.robot, key) if section == "ROBOT" else getattr(cfg, FIELDS[section, key])
 
 
 def for_maze(robot: ControllerConfig, world: World) -> ControllerConfig:
-    """The controller's configuration with what the maze file says: start cell, goal (G) cells,
-    cell pitch (the cell-map strategies localise on that grid) and size (the longest straight)."""
+    """The controller's configuration with what the maze and its world say: start cell, goal (G)
+    cells, size (the longest straight), and the geometry the run drives in: junction distance and
+    cell pitch (the cell-map strategies localise on that grid)."""
     maze = world.maze
     return msgspec.structs.replace(robot, start_cell=maze.start, goal_cells=sorted(maze.goal_cells),
-                                   cell_pitch_m=world.pitch_m, maze_cells=(maze.width, maze.height))
+                                   junction_distance_m=world.junction_distance_m, cell_pitch_m=world.pitch_m,
+                                   maze_cells=(maze.width, maze.height))
 
 
 def config_digest(path: Path) -> str:
@@ -318,26 +379,19 @@ def _read(path: Path) -> configparser.ConfigParser:
 
 
 def _build(values: dict[tuple[str, str], Any], *, source: Path) -> AppConfig:
-    corridor_m = values["MAZE", "corridor_m"]
     robot = ControllerConfig(
         **{key: value for (section, key), value in values.items() if section == "ROBOT"},
-        junction_distance_m=corridor_m / 2,
+        junction_distance_m=junction_distance_m(corridor_m=values["MAZE", "corridor_m"]),
     )
-    return AppConfig(
-        robot=robot,
-        maze_number=values["MAZE", "maze_number"],
-        maze_file=values["MAZE", "file"],
-        corridor_m=corridor_m,
-        wall_m=values["MAZE", "wall_m"],
-        log_folder=values["UTILITY", "log_folder"],
-        log_ext=values["UTILITY", "ext"],
-        severity=values["UTILITY", "severity"],
-        zenoh_mode=values["ZENOH", "mode"],
-        zenoh_connect=values["ZENOH", "connect"],
-        zenoh_listen=values["ZENOH", "listen"] or [DEFAULT_LISTEN],
-        namespace=values["ZENOH", "namespace"],
-        source=source,
-    )
+    return AppConfig(robot=robot, **{FIELDS[key]: value for key, value in values.items() if key in FIELDS},
+                     source=source)
+
+
+def _replace(cfg: AppConfig, changes: Mapping[tuple[str, str], object]) -> AppConfig:
+    """cfg with these keys of the file set to these (parsed) values."""
+    robot = msgspec.structs.replace(cfg.robot, **{key: v for (section, key), v in changes.items() if section == "ROBOT"})
+    fields = {FIELDS[key]: value for key, value in changes.items() if key in FIELDS}
+    return dataclasses.replace(cfg, robot=robot, **fields)  # type: ignore[arg-type]  # SPECS parsed each to its field's type
 
 
 def _priority(text: str) -> list[str]:

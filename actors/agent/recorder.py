@@ -11,11 +11,10 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
-from typing import Any
 
 from actors.agent.config import AppConfig
 from actors.agent.poses import PoseLog
-from actors.agent.results import (ResultWrites, append_data_analysis, build_run_record, data_analysis_values,
+from actors.agent.results import (ResultWrites, RunRecord, append_data_analysis, build_run_record, data_analysis_values,
                                   write_run_json)
 from bridge.messages import CellMapSnapshot, Decision, Message, RunResult, TreeSnapshot, TruthBatch
 from world.geometry import World
@@ -77,10 +76,11 @@ class RunRecorder:
             rotations=tree.rotations if tree else 0, balance_events=tree.balance_events if tree else 0,
             cycles=max(tree.cycles if tree else 0, self.last_decision.cycle if self.last_decision else 0),
             cell_map=None if self.cell_map is None else {
-                "visited": self.cell_map.visited, "walls": self.cell_map.walls, "openings": self.cell_map.openings},
+                "visited": [list[int | str](cell) for cell in self.cell_map.visited], "walls": self.cell_map.walls,
+                "openings": self.cell_map.openings},
         )
 
-    def record(self, *, config: AppConfig, body: str, wall_time_s: float, failure: str | None) -> dict[str, Any]:
+    def record(self, *, config: AppConfig, body: str, wall_time_s: float, failure: str | None) -> RunRecord:
         """run.json's content: the controller's result, or the partial run; a failure (why the run
         was ended early: the controller's result of an aborted run then says only "aborted") wins."""
         result = self.result or self.partial_result(failure or "the run ended without a result")
@@ -94,22 +94,23 @@ class RunRecorder:
             failure_override=failure,
         )
 
-    def write(self, record: dict[str, Any], *, out: Path, config: AppConfig, writes: ResultWrites,
+    def write(self, record: RunRecord, *, out: Path, config: AppConfig, writes: ResultWrites,
               analysis_file: Path | None = None) -> str | None:
         """run.json, data_analysis.conf (returns its section), cell_map.txt and the drawings; a
         file that cannot be written is one line (``writes``) and the others are still tried."""
         analysis_file = analysis_file or out / "data_analysis.conf"
         writes.write(out, lambda: out.mkdir(parents=True, exist_ok=True))
         writes.write(out / "run.json", lambda: write_run_json(out / "run.json", record))
-        if record["cell_map"] is not None:
-            writes.write(out / "cell_map.txt", lambda: self._write_cell_map(record["cell_map"], out / "cell_map.txt"))
+        cell_map = record.cell_map
+        if cell_map is not None:
+            writes.write(out / "cell_map.txt", lambda: self._write_cell_map(cell_map, out / "cell_map.txt"))
         section = writes.write(analysis_file, lambda: append_data_analysis(
             analysis_file, maze_number=config.maze_number,
             section_values=data_analysis_values(record=record, config=config)))
         self.draw(record, out=out, writes=writes)
         return section
 
-    def _write_cell_map(self, data: dict[str, Any], path: Path) -> None:
+    def _write_cell_map(self, data: dict[str, list[list[int | str]]], path: Path) -> None:
         """The sensed map in the micromouse layout, start S, goal cells G."""
         from actors.controller.cellmap import CellMap
 
@@ -118,24 +119,24 @@ class RunRecorder:
         text = CellMap.from_dict(data).render(marks=marks, size=(maze.width, maze.height))
         path.write_text(text, encoding="utf-8")
 
-    def draw(self, record: dict[str, Any], *, out: Path, writes: ResultWrites) -> None:
+    def draw(self, record: RunRecord, *, out: Path, writes: ResultWrites) -> None:
         """tree.png and trajectory.png; a drawing problem never loses the results."""
         from actors.agent.drawing import draw_trajectory, draw_tree
 
-        title = f"{record['maze']} {''.join(p[0] for p in record['priority_list'])} ({record['body']})"
+        title = f"{record.maze} {''.join(p[0] for p in record.priority_list)} ({record.body})"
         try:
-            writes.write(out / "tree.png", lambda: draw_tree(record["tree_dict"], out / "tree.png", title=title),
+            writes.write(out / "tree.png", lambda: draw_tree(record.tree_dict, out / "tree.png", title=title),
                          partial=True)
             truths = self.truths
             if truths.poses:
-                if record["solved"] and truths.newest is not None:
+                if record.solved and truths.newest is not None:
                     truths.node_xy["FINAL"] = (truths.newest.x_m, truths.newest.y_m)
                 types = {child: label.strip("()").split(",")[2].strip()
-                         for children in record["tree_dict"].values() for child, label in children.items()}
+                         for children in record.tree_dict.values() for child, label in children.items()}
                 nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
                          if name == "root" or name in types]
                 writes.write(out / "trajectory.png", lambda: draw_trajectory(
                     world=self.world, poses=truths.poses, nodes=nodes, path=out / "trajectory.png", title=title,
-                    cell_map=record["cell_map"]), partial=True)
+                    cell_map=record.cell_map), partial=True)
         except Exception as exc:
             log.warning("drawing failed: %s", exc)

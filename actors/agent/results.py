@@ -2,7 +2,9 @@
 
 Everything is written by names (``SOUTH``, ``ROTATE``), never as enum reprs, and atomically
 (a temporary file then ``os.replace``), so that a crash never leaves half a file behind.
-``ResultWrites`` writes a run's files so that a failing disk costs one line a file.
+``RunRecord`` is run.json's schema: the agent or launch writes it, launch, the store and the
+benchmarks read it back typed. ``ResultWrites`` writes a run's files so that a failing disk
+costs one line a file.
 """
 
 from __future__ import annotations
@@ -17,36 +19,49 @@ import os
 import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
+
+import msgspec
 
 from actors.agent.config import AppConfig, parse_priority
-from bridge.messages import RunResult
+from bridge.messages import CommandPair, RunResult
 
-RUN_KEYS: tuple[str, ...] = (
-    "solved",
-    "failure",
-    "maze",
-    "body",
-    "priority_list",
-    "intelligence",
-    "seed",
-    "speed",
-    "number_of_nodes",
-    "number_of_dead_end",
-    "tree_dict",
-    "trajectory",
-    "performed_com_actions",
-    "sim_time_s",
-    "wall_time_s",
-    "distance_m",
-    "shortest_path_m",
-    "rotations",
-    "balance_events",
-    "collisions",
-    "strategy",
-    "cell_map",
-)
-"""The keys of run.json, in order (strategy and cell_map are null for the tree strategy)."""
+
+class RunRecord(msgspec.Struct, frozen=True, kw_only=True):
+    """run.json: one run's results, its keys in this order; a metric that was not measured
+    (no ground truth, no path) is null."""
+
+    solved: bool
+    failure: str | None
+    """Why the run failed (None: solved)."""
+    maze: str
+    body: str
+    priority_list: list[str]
+    intelligence: str
+    seed: int
+    speed: float
+    number_of_nodes: int
+    number_of_dead_end: int
+    tree_dict: dict[str, dict[str, str]]
+    """The report's build_tree_dict format."""
+    trajectory: list[str]
+    performed_com_actions: list[CommandPair]
+    """Every [command, action] performed, consecutive duplicates dropped."""
+    sim_time_s: float | None
+    """Robot time."""
+    wall_time_s: float | None
+    distance_m: float | None
+    shortest_path_m: float | None
+    rotations: int
+    balance_events: int
+    collisions: int
+    strategy: str
+    cell_map: dict[str, list[list[int | str]]] | None
+    """The cell-map strategies' sensed map (CellMap.to_dict); null for the tree strategy."""
+
+
+RUN_KEYS: tuple[str, ...] = RunRecord.__struct_fields__
+"""The keys of run.json, in order."""
 
 DATA_ANALYSIS_KEYS: tuple[str, ...] = (
     "maze_solved",
@@ -92,38 +107,37 @@ def build_run_record(
     shortest_path_m: float,
     collisions: int,
     failure_override: str | None = None,
-) -> dict[str, Any]:
-    """run.json's content (RUN_KEYS, in order) from the controller's result.
+) -> RunRecord:
+    """run.json's content from the controller's result.
 
     failure_override marks the run failed with that reason whatever the controller said (e.g.
     the agent aborted it). A non-finite metric (e.g. no path known) is written as null.
     """
     failed = failure_override is not None
-    record = {
-        "solved": result.solved and not failed,
-        "failure": failure_override if failed else result.failure,
-        "maze": maze_name,
-        "body": body,
-        "priority_list": list(config.robot.priority_list),
-        "intelligence": config.robot.intelligence,
-        "seed": config.robot.seed,
-        "speed": config.robot.speed,
-        "number_of_nodes": result.number_of_nodes,
-        "number_of_dead_end": result.number_of_dead_end,
-        "tree_dict": {node: dict(children) for node, children in result.tree_dict.items()},
-        "trajectory": list(result.trajectory),
-        "performed_com_actions": [[command, action] for command, action in result.performed_com_actions],
-        "sim_time_s": _finite(result.t_s),
-        "wall_time_s": _finite(wall_time_s),
-        "distance_m": _finite(distance_m),
-        "shortest_path_m": _finite(shortest_path_m),
-        "rotations": result.rotations,
-        "balance_events": result.balance_events,
-        "collisions": collisions,
-        "strategy": config.robot.strategy,
-        "cell_map": result.cell_map,
-    }
-    return record
+    return RunRecord(
+        solved=result.solved and not failed,
+        failure=failure_override if failed else result.failure,
+        maze=maze_name,
+        body=body,
+        priority_list=list(config.robot.priority_list),
+        intelligence=config.robot.intelligence,
+        seed=config.robot.seed,
+        speed=config.robot.speed,
+        number_of_nodes=result.number_of_nodes,
+        number_of_dead_end=result.number_of_dead_end,
+        tree_dict={node: dict(children) for node, children in result.tree_dict.items()},
+        trajectory=list(result.trajectory),
+        performed_com_actions=list(result.performed_com_actions),
+        sim_time_s=_finite(result.t_s),
+        wall_time_s=_finite(wall_time_s),
+        distance_m=_finite(distance_m),
+        shortest_path_m=_finite(shortest_path_m),
+        rotations=result.rotations,
+        balance_events=result.balance_events,
+        collisions=collisions,
+        strategy=config.robot.strategy,
+        cell_map=result.cell_map,
+    )
 
 
 def build_failure_record(
@@ -137,7 +151,7 @@ def build_failure_record(
     distance_m: float,
     shortest_path_m: float,
     collisions: int,
-) -> dict[str, Any]:
+) -> RunRecord:
     """run.json's content for a run that ended without a controller result (e.g. a dead actor)."""
     empty = RunResult(
         solved=False,
@@ -164,39 +178,49 @@ def build_failure_record(
     )
 
 
-def data_analysis_values(*, record: Mapping[str, Any], config: AppConfig) -> dict[str, str]:
+def data_analysis_values(*, record: RunRecord, config: AppConfig) -> dict[str, str]:
     """One data_analysis.conf section (DATA_ANALYSIS_KEYS) from a run record, as INI text.
 
     Lists of names are comma-separated (``SOUTH, WEST, EAST, NORTH``); tree_dict and
     performed_com_actions are JSON. execution_time_sec is robot time, comparable with the
     original's simulated seconds.
     """
-    pairs = record["performed_com_actions"]
+    pairs = record.performed_com_actions
     commands = [command for i, (command, _) in enumerate(pairs) if i == 0 or pairs[i - 1][0] != command]
     robot = config.robot
     return {
-        "maze_solved": str(record["solved"]),
-        "execution_time_sec": str(record["sim_time_s"]),
-        "speed": str(record["speed"]),
+        "maze_solved": str(record.solved),
+        "execution_time_sec": str(record.sim_time_s),
+        "speed": str(record.speed),
         "rotation_speed": str(robot.rot_speed),
         "safe_distance": str(robot.safe_dist),
         "safe_side_distance": str(robot.safe_side_dist),
         "max_rotations_attempts": str(robot.max_rot_attempts),
-        "intelligence": record["intelligence"],
+        "intelligence": record.intelligence,
         "auto_balancing": "on" if robot.auto_balancing else "off",
-        "priority_list": ", ".join(record["priority_list"]),
-        "number_of_nodes": str(record["number_of_nodes"]),
-        "number_of_dead_end": str(record["number_of_dead_end"]),
-        "tree_dict": json.dumps(record["tree_dict"]),
-        "trajectory": ", ".join(record["trajectory"]),
+        "priority_list": ", ".join(record.priority_list),
+        "number_of_nodes": str(record.number_of_nodes),
+        "number_of_dead_end": str(record.number_of_dead_end),
+        "tree_dict": json.dumps(record.tree_dict),
+        "trajectory": ", ".join(record.trajectory),
         "performed_commands": ", ".join(commands),
         "performed_com_actions": json.dumps([list(pair) for pair in pairs]),
     }
 
 
-def write_run_json(path: Path, result: Mapping[str, Any]) -> None:
-    """Write a run record as indented JSON, atomically."""
-    _write_atomic(Path(path), json.dumps(result, indent=2, allow_nan=False) + "\n")
+def write_run_json(path: Path, record: RunRecord) -> None:
+    """Write a run record as indented JSON (keys in RUN_KEYS order), atomically."""
+    _write_atomic(Path(path), json.dumps(msgspec.to_builtins(record), indent=2, allow_nan=False) + "\n")
+
+
+def read_run_json(path: Path) -> RunRecord:
+    """The run record of a run.json; ValueError naming the file and what is wrong, in one line
+    (OSError if it cannot be read)."""
+    path = Path(path)
+    try:
+        return msgspec.json.decode(path.read_bytes(), type=RunRecord)
+    except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+        raise ValueError(f"{path}: not a run record: {exc}") from None
 
 
 def append_data_analysis(path: Path, *, maze_number: int, section_values: Mapping[str, str]) -> str:

@@ -16,9 +16,9 @@ import os
 from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
-
 import msgspec
+
+from actors.agent.results import RunRecord
 
 DEFAULT_STORE = Path("runs") / "store.jsonl"
 """The default store, relative to the project folder (launch passes it absolute)."""
@@ -54,16 +54,16 @@ class StoredRun(msgspec.Struct, frozen=True, kw_only=True):
     """The FINAL branch: compass actions root -> FINAL."""
 
     @classmethod
-    def from_record(cls, record: Mapping[str, Any], *, maze_hash: str, cells: int,
-                    guided: bool) -> StoredRun:
+    def from_record(cls, record: RunRecord, *, maze_hash: str, cells: int, guided: bool) -> StoredRun:
         """The entry of a solved run from its run.json record (ValueError if not solved)."""
-        if not record["solved"]:
-            raise ValueError(f"run of {record['maze']} is not solved: the store keeps solved runs only")
-        return cls(maze_hash=maze_hash, maze=record["maze"], cells=cells,
-                   priority_list=list(record["priority_list"]), intelligence=record["intelligence"],
-                   guided=guided, sim_time_s=record["sim_time_s"], distance_m=record["distance_m"],
-                   number_of_dead_end=record["number_of_dead_end"],
-                   route=final_route(record["tree_dict"]))
+        if not record.solved:
+            raise ValueError(f"run of {record.maze} is not solved: the store keeps solved runs only")
+        if record.sim_time_s is None:
+            raise ValueError(f"run of {record.maze} has no robot time: the store compares runs by it")
+        return cls(maze_hash=maze_hash, maze=record.maze, cells=cells,
+                   priority_list=list(record.priority_list), intelligence=record.intelligence,
+                   guided=guided, sim_time_s=record.sim_time_s, distance_m=record.distance_m,
+                   number_of_dead_end=record.number_of_dead_end, route=final_route(record.tree_dict))
 
 
 def maze_hash(path: Path) -> str:

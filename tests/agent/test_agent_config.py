@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 
 from actors.agent.config import (
-    DEFAULT_LISTEN,
     OVERRIDES,
     SECTIONS,
     SPECS,
@@ -104,7 +103,7 @@ def test_shipped_config_loads_with_the_decided_defaults() -> None:
     assert (cfg.corridor_m, cfg.wall_m) == (0.47, 0.10)
     assert (cfg.log_folder, cfg.log_ext, cfg.severity) == ("logs", "log", "mid")
     assert (cfg.zenoh_mode, cfg.zenoh_connect, cfg.namespace) == ("peer", [], "mp")
-    assert cfg.zenoh_listen == [DEFAULT_LISTEN] == ["tcp/127.0.0.1:0"]
+    assert cfg.zenoh_listen == []  # launch's hub: the first free port from 7447
     assert cfg.source == SHIPPED
 
 
@@ -196,7 +195,7 @@ def test_out_of_range_names_the_range(tmp_path: Path, section: str, key: str, si
 def test_range_bounds_are_accepted(tmp_path: Path, section: str, key: str) -> None:
     spec = SPECS[section, key]
     for bound in (spec.lo, spec.hi):
-        text = str(int(bound)) if spec.kind == "int" else repr(bound)  # type: ignore[arg-type]
+        text = str(int(bound)) if spec.kind == "int" else repr(bound)  # type: ignore[arg-type]  # a numeric key has both bounds
         cfg = load_config(write_config(tmp_path, set_={(section, key): text}))
         field = {"maze_number": cfg.maze_number, "corridor_m": cfg.corridor_m, "wall_m": cfg.wall_m}
         value = field[key] if section == "MAZE" else getattr(cfg.robot, key)
@@ -366,7 +365,7 @@ def test_bad_overrides_name_the_option_with_the_file_reason(
         apply_overrides(load_config(SHIPPED), **{option: text})
     message = str(info.value)
     assert message.startswith(f"--{option} {text}: ") and "\n" not in message
-    section, key = OVERRIDES[option]
+    section, key = OVERRIDES[option].section, OVERRIDES[option].key
     if option != "maze":  # a relative maze path is taken from another folder
         file_message = error_of(write_config(tmp_path, set_={(section, key): text}))
         assert file_message.split(f" = {text}: ", 1)[1] == message.split(": ", 1)[1]

@@ -8,16 +8,19 @@ import os
 from pathlib import Path
 from typing import Any
 
+import msgspec
 import pytest
 
 from actors.agent.config import AppConfig, apply_overrides, load_config
 from actors.agent.results import (
     DATA_ANALYSIS_KEYS,
     RUN_KEYS,
+    RunRecord,
     append_data_analysis,
     build_failure_record,
     build_run_record,
     data_analysis_values,
+    read_run_json,
     section_name,
     write_run_json,
 )
@@ -75,7 +78,7 @@ def run_result(name: str | None = None) -> RunResult:
     )
 
 
-def record(cfg: AppConfig, result: RunResult, **overrides: Any) -> dict[str, Any]:
+def record(cfg: AppConfig, result: RunResult, **overrides: Any) -> RunRecord:
     kwargs: dict[str, Any] = dict(
         result=result,
         config=cfg,
@@ -90,14 +93,21 @@ def record(cfg: AppConfig, result: RunResult, **overrides: Any) -> dict[str, Any
     return build_run_record(**kwargs)
 
 
+def as_json(rec: RunRecord) -> dict[str, Any]:
+    """What run.json holds for a record (its keys in order)."""
+    fields: dict[str, Any] = json.loads(msgspec.json.encode(rec))
+    return fields
+
+
 # --- section names -----------------------------------------------------------------------
 
 
 def test_section_name_uses_initials_and_the_first_free_index() -> None:
     swen = ["SOUTH", "WEST", "EAST", "NORTH"]
-    name = lambda existing: section_name(  # noqa: E731
-        maze_number=1, priority_list=swen, intelligence="low", existing_sections=existing
-    )
+
+    def name(existing: list[str]) -> str:
+        return section_name(maze_number=1, priority_list=swen, intelligence="low", existing_sections=existing)
+
     assert name([]) == "Maze_1_SWEN_0"
     assert name(["Maze_1_SWEN_0"]) == "Maze_1_SWEN_1"
     assert name(["Maze_1_SWEN_0", "Maze_1_SWEN_2"]) == "Maze_1_SWEN_1"
@@ -121,7 +131,7 @@ def test_run_keys_are_exactly_the_issue_list() -> None:
 
 def test_run_record_carries_the_result_and_config_by_name() -> None:
     cfg = config("SWEN")
-    rec = record(cfg, run_result("Maze_1_SWEN_0"))
+    rec = as_json(record(cfg, run_result("Maze_1_SWEN_0")))
     assert list(rec) == EXPECTED_RUN_KEYS
     assert rec["solved"] is True and rec["failure"] is None
     assert rec["priority_list"] == ["SOUTH", "WEST", "EAST", "NORTH"]
@@ -135,18 +145,18 @@ def test_run_record_carries_the_result_and_config_by_name() -> None:
 
 
 def test_failure_override_marks_the_run_failed() -> None:
-    rec = record(config(), run_result(), failure_override="agent aborted: time budget")
+    rec = as_json(record(config(), run_result(), failure_override="agent aborted: time budget"))
     assert rec["solved"] is False and rec["failure"] == "agent aborted: time budget"
     assert rec["tree_dict"] == SMALL_TREE  # what the controller explored is kept
 
 
 def test_non_finite_metrics_become_null() -> None:
-    rec = record(config(), run_result(), shortest_path_m=float("inf"), distance_m=float("nan"))
+    rec = as_json(record(config(), run_result(), shortest_path_m=float("inf"), distance_m=float("nan")))
     assert rec["shortest_path_m"] is None and rec["distance_m"] is None
 
 
 def test_failure_record_has_the_same_keys_and_an_empty_tree() -> None:
-    rec = build_failure_record(
+    rec = as_json(build_failure_record(
         reason="body died (liveliness lost)",
         config=config(),
         maze_name="maze_1.txt",
@@ -156,7 +166,7 @@ def test_failure_record_has_the_same_keys_and_an_empty_tree() -> None:
         distance_m=2.0,
         shortest_path_m=12.0,
         collisions=1,
-    )
+    ))
     assert list(rec) == EXPECTED_RUN_KEYS
     assert rec["solved"] is False and rec["failure"] == "body died (liveliness lost)"
     assert rec["tree_dict"] == {} and rec["trajectory"] == [] and rec["performed_com_actions"] == []
@@ -167,13 +177,39 @@ def test_run_json_round_trips(tmp_path: Path) -> None:
     rec = record(config(), run_result("Maze_1_SWEN_0"))
     path = tmp_path / "out" / "run.json"
     write_run_json(path, rec)
-    assert json.loads(path.read_text()) == rec
+    assert json.loads(path.read_text()) == as_json(rec)
+    assert read_run_json(path) == rec
     assert os.listdir(path.parent) == ["run.json"]  # no temporary left behind
+
+
+def test_run_json_is_indented_json_in_key_order(tmp_path: Path) -> None:
+    """The file's bytes: two-space indented JSON of the keys in order, names and nulls as such."""
+    rec = record(config(), run_result(), distance_m=float("nan"))
+    path = tmp_path / "run.json"
+    write_run_json(path, rec)
+    expected = {key: getattr(rec, key) for key in EXPECTED_RUN_KEYS}
+    expected["performed_com_actions"] = [list(pair) for pair in rec.performed_com_actions]
+    assert path.read_text() == json.dumps(expected, indent=2) + "\n"
+    assert '"distance_m": null' in path.read_text() and '[\n      "START",\n      null\n    ]' in path.read_text()
+
+
+@pytest.mark.parametrize(("text", "says"), [
+    ("[1, 2]", "Expected `object`, got `array`"),
+    ('{"solved": true}', "missing required field"),
+    ("{", "truncated"),
+])
+def test_a_file_that_is_not_a_run_record_is_a_one_line_error(tmp_path: Path, text: str, says: str) -> None:
+    path = tmp_path / "run.json"
+    path.write_text(text)
+    with pytest.raises(ValueError) as info:
+        read_run_json(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: not a run record: ") and says in message and "\n" not in message
 
 
 def test_a_failed_write_keeps_the_old_file_whole(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = tmp_path / "run.json"
-    write_run_json(path, {"solved": True})
+    write_run_json(path, record(config(), run_result(), failure_override="stuck"))
     before = path.read_bytes()
 
     def crash(src: str, dst: str) -> None:
@@ -202,7 +238,7 @@ def test_two_runs_append_two_sections_that_read_back(tmp_path: Path) -> None:
     parser = configparser.ConfigParser(interpolation=None)
     parser.read(path, encoding="utf-8")
     assert parser.sections() == [first, second, third]
-    for name, rec in ((first, rec_swen), (second, rec_nwes)):
+    for name, rec in ((first, as_json(rec_swen)), (second, as_json(rec_nwes))):
         section = parser[name]
         assert list(section) == EXPECTED_DATA_KEYS
         assert section.getboolean("maze_solved") is rec["solved"]
@@ -220,7 +256,7 @@ def test_two_runs_append_two_sections_that_read_back(tmp_path: Path) -> None:
     assert parser[first]["priority_list"] == "SOUTH, WEST, EAST, NORTH"
     commands = parser[first]["performed_commands"].split(", ")
     assert commands[0] == "START" and "ROTATE" in commands
-    assert set(commands) == {command for command, _ in rec_swen["performed_com_actions"]}
+    assert set(commands) == {command for command, _ in rec_swen.performed_com_actions}
     assert all(a != b for a, b in zip(commands, commands[1:]))  # consecutive duplicates dropped
 
 

@@ -7,9 +7,12 @@ import hashlib
 import json
 import threading
 from pathlib import Path
+from typing import Any
 
+import msgspec
 import pytest
 
+from actors.agent.results import RunRecord
 from actors.agent.store import RunStore, StoredRun, StoreError, final_route, maze_hash
 
 REFERENCE = Path(__file__).resolve().parents[1] / "data" / "maze_1_published_runs.json"
@@ -18,8 +21,9 @@ MAZE_1_ROUTE = ("NORTH WEST NORTH WEST SOUTH WEST NORTH EAST NORTH EAST NORTH WE
 
 
 @pytest.fixture(scope="module")
-def published() -> dict:
-    return json.loads(REFERENCE.read_text())
+def published() -> dict[str, Any]:
+    runs: dict[str, Any] = json.loads(REFERENCE.read_text())
+    return runs
 
 
 def _run(*, maze_hash: str = "h1", priority: str = "NWES", time_s: float = 100.0, cells: int = 64,
@@ -32,7 +36,7 @@ def _run(*, maze_hash: str = "h1", priority: str = "NWES", time_s: float = 100.0
                      route=route or ["NORTH"])
 
 
-def test_the_route_of_both_published_trees_is_the_final_branch(published) -> None:
+def test_the_route_of_both_published_trees_is_the_final_branch(published: dict[str, Any]) -> None:
     for ref in published.values():
         assert final_route(ref["tree_dict"]) == MAZE_1_ROUTE
 
@@ -52,13 +56,16 @@ def test_maze_hash_is_the_sha256_of_the_content(tmp_path: Path) -> None:
     assert maze_hash(a) != maze_hash(b)
 
 
-def test_round_trip_one_json_line_per_run(tmp_path: Path, published) -> None:
+def test_round_trip_one_json_line_per_run(tmp_path: Path, published: dict[str, Any]) -> None:
     store = RunStore(path=tmp_path / "deep" / "store.jsonl")
     assert store.runs() == [] and store.best_route("h1") is None and store.best_priority() is None
     ref = published["Maze_1_SWEN_0"]
-    record = {"solved": True, "maze": "maze_1.txt", "priority_list": ref["priority_list"],
-              "intelligence": "low", "sim_time_s": 231.05, "distance_m": 40.95,
-              "number_of_dead_end": 8, "tree_dict": ref["tree_dict"]}
+    record = RunRecord(solved=True, failure=None, maze="maze_1.txt", body="kinematic", priority_list=ref["priority_list"],
+                       intelligence="low", seed=0, speed=8.0, number_of_nodes=ref["number_of_nodes"],
+                       number_of_dead_end=8, tree_dict=ref["tree_dict"], trajectory=ref["trajectory"],
+                       performed_com_actions=[], sim_time_s=231.05, wall_time_s=3.0, distance_m=40.95,
+                       shortest_path_m=21.94, rotations=39, balance_events=0, collisions=0, strategy="tree",
+                       cell_map=None)
     first = StoredRun.from_record(record, maze_hash="h1", cells=64, guided=False)
     assert first.route == MAZE_1_ROUTE
     second = _run(maze_hash="h2")
@@ -68,14 +75,20 @@ def test_round_trip_one_json_line_per_run(tmp_path: Path, published) -> None:
     lines = store.path.read_text().splitlines()
     assert len(lines) == 2 and json.loads(lines[0])["maze_hash"] == "h1"
     with pytest.raises(ValueError, match="is not solved"):
-        StoredRun.from_record({**record, "solved": False}, maze_hash="h1", cells=64, guided=False)
+        StoredRun.from_record(msgspec.structs.replace(record, solved=False), maze_hash="h1", cells=64, guided=False)
+    with pytest.raises(ValueError, match="has no robot time"):
+        StoredRun.from_record(msgspec.structs.replace(record, sim_time_s=None), maze_hash="h1", cells=64, guided=False)
 
 
 def test_concurrent_appends_never_interleave(tmp_path: Path) -> None:
     store = RunStore(path=tmp_path / "store.jsonl")
     long_route = ["NORTH", "WEST"] * 500  # lines of about 8 kB
-    threads = [threading.Thread(target=lambda k=k: [store.append(_run(maze_hash=f"t{k}", route=long_route))
-                                                    for _ in range(25)]) for k in range(4)]
+
+    def append_25(k: int) -> None:
+        for _ in range(25):
+            store.append(_run(maze_hash=f"t{k}", route=long_route))
+
+    threads = [threading.Thread(target=append_25, args=(k,)) for k in range(4)]
     for t in threads:
         t.start()
     for t in threads:
