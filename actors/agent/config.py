@@ -208,7 +208,8 @@ OVERRIDES: dict[str, Override] = {
     "maze": Override(section="MAZE", key="file", help="maze file in the micromouse text format", metavar="FILE"),
     "severity": Override(section="UTILITY", key="severity", help="log severity"),
 }
-"""Command-line option (without ``--``) -> the key it overrides: the one list of such options."""
+"""Command-line option (without ``--``) -> the key it overrides: the one list of the options that
+launch and the agent take. (Launch's Zenoh options, bridge.cli's, override the [ZENOH] keys.)"""
 
 
 @dataclass(frozen=True, kw_only=True)
