@@ -16,15 +16,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from actors.agent.console import LiveStatus
+from actors.body.registry import bodies, get_body
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.cli import add_zenoh_args, security_argv, security_from_args
-from bridge.keys import Keys
+from bridge.keys import Keys, Topics
+from bridge.prologue import choices_help, one_line
 from bridge.launches import RegistryError, register_launch, registry_dir
 from bridge.security import Security
 from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 from bridge.tap import Tap
-from bridge.tools import zenoh_message
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 
 if TYPE_CHECKING:
@@ -47,10 +48,13 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"launch: {message} (see --help)\n")
 
 
+
+
 def build_parser() -> argparse.ArgumentParser:
     from actors.agent.config import add_override_args
-    from actors.body.registry import body_kinds
+    from actors.body.registry import DEFAULT_BODY
 
+    kinds = bodies()
     parser = OneLineParser(
         prog="python launch.py",
         description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
@@ -59,8 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="config file (default: config.conf beside launch.py)")
     parser.add_argument(
-        "--body", default="pybullet", choices=(*body_kinds(), "remote"),
-        help="body kind (default %(default)s); 'remote' starts no body and waits for one started elsewhere, e.g. on the car",
+        "--body", default=DEFAULT_BODY, choices=tuple(kinds),
+        help="body kind: " + choices_help({name: kind.description for name, kind in kinds.items()}, default=DEFAULT_BODY),
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
     add_override_args(parser)
@@ -71,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
-                        help="freenove body: the car's hardware (default) or its hardware-free double")
+                        help=f"{' or '.join(n for n, k in kinds.items() if k.hardware)} body: the car's hardware "
+                        "(default) or its hardware-free double")
     parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
                         help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
@@ -165,6 +170,7 @@ def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str
     for endpoint in args.connect or ():
         network += ["--connect", endpoint]
     common = [*network, "--severity", cfg.severity]
+    kind = get_body(args.body)
     specs = [
         ActorSpec(
             name="logger",
@@ -173,7 +179,7 @@ def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str
         ),
         ActorSpec(name="controller", argv=[py, "-m", "actors.controller", *common]),
     ]
-    if args.body != "remote":
+    if kind.local:
         body = [py, "-m", "actors.body", "--kind", args.body, "--maze", str(cfg.maze_file),
                 "--corridor-m", str(cfg.corridor_m), "--wall-m", str(cfg.wall_m),
                 "--noise", str(args.noise), "--seed", str(cfg.robot.seed), *common]
@@ -183,7 +189,7 @@ def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str
             body.append("--realtime")
         for fault in args.fault:
             body += ["--fault", fault]
-        if args.body == "freenove":
+        if kind.hardware:
             body += ["--hardware", args.hardware]
         specs.append(ActorSpec(name="body", argv=body))
     if args.foxglove:
@@ -200,7 +206,7 @@ def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str
     return [ActorSpec(name=spec.name, argv=spec.argv, env=secrets.environ(spec.name)) for spec in specs]
 
 
-RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
+RECORDED_TOPICS = (Topics.TRUTH, Topics.DECISION, Topics.TREE, Topics.MAP, Topics.RESULT)
 """What launch keeps of a run on the hub, to write its results if the agent cannot."""
 
 
@@ -272,8 +278,9 @@ def main(argv: list[str] | None = None) -> int:
         listen_where = "--listen" if args.listen else f"{cfg.source}: [ZENOH] listen ="
         take_config_network(args, cfg)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
-        if args.fault and args.body in ("remote", "freenove"):
-            raise ValueError(f"--fault needs a simulated body (kinematic, pybullet), not --body {args.body}")
+        if args.fault and not get_body(args.body).simulated:
+            simulated = ", ".join(name for name, kind in bodies().items() if kind.simulated)
+            raise ValueError(f"--fault needs a simulated body ({simulated}), not --body {args.body}")
         for fault in args.fault:
             parse_fault(fault)
         keys = Keys(robot=args.robot, namespace=args.namespace)
@@ -321,13 +328,13 @@ def _run(args: argparse.Namespace, *, cfg: AppConfig, world: World, keys: Keys, 
     try:  # without --listen, the first free port from 7447: a second launch just works
         hub_session, hub = open_hub(hub_endpoints, search=args.listen is None)
     except ConnectionError as exc:
-        print(f"launch: {zenoh_message(exc)}", file=sys.stderr)
+        print(f"launch: {one_line(exc)}", file=sys.stderr)
         return 2
     try:  # only now: every check passed and the hub is ours
         out = (args.out.absolute() if args.out else default_out(cfg.maze_file, cfg.robot.priority_list))
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        hub_session.close()  # type: ignore[no-untyped-call]  # zenoh's stub leaves Session.close unannotated
+        hub_session.close()
         print(f"launch: --out {planned}: cannot be created ({exc.strerror})", file=sys.stderr)
         return 2
     out = out.resolve()
@@ -337,7 +344,7 @@ def _run(args: argparse.Namespace, *, cfg: AppConfig, world: World, keys: Keys, 
     supervisor = Supervisor(
         specs=actor_specs(args, cfg=cfg, out=out, hub=hub, secrets=secrets), keys=keys, hub=hub_session,
         final="agent", startup_timeout_s=args.timeout, hang_timeout_s=args.hang_timeout,
-        remote_timeout_s=args.remote_timeout, remote=("body",) if args.body == "remote" else (),
+        remote_timeout_s=args.remote_timeout, remote=() if get_body(args.body).local else ("body",),
         watchers=(status, tap), report=lambda message: print(f"launch: {message}", file=sys.stderr, flush=True),
     )
     register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out,

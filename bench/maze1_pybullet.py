@@ -16,7 +16,6 @@ default's cost over it is printed the same two ways. Asserts nothing.
 
 from __future__ import annotations
 
-import argparse
 import json
 import statistics
 import subprocess
@@ -26,11 +25,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bridge import prologue
 from actors.agent.config import apply_overrides, load_config
 from actors.agent.results import RunRecord, read_run_json
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import get_body
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig
 from bridge.session import free_loopback_endpoint
@@ -76,7 +76,7 @@ def bare_loop(world: World, commands: list[tuple[float, float]]) -> tuple[float,
     for left, right in commands:
         sim.sense()
         sim.apply(left, right)
-    gate = sim.sense()[4]
+    gate = sim.sense().gate
     wall_s = time.perf_counter() - t0
     sim.close()
     return wall_s, gate
@@ -168,8 +168,7 @@ def report(fig: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.maze1_pybullet", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m bench.maze1_pybullet", __doc__)
     parser.add_argument("--speed", type=float, default=None,
                         help="wheel speed, rad/s (default: the report's for this run, 10)")
     parser.add_argument("--repeat", type=int, default=REPEATS, help="runs of each kind (default %(default)s)")

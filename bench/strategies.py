@@ -1,16 +1,16 @@
-"""Strategies compared: distance driven ÷ shortest path, tree vs Trémaux vs flood fill.
+"""Strategies compared: distance driven ÷ shortest path, every registered strategy.
 
-- tree (the report's search) on 20 perfect 16x16 mazes, where it is at home;
-- Trémaux and flood fill on the 40 contest mazes with loops (16x16, 5 to 40 loops, 2x2 centre
-  goal; world.loops.contest_mazes), also counting how many of them tree ends on with the loop
-  message;
-- flood fill's search run (start to the first goal cell), its whole run (search, return, speed
-  run) and its speed run alone; the speed run's target is at most 1.05 on the mazes where the
-  explored map holds a shortest path.
+- a strategy for perfect mazes only (tree, the report's search) on 20 perfect 16x16 mazes, where
+  it is at home, and on the contest mazes, counting how many it ends on with the loop message;
+- a strategy for mazes with loops (Trémaux, flood fill) on the 40 contest mazes with loops
+  (16x16, 5 to 40 loops, 2x2 centre goal; world.loops.contest_mazes);
+- of a strategy with a speed run (flood fill): its search run (start to the first goal cell), its
+  whole run (search, return, speed run) and its speed run alone; the speed run's target is at
+  most 1.05 on the mazes where the explored map holds a shortest path.
 
 Everything runs in process on the kinematic body, over two processes. ``--pybullet N`` also runs
-Trémaux and flood fill on the first N contest mazes with the PyBullet body (about 5 to 30 s of wall
-time a run). Prints the median and mean of each ratio and every failure; asserts nothing. A ratio
+the strategies for mazes with loops on the first N contest mazes with the PyBullet body (about 5
+to 30 s of wall time a run). Prints the median and mean of each ratio and every failure; asserts nothing. A ratio
 can be under 1: the shortest path is counted centre to centre, and the gate sees the robot's nose.
 
     python -m bench.strategies [--pybullet 10]
@@ -18,25 +18,31 @@ can be under 1: the shortest path is counted centre to centre, and the gate sees
 
 from __future__ import annotations
 
-import argparse
 import logging
 import multiprocessing
 import statistics
 import time
 from dataclasses import dataclass
+from typing import Any, Literal
 
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.registry import get_body
+from actors.body.readings import GroundTruth
+from actors.body.registry import BodyCore, get_body
 from actors.controller.cell_controller import CellController
-from actors.controller.core import Controller
-from actors.controller.enums import Compass
+from world.enums import Compass, Mode
 from actors.controller.localisation import LOOP_FAILURE
+from actors.controller.strategies import make_controller, strategies
 from actors.controller.strategies.floodfill import shortest_known_path
+from bridge import prologue
 from bridge.messages import ControllerConfig, Decision
 from world.generator import generate_maze
 from world.geometry import build_world
 from world.loops import contest_mazes
 from world.maze_file import Maze
+
+StrategyName = Literal["tree", "tremaux", "floodfill"]
+Job = tuple[Maze, StrategyName, str]
+"""(maze, strategy, body kind) of one run."""
 
 PRIORITY = ["NORTH", "EAST", "WEST", "SOUTH"]
 SPEED_RUN_TARGET = 1.05
@@ -63,7 +69,13 @@ class Outcome:
     wall_s: float = 0.0
 
 
-def run(job: tuple[Maze, str, str]) -> Outcome:
+def _truth(sim: BodyCore) -> GroundTruth:
+    truth = sim.truth()
+    assert truth is not None, "a simulated body has a ground truth"
+    return truth
+
+
+def run(job: Job) -> Outcome:
     """Explore maze with strategy on body (a pool worker)."""
     maze, strategy, body = job
     logging.disable(logging.CRITICAL)  # failures are counted and printed by report()
@@ -71,8 +83,9 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
     sim = get_body(body).make(world=world, noise_sigma_m=0.0, seed=0)
     config = ControllerConfig(strategy=strategy, speed=10.0, rot_speed=4.0, priority_list=PRIORITY,
                               start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
-    ctl = Controller(config=config) if strategy == "tree" else CellController(config=config)
-    marks: dict[str, float] = {}
+    ctl = make_controller(config)
+    marks: dict[Mode, float] = {}
+    """Where (distance, metres) each mode was first decided."""
     delayed = DelayedWheels(core=sim)
     t0 = time.perf_counter()
     try:
@@ -80,26 +93,33 @@ def run(job: tuple[Maze, str, str]) -> Outcome:
             wheels = ctl.step(frame_of(sim, seq))
             for event in ctl.drain_events():
                 if isinstance(event, Decision) and event.mode not in marks:
-                    marks[event.mode] = sim.truth()[3]
+                    marks[event.mode] = _truth(sim).distance_m
             delayed.step(wheels)
             if ctl.finished:
                 break
-        truth = sim.truth()
+        truth = _truth(sim)
     finally:
         sim.close()
     result = ctl.result
-    extra = {}
+    extra: dict[str, Any] = {}
     if isinstance(ctl, CellController):
         extra["map_errors"] = len(ctl.cell_map.mismatches(maze))
-        if "SPEED_RUN" in marks:
+        if Mode.SPEED_RUN in marks:
             known = shortest_known_path(ctl.cell_map, maze.start, Compass.NORTH, maze.goal_cells)
-            extra.update(search_m=marks["RETURNING"], speed_run_m=truth[3] - marks["SPEED_RUN"],
+            extra.update(search_m=marks[Mode.RETURNING], speed_run_m=truth.distance_m - marks[Mode.SPEED_RUN],
                          map_holds_shortest=known is not None and len(known) == len(world.shortest_path_cells()))
     return Outcome(maze=maze.name, strategy=strategy, body=body,
                    solved=result is not None and result.solved,
                    failure=result.failure if result is not None else f"not finished in {MAX_PERIODS} periods",
-                   contacts=truth[4], shortest_m=world.shortest_path_m(), distance_m=truth[3],
+                   contacts=truth.contacts, shortest_m=world.shortest_path_m(), distance_m=truth.distance_m,
                    robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
+
+
+def _truth(sim: BodyCore) -> GroundTruth:
+    """A simulated body's ground truth."""
+    truth = sim.truth()
+    assert truth is not None, "a simulated body tells its ground truth"
+    return truth
 
 
 def _stats(label: str, ratios: list[float]) -> str:
@@ -113,9 +133,9 @@ def report(outcomes: list[Outcome]) -> None:
     for body in sorted({o.body for o in outcomes}, reverse=True):
         mine = [o for o in outcomes if o.body == body]
         print(f"\n{body} body")
-        for strategy, where in (("tree", "perfect mazes"), ("tremaux", "mazes with loops"),
-                                ("floodfill", "mazes with loops")):
-            runs = [o for o in mine if o.strategy == strategy and o.maze.startswith("gen_") == (where == "perfect mazes")]
+        for strategy, cls in strategies().items():
+            where = "mazes with loops" if cls.loops else "perfect mazes"
+            runs = [o for o in mine if o.strategy == strategy and o.maze.startswith("gen_") == (not cls.loops)]
             if not runs:
                 continue
             solved = [o for o in runs if o.solved]
@@ -123,9 +143,9 @@ def report(outcomes: list[Outcome]) -> None:
                   f"{sum(o.contacts for o in runs)} contacts, {sum(o.map_errors for o in runs)} map errors, "
                   f"{sum(o.robot_s for o in runs):.0f} s robot time, {sum(o.wall_s for o in runs):.0f} s wall")
             print(_stats("distance / shortest path (whole run)", [o.distance_m / o.shortest_m for o in solved]))
-            if strategy == "floodfill":
-                print(_stats("search run / shortest path", [o.search_m / o.shortest_m for o in solved if o.search_m]))
-                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest]
+            if any(o.search_m is not None for o in runs):
+                print(_stats("search run / shortest path", [(o.search_m or 0.0) / o.shortest_m for o in solved if o.search_m]))
+                held = [o.speed_run_m / o.shortest_m for o in solved if o.map_holds_shortest and o.speed_run_m is not None]
                 print(_stats("speed run / shortest path (map holds it)", held))
                 print(f"  speed run target <= {SPEED_RUN_TARGET}: "
                       f"{'met' if held and max(held) <= SPEED_RUN_TARGET else 'NOT met'} "
@@ -133,24 +153,28 @@ def report(outcomes: list[Outcome]) -> None:
             for o in runs:
                 if not o.solved:
                     print(f"  FAILED {o.maze}: {o.failure}")
-        loops = [o for o in mine if o.strategy == "tree" and o.maze.startswith("loops_")]
-        if loops:
-            ended = sum(o.failure == LOOP_FAILURE for o in loops)
-            print(f"tree on the {len(loops)} mazes with loops: {ended} ended with \"{LOOP_FAILURE}\", "
-                  f"{sum(o.solved for o in loops)} solved before any revisit, "
-                  f"{len(loops) - ended - sum(o.solved for o in loops)} other endings")
+        for strategy, cls in strategies().items():
+            loops = [o for o in mine if o.strategy == strategy and not cls.loops and o.maze.startswith("loops_")]
+            if loops:
+                ended = sum(o.failure == LOOP_FAILURE for o in loops)
+                print(f"{strategy} on the {len(loops)} mazes with loops: {ended} ended with \"{LOOP_FAILURE}\", "
+                      f"{sum(o.solved for o in loops)} solved before any revisit, "
+                      f"{len(loops) - ended - sum(o.solved for o in loops)} other endings")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.strategies", description=__doc__.split("\n")[0])
+    parser = prologue.parser("python -m bench.strategies", __doc__)
     parser.add_argument("--pybullet", type=int, default=0, metavar="N",
-                        help="also run Trémaux and flood fill on the first N contest mazes with the PyBullet body")
+                        help="also run the strategies for mazes with loops on the first N contest mazes with the "
+                        "PyBullet body")
     args = parser.parse_args(argv)
     loops = contest_mazes()
     perfect = [generate_maze(width=16, height=16, seed=seed) for seed in range(20)]
-    jobs = [(m, s, "kinematic") for s in ("tremaux", "floodfill", "tree") for m in loops]
-    jobs += [(m, "tree", "kinematic") for m in perfect]
-    jobs = [(m, s, "pybullet") for s in ("tremaux", "floodfill") for m in loops[:args.pybullet]] + jobs
+    with_loops = [name for name, cls in strategies().items() if cls.loops]
+    perfect_only = [name for name, cls in strategies().items() if not cls.loops]
+    jobs: list[Job] = [(m, s, "kinematic") for s in with_loops + perfect_only for m in loops]
+    jobs += [(m, s, "kinematic") for s in perfect_only for m in perfect]
+    jobs = [(m, s, "pybullet") for s in with_loops for m in loops[:args.pybullet]] + jobs
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(2) as pool:
         outcomes = list(pool.imap_unordered(run, jobs))

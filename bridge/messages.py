@@ -8,11 +8,12 @@ so a stock Zenoh subscriber prints readable JSON and tools can decode without kn
 
 from __future__ import annotations
 
-from typing import Any, Literal, TypeAlias, Union
+from typing import Literal, TypeAlias, TypeVar, Union, cast
 
 import msgspec
 
 from world import dimensions
+from world.enums import Mode, Position, State
 
 SCHEMA_VERSION = 1
 """Bump on any change that is not a pure addition of an optional trailing field."""
@@ -101,9 +102,10 @@ class Decision(Message, frozen=True):
 
     seq: int
     t_s: float
-    mode: str
-    state: str
-    position: str
+    mode: Mode
+    state: State
+    position: Position
+    """Mode, state and position go on the wire as their names (world.enums: StrEnum values)."""
     candidates: list[CommandPair]
     chosen: CommandPair
     node: str
@@ -143,11 +145,11 @@ class RunResult(Message, frozen=True):
     balance_events: int
     cycles: int
     cell_map: dict[str, list[list[int | str]]] | None = None
-    """Cell-map strategies: the sensed map at the end (CellMap.to_dict); None for tree."""
+    """Cell-map strategies: the sensed map at the end (CellMap.to_dict); None for the others."""
 
 
 class CellMapSnapshot(Message, frozen=True):
-    """The cell map of a cell-map strategy (tremaux, floodfill), sent when it changes.
+    """The cell map of a cell-map strategy (Trémaux, flood fill...), sent when it changes.
 
     Cells are (column, row) from the south-west; each sensed side appears once, as the N or E side
     of its south or west cell; a side in neither list is unknown."""
@@ -185,8 +187,9 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """Robot-time budget; exceeding it ends the run cleanly as a failure."""
     route: list[str] = msgspec.field(default_factory=list)
     """Intelligence high: the compass actions of a known root -> FINAL branch (empty: explore)."""
-    strategy: Literal["tree", "tremaux", "floodfill"] = "tree"
-    """tree: the report's algorithm; tremaux / floodfill: cell-map strategies for mazes with loops."""
+    strategy: str = "tree"
+    """A registered strategy's name (actors.controller.strategies; tree: the report's algorithm):
+    the agent's configuration refuses any other, and so does the controller at Start."""
     cell_pitch_m: float = dimensions.CELL_PITCH_M
     """Corridor plus wall: the distance between cell centres, for dead reckoning on the cell grid."""
     start_cell: tuple[int, int] = (0, 0)
@@ -269,8 +272,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
 BY_NAME: dict[str, type[Message]] = {cls.__name__: cls for cls in ALL_MESSAGES}
 
 _ENCODER = msgspec.json.Encoder()
-_DECODERS: dict[object, msgspec.json.Decoder[Any]] = {}
-_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]  # a Union of the tuple, made at run time
+_DECODERS: dict[object, msgspec.json.Decoder[object]] = {}
+_ANY = Union[ALL_MESSAGES]  # type: ignore[valid-type]  # a Union of a tuple built at run time
 
 
 def encode(msg: Message) -> bytes:
@@ -283,11 +286,14 @@ def encoding_of(msg_type: type[Message]) -> str:
     return f"application/json;{msg_type.__name__}"
 
 
-def _decoder(msg_type: object) -> msgspec.json.Decoder[Any]:
+def _decoder(msg_type: object) -> msgspec.json.Decoder[object]:
     dec = _DECODERS.get(msg_type)
     if dec is None:
         dec = _DECODERS[msg_type] = msgspec.json.Decoder(msg_type)
     return dec
+
+
+M = TypeVar("M", bound=Message)
 
 
 def decode(payload: bytes, msg_type: object = _ANY) -> Message:
@@ -298,10 +304,22 @@ def decode(payload: bytes, msg_type: object = _ANY) -> Message:
     deep for the parser, a wrong type or a wrong schema version. No other exception escapes, so
     a subscriber's thread survives whatever a peer puts on its key.
     """
+    return _decode(payload, _decoder(msg_type))
+
+
+def decode_as(payload: bytes, kinds: tuple[type[M], ...]) -> M:
+    """``decode`` as one of kinds (a Message class, or the members of a union such as AgentCommand)."""
+    dec = _DECODERS.get(kinds)
+    if dec is None:
+        dec = _DECODERS[kinds] = msgspec.json.Decoder(kinds[0] if len(kinds) == 1 else Union[kinds])
+    return cast(M, _decode(payload, dec))  # the decoder has validated it as one of kinds
+
+
+def _decode(payload: bytes, decoder: msgspec.json.Decoder[object]) -> Message:
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise SchemaError(f"payload too large: {len(payload)} bytes (at most {MAX_PAYLOAD_BYTES})")
     try:
-        msg: Message = _decoder(msg_type).decode(payload)
+        msg = cast(Message, decoder.decode(payload))  # every decoder here is of Message types
     except msgspec.ValidationError as exc:
         version = _peek_version(payload)
         if version is not None and version != SCHEMA_VERSION:

@@ -10,14 +10,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import psutil
+import psutil  # type: ignore[import-untyped]  # no type hints (types-psutil is no dependency)
 import pytest
 
 from actors.agent.config import apply_overrides, load_config
+from actors.body.registry import body_kinds
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
+from actors.controller.strategies import strategy_names
 from bridge.session import free_loopback_endpoint
 from tests.conftest import MAZE_1, REFERENCE, ROOT, wait_for
 from world.geometry import build_world
@@ -41,7 +43,7 @@ def distance_at_result(priority: str, speed: str | None) -> float:
     ctl = Controller(config=config, model=FREENOVE_4WD)
     wheels, seq, distance_m = DelayedWheels(core=sim), 0, 0.0
     while not ctl.finished:
-        distance_m = sim.truth()[3]
+        distance_m = sim.truth().distance_m
         wheels.step(ctl.step(frame_of(sim, seq)))
         ctl.drain_events()
         seq += 1
@@ -81,7 +83,7 @@ def test_help_documents_every_option() -> None:
     done = subprocess.run([sys.executable, "launch.py", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=30)
     assert done.returncode == 0
     for option in ("--config", "--maze", "--body", "--robot", "--out", "--gui", "--realtime", "--connect", "--listen",
-                   "--priority", "--speed", "--intelligence", "--seed", "kinematic", "pybullet"):
+                   "--priority", "--speed", "--intelligence", "--seed", "--strategy", *body_kinds(), *strategy_names()):
         assert option in done.stdout
 
 

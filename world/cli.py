@@ -13,12 +13,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from bridge.prologue import refuse
+from world.dimensions import add_dimension_args
+from world.enums import Compass
 from world.generator import generate_maze
 from world.loops import generate_loop_maze
-from world.geometry import build_world
-from world.maze_file import HEADING_DEG, Maze, MazeError, format_maze, load_maze
-
-_COMPASS = {deg: name for name, deg in zip(("EAST", "NORTH", "WEST", "SOUTH"), HEADING_DEG.values())}
+from world.geometry import World, build_world
+from world.maze_file import Maze, MazeError, format_maze, load_maze
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,9 +51,20 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(describe(load_maze(args.file, allow_loops=args.allow_loops)))
     except (MazeError, ValueError, OSError) as exc:
-        print(exc, file=sys.stderr)
-        return 2
+        return refuse(exc, prog=None)  # the error names its file:line:column
     return 0
+
+
+def add_world_args(parser: argparse.ArgumentParser, *, maze_help: str) -> None:
+    """--maze, --corridor-m, --wall-m: the world an actor started alone runs in."""
+    parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help=maze_help)
+    add_dimension_args(parser)
+
+
+def world_from_args(args: argparse.Namespace) -> World:
+    """The world of the options of ``add_world_args`` (a maze with loops is welcome).
+    MazeError/ValueError, OSError: a bad maze file or size, in one line."""
+    return build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
 
 
 def describe(maze: Maze) -> str:
@@ -74,7 +86,7 @@ def describe(maze: Maze) -> str:
         ["".join(row) for row in lines]
         + [
             f"size: {maze.width}x{maze.height}",
-            f"start: {maze.start} facing {_COMPASS[maze.start_heading_deg]}",
+            f"start: {maze.start} facing {Compass(maze.start_heading_deg).name}",
             f"exit: {exit_text}",
             f"dead ends: {dead_ends}",
             f"shortest path: {len(path)} cells, {world.shortest_path_m():.2f} m",

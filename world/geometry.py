@@ -61,7 +61,8 @@ class World:
         lengths, paths = cast(tuple[dict[Cell, float], dict[Cell, list[Cell]]],
                               nx.single_source_dijkstra(self.maze.graph(), self.maze.start))
         reachable = [cell for cell in self.maze.exit_cells if cell in lengths]
-        return paths[min(reachable, key=lambda cell: (lengths[cell], cell))]
+        path: list[tuple[int, int]] = paths[min(reachable, key=lambda cell: (lengths[cell], cell))]
+        return path
 
     def shortest_path_m(self) -> float:
         """Centre-to-centre length of the shortest path, plus half a pitch out through a gap exit."""

@@ -5,11 +5,11 @@ Exit status: 0 solved, 1 failed (run.json says why), 2 bad input.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 from bridge.actor import run_actor
+from bridge import prologue
 from bridge.cli import add_zenoh_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.agent.actor import AgentActor
@@ -18,8 +18,7 @@ from actors.agent.store import DEFAULT_STORE, RunStore
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m actors.agent", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = prologue.parser("python -m actors.agent", __doc__)
     parser.add_argument("--config", type=Path, default=Path("config.conf"), help="config file (default %(default)s)")
     parser.add_argument("--out", type=Path, required=True, help="results folder")
     parser.add_argument("--analysis-file", type=Path, default=None, help="data_analysis.conf to append to (default: in --out)")
@@ -37,8 +36,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = apply_overrides(load_config(args.config), **overrides)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     except (ConfigError, ValueError, OSError) as exc:
-        print(f"agent: {exc}", file=sys.stderr)
-        return 2
+        return prologue.refuse(exc, prog="agent")
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
                        store=RunStore(path=args.store), overrides=overrides,
                        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=cfg.severity)

@@ -15,22 +15,25 @@ import dataclasses
 import hashlib
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import msgspec
 
+from actors.controller.strategies import strategies, strategy_names
 from bridge.keys import check_name
 from bridge.logs import SEVERITIES
+from bridge.prologue import choices_help
 from bridge.messages import ControllerConfig
 from world.dimensions import CORRIDOR_RANGE_M, MIN_WALL_M, junction_distance_m
+from world.enums import Compass
 
 if TYPE_CHECKING:
     from world.geometry import World
 
-COMPASS_NAMES: tuple[str, ...] = ("NORTH", "SOUTH", "EAST", "WEST")
+COMPASS_NAMES: tuple[str, ...] = tuple(c.name for c in Compass)
 MAX_WALL_M = 0.20
 """The thickest wall config.conf accepts (the report's documented range starts at MIN_WALL_M)."""
 
@@ -40,7 +43,7 @@ MAX_CONFIG_BYTES = 1024 * 1024
 _INT = re.compile(r"[+-]?\d+")
 _FLOAT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
 _ENDPOINT = re.compile(r"[a-z][a-z0-9+\-]*/\S+")
-_BY_LETTER = {name[0]: name for name in COMPASS_NAMES}
+_BY_LETTER = {c.letter: c.name for c in Compass}
 
 
 class ConfigError(ValueError):
@@ -148,7 +151,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "intelligence"): Spec(kind="choice", choices=("low", "mid", "high")),
     ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
     ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
-    ("ROBOT", "strategy"): Spec(kind="choice", choices=("tree", "tremaux", "floodfill")),
+    ("ROBOT", "strategy"): Spec(kind="choice", choices=strategy_names()),
     ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=CORRIDOR_RANGE_M[0], hi=CORRIDOR_RANGE_M[1], fmt=".2f"),
@@ -192,6 +195,8 @@ class Override:
     key: str
     help: str
     metavar: str | None = None
+    described: Callable[[], Mapping[str, str]] | None = None
+    """Choice -> its description, for --help (a registry's choices describe themselves)."""
 
     @property
     def spec(self) -> Spec:
@@ -203,8 +208,8 @@ OVERRIDES: dict[str, Override] = {
     "speed": Override(section="ROBOT", key="speed", help="wheel speed, rad/s"),
     "intelligence": Override(section="ROBOT", key="intelligence", help="intelligence"),
     "seed": Override(section="ROBOT", key="seed", help="seed of intelligence mid and of the simulated sensor noise"),
-    "strategy": Override(section="ROBOT", key="strategy",
-                         help="the report's tree search, or tremaux / floodfill for mazes with loops"),
+    "strategy": Override(section="ROBOT", key="strategy", help="exploration strategy (docs/strategies.md)",
+                         described=lambda: {name: way.description for name, way in strategies().items()}),
     "maze": Override(section="MAZE", key="file", help="maze file in the micromouse text format", metavar="FILE"),
     "severity": Override(section="UTILITY", key="severity", help="log severity"),
 }
@@ -281,6 +286,8 @@ def add_override_args(parser: argparse.ArgumentParser) -> None:
     for option, override in OVERRIDES.items():
         spec = override.spec
         allowed = f", {spec.range_text}" if spec.kind in ("int", "float") else ""
+        if override.described is not None:
+            allowed = ": " + choices_help(override.described())
         parser.add_argument(f"--{option}", default=None, choices=spec.choices or None, metavar=override.metavar,
                             help=f"{override.help}{allowed} (default: [{override.section}] {override.key} "
                                  "of the config file)")

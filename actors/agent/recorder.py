@@ -122,6 +122,7 @@ class RunRecorder:
     def draw(self, record: RunRecord, *, out: Path, writes: ResultWrites) -> None:
         """tree.png and trajectory.png; a drawing problem never loses the results."""
         from actors.agent.drawing import draw_trajectory, draw_tree
+        from actors.controller.tree import parse_edges
 
         title = f"{record.maze} {''.join(p[0] for p in record.priority_list)} ({record.body})"
         try:
@@ -131,8 +132,8 @@ class RunRecorder:
             if truths.poses:
                 if record.solved and truths.newest is not None:
                     truths.node_xy["FINAL"] = (truths.newest.x_m, truths.newest.y_m)
-                types = {child: label.strip("()").split(",")[2].strip()
-                         for children in record.tree_dict.values() for child, label in children.items()}
+                types = {child: edge.type.value
+                         for children in parse_edges(record.tree_dict).values() for child, edge in children.items()}
                 nodes = [(name, types.get(name, ""), x, y) for name, (x, y) in truths.node_xy.items()
                          if name == "root" or name in types]
                 writes.write(out / "trajectory.png", lambda: draw_trajectory(

@@ -8,26 +8,27 @@ ca.pem --credentials laptop.txt --users users.txt`` (docs/security.md).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import sys
 from pathlib import Path
 
 from bridge.access import peer_body_access, write_access_file
 from bridge.actor import run_actor
+from bridge import prologue
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
-from world.dimensions import add_dimension_args
 from actors.body.actor import BodyActor
-from actors.body.registry import BodyCore, body_kinds, get_body
+from actors.body.faults import FaultyBody, parse_fault
+from actors.body.registry import DEFAULT_BODY, BodyCore, bodies, get_body
+from world.cli import add_world_args, world_from_args
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m actors.body", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--kind", default="pybullet", choices=body_kinds(), help="body kind (default %(default)s)")
-    parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help="maze file (simulated bodies)")
-    add_dimension_args(parser)
+    parser = prologue.parser("python -m actors.body", __doc__)
+    local = {name: kind for name, kind in bodies().items() if kind.local}
+    parser.add_argument("--kind", default=DEFAULT_BODY, choices=tuple(local), help="body kind (default %(default)s): "
+                        + "; ".join(f"{name}: {kind.description.rstrip('.')}" for name, kind in local.items()))
+    add_world_args(parser, maze_help="maze file (simulated bodies)")
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="sensor noise sigma, metres")
     parser.add_argument("--seed", type=int, default=0, help="noise seed")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
@@ -35,24 +36,19 @@ def main(argv: list[str] | None = None) -> int:
                         "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:left,right=0.01")
     parser.add_argument("--gui", action="store_true", help="PyBullet window")
     parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
+    cars = " or ".join(name for name, kind in local.items() if kind.hardware)
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
-                        help="freenove body: the car's hardware (default) or its hardware-free double")
+                        help=f"{cars} body: the car's hardware (default) or its hardware-free double")
     parser.add_argument("--car", type=Path, default=None,
-                        help="freenove body: car file, wiring and calibration (default ~/.config/metalphoenix/freenove.json)")
+                        help=f"{cars} body: car file, wiring and calibration (default ~/.config/metalphoenix/freenove.json)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="body")
     args = parser.parse_args(argv)
     kind = get_body(args.kind)
     try:
-        from world.geometry import build_world
-        from world.maze_file import load_maze
-
-        from actors.body.faults import FaultyBody, parse_fault
-
-        world = build_world(load_maze(args.maze, allow_loops=True), corridor_m=args.corridor_m, wall_m=args.wall_m)
+        world = world_from_args(args)
         faults = [parse_fault(text) for text in args.fault]
     except ValueError as exc:
-        print(f"body: {exc}", file=sys.stderr)
-        return 2
+        return prologue.refuse(exc, prog="body")
 
     def make_core() -> BodyCore:
         core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from actors.body.kinematic_sim import KinematicSim
-from actors.body.robot_model import FREENOVE_4WD
-from actors.controller.enums import Compass
+from world.robot_model import FREENOVE_4WD
+from world.enums import Compass
 from actors.controller.localisation import DeadReckoning, LoopDetector
 from world.generator import generate_maze
 from world.geometry import World, build_world
@@ -26,7 +26,8 @@ def _empty_world() -> World:
                  gate_box=np.array([-9.0, -9.0, -8.0, -8.0]), start_pose=(0.335, 0.335, math.pi / 2))
 
 
-def _drive(odo, *, wheels, ticks: int, t0_s: float, yaw_deg: float = 90.0) -> float:
+def _drive(odo: DeadReckoning | LoopDetector, *, wheels: tuple[float, float], ticks: int, t0_s: float,
+           yaw_deg: float = 90.0) -> float:
     """Command wheels for ticks periods at a fixed yaw; returns the robot time reached."""
     t_s = t0_s
     for _ in range(ticks):
@@ -43,17 +44,16 @@ def test_dead_reckoning_matches_the_kinematic_body_that_obeys_the_wheels_exactly
     rng = np.random.default_rng(3)
     half = world.wall_m + world.corridor_m / 2
     for _ in range(400):
-        _, _, _, yaw, _ = sim.sense()
-        odo.advance(sim.time_s, yaw)
-        wheels = tuple(float(w) for w in rng.uniform(-3.0, 9.0, size=2))
+        odo.advance(sim.time_s, sim.sense().yaw_deg)
+        left, right = (float(w) for w in rng.uniform(-3.0, 9.0, size=2))
+        wheels = (left, right)
         odo.command(wheels)
         sim.apply(*wheels)
-    _, _, _, yaw, _ = sim.sense()
-    odo.advance(sim.time_s, yaw)
-    x, y, _, distance_m, contacts, _ = sim.truth()
-    assert contacts == 0 and distance_m > 2.0
-    assert (odo.x_m + half, odo.y_m + half) == pytest.approx((x, y), abs=1e-9)
-    assert odo.distance_m == pytest.approx(distance_m, abs=1e-9)
+    odo.advance(sim.time_s, sim.sense().yaw_deg)
+    pose = sim.truth()
+    assert pose.contacts == 0 and pose.distance_m > 2.0
+    assert (odo.x_m + half, odo.y_m + half) == pytest.approx((pose.x_m, pose.y_m), abs=1e-9)
+    assert odo.distance_m == pytest.approx(pose.distance_m, abs=1e-9)
 
 
 def test_the_cell_changes_half_a_pitch_out_and_a_stop_snaps_to_the_centre() -> None:

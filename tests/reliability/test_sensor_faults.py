@@ -19,6 +19,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import pytest
 
@@ -28,16 +29,17 @@ from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import for_maze
 from actors.body.faults import Fault, FaultyBody, parse_fault
 from actors.body.kinematic_sim import KinematicSim
+from actors.body.readings import GroundTruth, SensorReading
 from actors.body.registry import body_kinds, get_body
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.actor import ControllerActor
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
 from actors.controller.base import MAX_BAD_FRAMES
 from actors.controller.enums import ControllerFailure
 from actors.controller.guard import BLIND_MARGIN, SensorGuard
-from bridge.actor import Rejected
+from bridge.dispatch import Rejected
 from bridge.keys import Keys
 from bridge.messages import (
     CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, Start, TreeSnapshot, WheelCommand,
@@ -53,6 +55,8 @@ LOCKSTEP_KINDS = [kind for kind in body_kinds() if get_body(kind).lockstep]
 """The longest contact with a wall that is still "a touch" (the controller's stall checks look
 at 0.5 s of motion)."""
 
+
+StrategyName = Literal["tree", "tremaux", "floodfill"]
 
 class ScriptedCore:
     """A body core whose readings are a function of its time (for the wrapper's unit tests)."""
@@ -70,16 +74,16 @@ class ScriptedCore:
     def time_s(self) -> float:
         return self.steps * 0.05
 
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
+    def sense(self) -> SensorReading:
         t = self.time_s
-        return 0.30 - 0.01 * t, 0.16, None, 90.0, False
+        return SensorReading(front_m=0.30 - 0.01 * t, left_m=0.16, right_m=None, yaw_deg=90.0, gate=False)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         self.applied.append((left_rad_s, right_rad_s))
         self.steps += 1
 
-    def truth(self) -> tuple[float, float, float, float, int, bool]:
-        return 1.0, 2.0, 90.0, 0.0, 0, False
+    def truth(self) -> GroundTruth:
+        return GroundTruth(x_m=1.0, y_m=2.0, yaw_deg=90.0, distance_m=0.0, contacts=0, in_contact=False)
 
     def close(self) -> None:
         self.closed = True
@@ -119,8 +123,8 @@ def test_a_bad_fault_is_one_line_naming_it(text: str, needle: str) -> None:
 def _readings(body: FaultyBody, steps: int) -> list[tuple[float | None, float | None, float | None]]:
     out = []
     for _ in range(steps):
-        front, left, right, _, _ = body.sense()
-        out.append((front, left, right))
+        reading = body.sense()
+        out.append((reading.front_m, reading.left_m, reading.right_m))
         body.apply(1.0, 1.0)
     return out
 
@@ -166,10 +170,10 @@ class Outcome:
     longest_contact_s: float
 
 
-def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: str = "tree") -> Outcome:
+def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: StrategyName = "tree") -> Outcome:
     """The controller of a strategy on a faulty kinematic body until the run ends (or, a bug, well
     past the budget); configured for the maze as launch does it."""
-    config = for_maze(ControllerConfig(priority_list=["NORTH", "WEST", "EAST", "SOUTH"], strategy=strategy), world)  # type: ignore[arg-type]
+    config = for_maze(ControllerConfig(priority_list=["NORTH", "WEST", "EAST", "SOUTH"], strategy=strategy), world)
     budget_s = robot_time_budget_s(world=world, config=config)
     config = msgspec.structs.replace(config, time_budget_s=budget_s)
     sim = KinematicSim(world=world)
@@ -181,13 +185,13 @@ def run_faulty(world: World, faults: list[str], *, seed: int = 0, strategy: str 
         wheels.step(ctl.step(frame_of(body, seq)))
         if ctl.finished:
             break
-        streak = streak + 1 if sim.truth()[5] else 0
+        streak = streak + 1 if sim.truth().in_contact else 0
         longest = max(longest, streak)
     else:
         raise AssertionError(f"{faults}: still running {budget_s:.0f} s of robot time past the start")
     assert ctl.result is not None
     return Outcome(solved=ctl.result.solved, failure=ctl.result.failure, t_s=ctl.result.t_s, budget_s=budget_s,
-                   contacts=sim.truth()[4], longest_contact_s=longest * sim.dt_s)
+                   contacts=sim.truth().contacts, longest_contact_s=longest * sim.dt_s)
 
 
 @pytest.fixture(scope="module")
@@ -254,7 +258,7 @@ CELL_FAULTS = [
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 @pytest.mark.parametrize("faults", CELL_FAULTS, ids=lambda f: "+".join(f))
 def test_a_cell_strategy_with_a_faulty_sensor_finishes_or_fails_cleanly_never_pushing_a_wall(
-        world_of: Callable[[str], World], faults: list[str], strategy: str) -> None:
+        world_of: Callable[[str], World], faults: list[str], strategy: StrategyName) -> None:
     outcome = run_faulty(world_of(strategy), faults, strategy=strategy)
     print(f"\n{strategy} {'+'.join(faults)}: {'SOLVED' if outcome.solved else 'FAILED: ' + str(outcome.failure)} "
           f"at {outcome.t_s:.1f} s, {outcome.contacts} contacts, longest {outcome.longest_contact_s:.2f} s")
@@ -265,7 +269,7 @@ def test_a_cell_strategy_with_a_faulty_sensor_finishes_or_fails_cleanly_never_pu
 
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 def test_a_cell_strategy_ends_the_run_on_a_front_sensor_stuck_at_a_distance(
-        world_of: Callable[[str], World], strategy: str) -> None:
+        world_of: Callable[[str], World], strategy: StrategyName) -> None:
     outcome = run_faulty(world_of(strategy), ["stuck:front=0.30@20"], strategy=strategy)
     assert not outcome.solved and outcome.failure is not None
     assert outcome.failure.startswith("front sensor stuck at 0.300 m"), outcome.failure
@@ -275,7 +279,7 @@ def test_a_cell_strategy_ends_the_run_on_a_front_sensor_stuck_at_a_distance(
 @pytest.mark.parametrize("strategy", ["tree", "tremaux"])
 @pytest.mark.parametrize("onset_s", [0.0, 5.0, 100.0])
 def test_a_front_sensor_stuck_at_no_reading_ends_the_run_after_the_longest_straight_a_maze_holds(
-        maze_1: World, strategy: str, onset_s: float) -> None:
+        maze_1: World, strategy: StrategyName, onset_s: float) -> None:
     """A front stuck at None (a dropout that never ends) reads as an open corridor: the robot
     drives into the next wall and pushes it. No reading over more straight driving than this maze
     is long (its longer side) ends the run, with the reason, long before the budget; the push lasts
@@ -313,8 +317,10 @@ def _guarded(guard: SensorGuard, frames: list[Frame], speed_m_s: float) -> None:
 
 
 def test_the_blind_drive_limit_is_the_mazes_longer_side_or_the_largest_maze_when_unknown(maze_1: World) -> None:
-    for kind, strategy in ((Controller, "tree"), (CellController, "tremaux")):
-        unknown = ControllerConfig(strategy=strategy)  # type: ignore[arg-type]
+    kinds: tuple[tuple[type[Controller | CellController], StrategyName], ...] = (
+        (Controller, "tree"), (CellController, "tremaux"))
+    for kind, strategy in kinds:
+        unknown = ControllerConfig(strategy=strategy)
         config = for_maze(unknown, maze_1)
         assert config.maze_cells == (8, 8)
         assert kind(config=config).guard.blind_limit_m == pytest.approx(BLIND_MARGIN * 8 * maze_1.pitch_m)
@@ -345,9 +351,9 @@ def test_the_blind_drive_limit_counts_straight_driving_with_no_front_reading_onl
         _guarded(guard, blind(6 * ticks, 10, yaw_deg=180.0), speed_m_s)
 
 
-def _cell_config(strategy: str) -> ControllerConfig:
+def _cell_config(strategy: StrategyName) -> ControllerConfig:
     maze = generate_loop_maze(width=8, height=8, loops=8, seed=5) if strategy == "floodfill" else load_maze(MAZE_1)
-    return ControllerConfig(strategy=strategy, start_cell=maze.start, goal_cells=sorted(maze.goal_cells))  # type: ignore[arg-type]
+    return ControllerConfig(strategy=strategy, start_cell=maze.start, goal_cells=sorted(maze.goal_cells))
 
 
 IMPOSSIBLE = [("front_m", -0.1), ("front_m", 12.0), ("left_m", math.nan), ("right_m", -math.inf),
@@ -356,7 +362,8 @@ IMPOSSIBLE = [("front_m", -0.1), ("front_m", 12.0), ("left_m", math.nan), ("righ
 
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 @pytest.mark.parametrize(("field", "value"), IMPOSSIBLE, ids=lambda v: str(v))
-def test_an_impossible_frame_never_reaches_a_cell_controller(strategy: str, field: str, value: float) -> None:
+def test_an_impossible_frame_never_reaches_a_cell_controller(strategy: StrategyName, field: str,
+                                                              value: float) -> None:
     """Answered with the wheels off, not acted on (no cycle, move or odometry), counted; one good
     frame resets the count; MAX_BAD_FRAMES in a row end the run as a sensor fault at the last good
     frame's time."""
@@ -391,15 +398,22 @@ class Recorder:
         self.sent.append(msg)
 
 
+def _recording_actor(robot: str) -> tuple[ControllerActor, Recorder, Recorder]:
+    """A controller actor whose wheel and result publishers keep what they are given."""
+    actor = ControllerActor(keys=Keys(robot=robot), endpoints=Endpoints())
+    wheels, results, events = Recorder(), Recorder(), Recorder()
+    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]  # a Recorder, not a Publisher
+    kinds = (Decision, TreeSnapshot, CellMapSnapshot)
+    actor._publishers = {kind: events for kind in kinds}  # type: ignore[misc]  # a Recorder, not a Publisher
+    return actor, wheels, results
+
+
 @pytest.mark.parametrize("strategy", ["tremaux", "floodfill"])
 def test_the_controller_actor_feeds_impossible_frames_to_a_cell_controller_and_never_answers_them(
-        strategy: str) -> None:
+        strategy: StrategyName) -> None:
     """The actor's frame handler with a cell-map run: an impossible frame is rejected (counted by
     the runtime), never answered; MAX_BAD_FRAMES in a row end the run with its result."""
-    actor = ControllerActor(keys=Keys(robot="cellguard"), endpoints=Endpoints())
-    wheels, results, events = Recorder(), Recorder(), Recorder()
-    actor._wheels, actor._results = wheels, results  # type: ignore[assignment]
-    actor._publishers = {kind: events for kind in (Decision, TreeSnapshot, CellMapSnapshot)}  # type: ignore[assignment]
+    actor, wheels, results = _recording_actor("cellguard")
     actor._control(Start(config=_cell_config(strategy), run_id="r1"))
     assert isinstance(actor.controller, CellController)
     good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
@@ -415,8 +429,49 @@ def test_the_controller_actor_feeds_impossible_frames_to_a_cell_controller_and_n
     assert actor.controller.finished
     final = wheels.sent[-1]
     assert isinstance(final, WheelCommand) and (final.left_rad_s, final.right_rad_s) == (0.0, 0.0)
-    assert len(results.sent) == 1 and isinstance(results.sent[0], RunResult)
-    assert results.sent[0].failure.startswith("sensor fault: out of range front_m")
+    (result,) = results.sent
+    assert isinstance(result, RunResult) and result.failure is not None
+    assert result.failure.startswith("sensor fault: out of range front_m")
+
+
+def test_an_impossible_frame_is_refused_before_the_controller_sees_it() -> None:
+    """The gate runs before a frame is handled: during a run an impossible frame is rejected and
+    leaves the controller as it was (the command it predicts with, its cycles, its tree); the
+    next good frame is answered as if the impossible one had never come."""
+    actor, wheels, _ = _recording_actor("gatefirst")
+    actor._control(Start(config=ControllerConfig(), run_id="r1"))
+    ctl = actor.controller
+    assert isinstance(ctl, Controller)
+    good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
+    for seq in range(30):
+        actor._on_frame(msgspec.structs.replace(good, seq=seq, t_s=seq * 0.05))
+    acting = ctl.latency.acting
+    assert acting != (0.0, 0.0), "the robot drives: an answer of the wheels off would show"
+    before = (ctl.cycles, list(ctl.performed.com_actions), ctl.tree.version, len(wheels.sent))
+    with pytest.raises(Rejected, match="out of range yaw_deg"):
+        actor._on_frame(msgspec.structs.replace(good, seq=30, t_s=1.5, yaw_deg=math.nan))
+    assert (ctl.cycles, list(ctl.performed.com_actions), ctl.tree.version, len(wheels.sent)) == before
+    assert ctl.latency.acting == acting and ctl.bad_frames == 1
+    actor._on_frame(msgspec.structs.replace(good, seq=30, t_s=1.5))
+    assert ctl.bad_frames == 0 and len(wheels.sent) == before[3] + 1
+    last = wheels.sent[-1]
+    assert isinstance(last, WheelCommand) and last.seq == 30
+
+
+def test_an_impossible_frame_before_the_run_is_neither_kept_nor_answered_at_start() -> None:
+    """Start answers the frame the body waits on; an impossible one is refused on arrival, so
+    Start answers nothing (neither it nor the older good frame it replaced)."""
+    good = Frame(seq=0, t_s=0.0, front_m=None, left_m=0.16, right_m=0.16, yaw_deg=90.0)
+    actor, wheels, _ = _recording_actor("beforestart")
+    actor._on_frame(good)
+    actor._control(Start(config=ControllerConfig(), run_id="r1"))
+    assert wheels.sent == [WheelCommand(seq=0, left_rad_s=0.0, right_rad_s=0.0)]
+    actor, wheels, _ = _recording_actor("beforestart")
+    actor._on_frame(good)
+    with pytest.raises(Rejected, match="out of range front_m"):
+        actor._on_frame(msgspec.structs.replace(good, seq=1, front_m=-0.1))
+    actor._control(Start(config=ControllerConfig(), run_id="r1"))
+    assert wheels.sent == [] and actor.controller is not None and actor.controller.bad_frames == 0
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
