@@ -12,6 +12,7 @@ from typing import Literal, TypeAlias, TypeVar, Union, cast
 
 import msgspec
 
+from world import dimensions
 from world.enums import Mode, Position, State
 
 SCHEMA_VERSION = 1
@@ -180,7 +181,7 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     intelligence: Literal["low", "mid", "high"] = "low"
     auto_balancing: bool = True
     seed: int = 0
-    junction_distance_m: float = 0.235
+    junction_distance_m: float = dimensions.JUNCTION_DISTANCE_M
     """Half the corridor width: how far past a side opening the junction centre lies."""
     time_budget_s: float = 3600.0
     """Robot-time budget; exceeding it ends the run cleanly as a failure."""
@@ -189,7 +190,7 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     strategy: str = "tree"
     """A registered strategy's name (actors.controller.strategies; tree: the report's algorithm):
     the agent's configuration refuses any other, and so does the controller at Start."""
-    cell_pitch_m: float = 0.57
+    cell_pitch_m: float = dimensions.CELL_PITCH_M
     """Corridor plus wall: the distance between cell centres, for dead reckoning on the cell grid."""
     start_cell: tuple[int, int] = (0, 0)
     """The start cell in maze coordinates (column, row from the south-west)."""

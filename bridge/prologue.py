@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from collections.abc import Mapping
 from typing import NoReturn
 
 _RUST_WHERE = re.compile(r"\s+at \S+\.rs:\d+\.?")
@@ -19,6 +20,12 @@ _RUST_WHERE = re.compile(r"\s+at \S+\.rs:\d+\.?")
 def parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
     """The parser of an entry point whose help is its module docstring, laid out as written."""
     return argparse.ArgumentParser(prog=prog, description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def choices_help(described: Mapping[str, str], *, default: str | None = None) -> str:
+    """``name (default): description; ...`` for an option's help, from a registry."""
+    return "; ".join(f"{name}{' (default)' if name == default else ''}: {text.rstrip('.')}"
+                     for name, text in described.items())
 
 
 def one_line(text: object) -> str:

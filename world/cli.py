@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from bridge.prologue import refuse
+from world.dimensions import add_dimension_args
 from world.enums import Compass
 from world.generator import generate_maze
 from world.loops import generate_loop_maze
@@ -57,8 +58,7 @@ def main(argv: list[str] | None = None) -> int:
 def add_world_args(parser: argparse.ArgumentParser, *, maze_help: str) -> None:
     """--maze, --corridor-m, --wall-m: the world an actor started alone runs in."""
     parser.add_argument("--maze", type=Path, default=Path("mazes/maze_1.txt"), help=maze_help)
-    parser.add_argument("--corridor-m", type=float, default=0.47, help="free corridor width (0.45-0.50 m)")
-    parser.add_argument("--wall-m", type=float, default=0.10, help="wall thickness (>= 0.10 m)")
+    add_dimension_args(parser)
 
 
 def world_from_args(args: argparse.Namespace) -> World:

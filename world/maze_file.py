@@ -144,9 +144,9 @@ class Maze:
         ]
         return sorted(gaps, key=lambda gap: _side_pos(self.height, *gap))
 
-    def graph(self) -> nx.Graph:
+    def graph(self) -> nx.Graph[Cell]:
         """The cells as nodes, joined where no wall separates them (a fresh graph each call)."""
-        g = nx.Graph()
+        g: nx.Graph[Cell] = nx.Graph()
         g.add_nodes_from(self.cells())
         for c, r in self.cells():
             if c + 1 < self.width and not self.v_walls[r, c + 1]:

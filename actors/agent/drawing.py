@@ -64,7 +64,7 @@ def node_colour(node_type: str) -> str:
         raise ValueError(f"node type {node_type!r} is not one of {', '.join(TYPE_NAMES)}") from None
 
 
-def tree_graph(tree_dict: Mapping[str, Mapping[str, str]]) -> nx.DiGraph:
+def tree_graph(tree_dict: Mapping[str, Mapping[str, str]]) -> nx.DiGraph[str]:
     """The tree as a DiGraph: node attribute ``type`` (root/O/E/D/F), edge attributes ``label``, ``slot``.
 
     An empty dict is a tree with the root alone (a run that failed before its first decision).
@@ -75,7 +75,7 @@ def tree_graph(tree_dict: Mapping[str, Mapping[str, str]]) -> nx.DiGraph:
         edges = parse_edges(tree_dict)
     except ValueError as exc:
         raise TreeError(str(exc)) from None
-    graph = nx.DiGraph()
+    graph: nx.DiGraph[str] = nx.DiGraph()
     graph.add_node(ROOT, type=ROOT)
     if edges and ROOT not in edges:
         raise TreeError("tree_dict has no 'root' node")
@@ -97,7 +97,7 @@ def tree_graph(tree_dict: Mapping[str, Mapping[str, str]]) -> nx.DiGraph:
     return graph
 
 
-def tree_layout(graph: nx.DiGraph) -> dict[str, tuple[float, float]]:
+def tree_layout(graph: nx.DiGraph[str]) -> dict[str, tuple[float, float]]:
     """Top-down tidy positions: x in leaf columns (0, 1, ...), y = -depth; root at y = 0.
 
     Leaves take consecutive columns in depth-first L, M, R order, so every subtree owns a
@@ -338,7 +338,7 @@ def load_trees(path: Path) -> dict[str, tuple[str, Any]]:
     return trees
 
 
-def _children(graph: nx.DiGraph, node: str) -> list[str]:
+def _children(graph: nx.DiGraph[str], node: str) -> list[str]:
     """A node's children in L, M, R order."""
     return sorted(graph.successors(node), key=lambda kid: _SLOT_ORDER[graph.edges[node, kid]["slot"]])
 
