@@ -115,13 +115,6 @@ def run(job: Job) -> Outcome:
                    robot_s=result.t_s if result else 0.0, wall_s=time.perf_counter() - t0, **extra)
 
 
-def _truth(sim: BodyCore) -> GroundTruth:
-    """A simulated body's ground truth."""
-    truth = sim.truth()
-    assert truth is not None, "a simulated body tells its ground truth"
-    return truth
-
-
 def _stats(label: str, ratios: list[float]) -> str:
     if not ratios:
         return f"  {label:<40} (none)"

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import configparser
 import json
-import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any

@@ -19,7 +19,6 @@ from actors.controller.enums import ControllerFailure, Pair
 from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.localisation import LOOP_FAILURE, LoopDetector
 from actors.controller.motion import STOP
-from world.robot_model import Wheels
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree
