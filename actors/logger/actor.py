@@ -20,6 +20,7 @@ import asyncio
 import contextlib
 import logging
 import math
+import queue
 import sys
 import threading
 from pathlib import Path
@@ -74,6 +75,8 @@ class LoggerActor(Actor):
         self._io = threading.RLock()
         """Held by every file operation: the logger's own records are written on the thread that
         makes them."""
+        self._own_pub: Publisher[LogRecord] | None = None
+        self._own_queue: queue.SimpleQueue[LogRecord] = queue.SimpleQueue()
         self._early: list[LogRecord] | None = []
         """The logger's own records made before its folder exists (None once it does)."""
 
@@ -89,6 +92,11 @@ class LoggerActor(Actor):
             self._log_handler.close()
             self._log_handler = None
         root.addHandler(OwnRecords(logger=self))
+        # Also published for the robot's viewers, from a thread of their own: a Zenoh thread that
+        # logs only queues the record, and never waits on the key it drains. The logger skips
+        # them on its subscription (already written).
+        self._own_pub = self.publisher(self.keys.log(self.name), (LogRecord,))
+        threading.Thread(target=self._publish_own, name="own-records", daemon=True).start()
 
     def write_own(self, rec: LogRecord) -> None:
         """One of the logger's own records, into its own file at once (any thread)."""
@@ -108,6 +116,15 @@ class LoggerActor(Actor):
                     self._failed(rec.component, exc)
                 else:
                     self._unflushed[rec.component] = 0
+        if self._own_pub is not None:
+            self._own_queue.put(rec)
+
+    def _publish_own(self) -> None:
+        while True:
+            rec = self._own_queue.get()
+            if self._own_pub is not None:
+                with contextlib.suppress(Exception):  # undeclared at shutdown: the file has the record
+                    self._own_pub.put(rec)
 
     def declare(self) -> None:
         # Before the token: every actor publishes the records it held once it sees the token.
@@ -173,6 +190,8 @@ class LoggerActor(Actor):
                 raise Rejected(f"bad {field}: {text!r} (letters, digits, '_' or '-' only)") from None
         if rec.component != comp:
             raise Rejected(f"bad component: {rec.component!r} on the key of {comp!r}")
+        if comp == self.name:
+            return  # the logger's own: written when it was made
         if not (math.isfinite(rec.time_s) and 0.0 <= rec.time_s < MAX_TIME_S):
             raise Rejected(f"out of range time_s: {rec.time_s!r} (seconds since the epoch)")
         if len(rec.message) > MAX_MESSAGE_CHARS:
