@@ -111,7 +111,7 @@ def access_control(keys: Keys, zids: Mapping[str, str]) -> dict[str, Any]:
 
 
 def new_zid() -> str:
-    """A random Zenoh id: 16 bytes in hex, without the leading 0 Zenoh refuses."""
+    """A random Zenoh identifier of 16 bytes in hex, never starting with a 0 (which Zenoh refuses)."""
     while True:
         zid = secrets.token_hex(16)
         if not zid.startswith("0"):
