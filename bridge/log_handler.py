@@ -17,6 +17,16 @@ from bridge.keys import Keys
 from bridge.logs import OwnRecordsOnly
 
 
+def log_record(record: logging.LogRecord, *, component: str, seq: int) -> m.LogRecord:
+    """A logging record as the LogRecord message of component, numbered seq."""
+    try:
+        text = record.getMessage()
+    except Exception:  # a bad format string must not kill the actor
+        text = str(record.msg)
+    return m.LogRecord(component=component, level=record.levelno, levelname=record.levelname,
+                       time_s=record.created, message=text, seq=seq)
+
+
 class ZenohLogHandler(logging.Handler):
     """Publishes log records to ``<ns>/<robot>/log/<component>``.
 
@@ -42,22 +52,11 @@ class ZenohLogHandler(logging.Handler):
         self._closed = False
 
     def emit(self, record: logging.LogRecord) -> None:
-        try:
-            text = record.getMessage()
-        except Exception:  # a bad format string must not kill the actor
-            text = str(record.msg)
         with self._lock:
             if self._closed:
                 return
             self._seq += 1
-            rec = m.LogRecord(
-                component=self._component,
-                level=record.levelno,
-                levelname=record.levelname,
-                time_s=record.created,
-                message=text,
-                seq=self._seq,
-            )
+            rec = log_record(record, component=self._component, seq=self._seq)
             if self._ready and not self._held:
                 self._pub.put(m.encode(rec))
             else:

@@ -32,6 +32,7 @@ from bridge.actor import Actor
 from bridge.dispatch import Rejected
 from bridge.keys import Topics, actor_of, check_name
 from bridge.publisher import Publisher
+from bridge.log_handler import log_record
 from bridge.logs import OwnRecordsOnly, passes
 from bridge.messages import Abort, LogRecord
 from actors.logger.format import colour_line, format_line
@@ -253,12 +254,7 @@ class OwnRecords(logging.Handler):
         self._lock = threading.Lock()
 
     def emit(self, record: logging.LogRecord) -> None:
-        try:
-            text = record.getMessage()
-        except Exception:  # a bad format string must not kill the logger
-            text = str(record.msg)
         with self._lock:
             self._seq += 1
             seq = self._seq
-        self._logger.write_own(LogRecord(component=self._logger.name, level=record.levelno,
-                                         levelname=record.levelname, time_s=record.created, message=text, seq=seq))
+        self._logger.write_own(log_record(record, component=self._logger.name, seq=seq))
