@@ -23,7 +23,7 @@ import multiprocessing
 import statistics
 import time
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.readings import GroundTruth
@@ -40,7 +40,8 @@ from world.geometry import build_world
 from world.loops import contest_mazes
 from world.maze_file import Maze
 
-StrategyName = Literal["tree", "tremaux", "floodfill"]
+StrategyName = str
+"""A registered strategy's name (actors.controller.strategies.strategies())."""
 Job = tuple[Maze, StrategyName, str]
 """(maze, strategy, body kind) of one run."""
 

@@ -21,7 +21,6 @@ import subprocess
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
 
 import pytest
 
@@ -42,7 +41,8 @@ from world.maze_file import Cell, Maze, format_maze
 
 ROOT = Path(__file__).resolve().parents[2]
 MAZES = contest_mazes()
-StrategyName = Literal["tree", "tremaux", "floodfill"]
+StrategyName = str
+"""A registered strategy's name (actors.controller.strategies.strategies())."""
 TREMAUX_CASES = list(range(0, 40, 8))
 """The five mazes Trémaux runs here (0, 8, ... 32: 5 to 33 loops); all 40 in bench/strategies.py."""
 PRIORITY = ["NORTH", "EAST", "WEST", "SOUTH"]

@@ -19,7 +19,6 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import pytest
 
@@ -56,7 +55,8 @@ LOCKSTEP_KINDS = [kind for kind in body_kinds() if get_body(kind).lockstep]
 at 0.5 s of motion)."""
 
 
-StrategyName = Literal["tree", "tremaux", "floodfill"]
+StrategyName = str
+"""A registered strategy's name (actors.controller.strategies.strategies())."""
 
 class ScriptedCore:
     """A body core whose readings are a function of its time (for the wrapper's unit tests)."""
