@@ -1,7 +1,8 @@
 """``python -m actors.foxglove --maze FILE``: serve a robot's run to the Foxglove app.
 
-Open Foxglove, "Open connection", Foxglove WebSocket, ws://127.0.0.1:8765, and pick the
-``maze`` display frame in the 3D panel. Only loopback is served; to watch a run on another
+Open Foxglove (or Lichtblick), "Open connection", Foxglove WebSocket, the URL printed on stderr
+(ws://127.0.0.1:8765 unless that port was taken), and pick the ``maze`` display frame in the 3D
+panel. Only loopback is served; to watch a run on another
 machine, forward the port (ssh -L 8765:127.0.0.1:8765 host).
 """
 
@@ -20,7 +21,8 @@ from world.cli import add_world_args, world_from_args
 def main(argv: list[str] | None = None) -> int:
     parser = prologue.parser("python -m actors.foxglove", __doc__)
     add_world_args(parser, maze_help="maze file of the run (default %(default)s)")
-    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="websocket port on 127.0.0.1 (default %(default)s; 0: any free port)")
+    parser.add_argument("--port", type=int, default=None,
+                        help=f"websocket port on 127.0.0.1 (default {DEFAULT_PORT}, or any free port when it is taken; 0: any free port)")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,), attach=True, role="foxglove")
     args = parser.parse_args(argv)
     try:

@@ -17,17 +17,21 @@ from foxglove.messages import (
     FrameTransform,
     LinePrimitive,
     LinePrimitiveLineType,
+    Log,
+    LogLevel,
     Point3,
     Pose,
     Quaternion,
     SceneEntity,
     SceneUpdate,
+    SpherePrimitive,
+    TextPrimitive,
     Timestamp,
     Vector3,
 )
 
 from world.robot_model import RobotModel
-from bridge.messages import Frame, Truth
+from bridge.messages import Frame, LogRecord, Truth
 from world.geometry import World
 
 MAZE_FRAME = "maze"
@@ -40,6 +44,18 @@ GATE_COLOR = Color(r=0.1, g=0.35, b=1.0, a=0.5)
 ROBOT_COLOR = Color(r=1.0, g=0.55, b=0.0, a=1.0)
 HIT_COLOR = Color(r=1.0, g=0.1, b=0.1, a=1.0)
 OPEN_COLOR = Color(r=0.1, g=0.9, b=0.3, a=1.0)
+TRAIL_COLOR = Color(r=1.0, g=0.55, b=0.0, a=0.8)
+NODE_COLORS = {
+    "root": Color(r=0.106, g=0.369, b=0.125, a=1.0), "E": Color(r=0.4, g=0.733, b=0.416, a=1.0),
+    "O": Color(r=0.992, g=0.847, b=0.208, a=1.0), "D": Color(r=0.898, g=0.224, b=0.208, a=1.0),
+    "F": Color(r=0.118, g=0.533, b=0.898, a=1.0),
+}
+"""Node fill by type, as tree.png draws them: root dark green, EXPLORED green, OBSERVED yellow,
+DEAD_END red, FINAL blue."""
+NODE_SIZE_M = 0.06
+LABEL_HEIGHT_M = 0.12
+LOG_LEVELS = ((50, LogLevel.Fatal), (40, LogLevel.Error), (30, LogLevel.Warning), (20, LogLevel.Info), (0, LogLevel.Debug))
+"""Python logging level thresholds, highest first, and the Foxglove level each starts."""
 
 Box3 = tuple[tuple[float, float, float], tuple[float, float, float]]
 """(centre xyz, size xyz) in metres."""
@@ -123,3 +139,40 @@ def pose_transform(truth: Truth, *, stamp: Timestamp) -> FrameTransform:
         translation=Vector3(x=truth.x_m, y=truth.y_m, z=0.0),
         rotation=Quaternion(x=qx, y=qy, z=qz, w=qw),
     )
+
+
+@dataclass(frozen=True, kw_only=True)
+class NodeMark:
+    """A node of the tree where it was sensed, with its type (``root`` or a label's E/O/D/F)."""
+
+    name: str
+    xy: tuple[float, float]
+    type: str
+
+
+def trail_update(path_xy: list[tuple[float, float]], nodes: list[NodeMark], *, stamp: Timestamp) -> SceneUpdate:
+    """The path driven so far as one line, and each sensed node as a coloured ball with its name."""
+    trail = LinePrimitive(
+        type=LinePrimitiveLineType.LineStrip, thickness=0.01, color=TRAIL_COLOR,
+        points=[Point3(x=x, y=y, z=0.01) for x, y in path_xy],
+    )
+    balls = [
+        SpherePrimitive(pose=Pose(position=Vector3(x=n.xy[0], y=n.xy[1], z=NODE_SIZE_M / 2.0), orientation=Quaternion(w=1.0)),
+                        size=Vector3(x=NODE_SIZE_M, y=NODE_SIZE_M, z=NODE_SIZE_M),
+                        color=NODE_COLORS.get(n.type, NODE_COLORS["O"]))
+        for n in nodes
+    ]
+    labels = [
+        TextPrimitive(pose=Pose(position=Vector3(x=n.xy[0], y=n.xy[1], z=LABEL_HEIGHT_M), orientation=Quaternion(w=1.0)),
+                      billboard=True, font_size=12.0, scale_invariant=True, color=Color(r=1.0, g=1.0, b=1.0, a=1.0), text=n.name)
+        for n in nodes
+    ]
+    entities = [SceneEntity(timestamp=stamp, frame_id=MAZE_FRAME, id="trail", lines=[trail] if len(path_xy) > 1 else [])]
+    entities.append(SceneEntity(timestamp=stamp, frame_id=MAZE_FRAME, id="nodes", spheres=balls, texts=labels))
+    return SceneUpdate(entities=entities)
+
+
+def log_message(record: LogRecord, *, stamp: Timestamp) -> Log:
+    """A component's log line as a foxglove.Log (name: the component), stamped by the caller."""
+    level = next(fox for threshold, fox in LOG_LEVELS if record.level >= threshold)
+    return Log(timestamp=stamp, level=level, message=record.message, name=record.component)

@@ -109,8 +109,9 @@ def test_the_actor_advertises_the_scene_pose_and_decision_channels_and_forwards_
         assert client.recv_json("serverInfo")["name"] == f"MetalPhoenix {keys.root}"
         channels = {c["topic"]: c for c in client.recv_json("advertise")["channels"]}
         assert {t: c["schemaName"] for t, c in channels.items()} == {
-            "/maze": "foxglove.SceneUpdate", "/robot": "foxglove.SceneUpdate", "/pose": "foxglove.FrameTransform",
-            "/decision": "Decision", "/tree": "TreeSnapshot",
+            "/maze": "foxglove.SceneUpdate", "/robot": "foxglove.SceneUpdate", "/trail": "foxglove.SceneUpdate",
+            "/pose": "foxglove.FrameTransform", "/log": "foxglove.Log",
+            "/frame": "Frame", "/wheels": "WheelCommand", "/decision": "Decision", "/tree": "TreeSnapshot",
         }
         decision_schema = json.loads(channels["/decision"]["schema"])
         assert channels["/decision"]["encoding"] == "json" and decision_schema["type"] == "object"
