@@ -3,7 +3,12 @@
 mp-record writes every sample on a key expression (default ``mp/**``) to an MCAP file that
 Foxglove opens: one JSON channel per key (and message type), whose schema is the message's JSON
 schema from msgspec and whose metadata keeps the Zenoh encoding; the log time is the receive
-time. mp-replay publishes a recording back on the same keys with the same encodings, at the
+time. Given the run's maze (``--maze``) it also stores the maze file (an attachment, and its
+name, dimensions and sha256 as ``metalphoenix.maze`` metadata) and writes the live view's
+Foxglove channels beside the samples (``/maze``, ``/robot``, ``/trail``: foxglove.SceneUpdate,
+``/pose``: foxglove.FrameTransform, ``/log``: foxglove.Log; stamped with robot time, logged at
+the receive time of the sample they come from), so the recording opened in Foxglove shows the
+3D scene and the logs, and a viewer of its replay takes the maze from the file. mp-replay publishes a recording back on the same keys with the same encodings, at the
 recorded pace, faster, or as fast as possible, so tools and the agent see the same run again.
 Both join the network like mp-echo (default: the hub of the newest running launch, else
 tcp/127.0.0.1:7447).
@@ -13,6 +18,7 @@ Liveliness tokens are not samples: they are neither recorded nor replayed.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import queue
 import signal
@@ -23,7 +29,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import msgspec
 import zenoh
@@ -36,9 +42,19 @@ from bridge.cli import add_zenoh_args, endpoints_from_args, key_tool_parser
 from bridge.session import DEFAULT_HUB, Endpoints, zenoh_config
 from bridge.prologue import fail, one_line, refuse
 from bridge.publisher import matching
+from world.dimensions import add_dimension_args
+from world.geometry import World, build_world
+from world.maze_file import MazeError, load_maze, parse_maze
+
+if TYPE_CHECKING:
+    from actors.foxglove.view import RunView
 
 ENCODING_KEY = "zenoh.encoding"
 """Channel metadata entry holding the Zenoh encoding of the channel's samples."""
+VIEW_KEY = "metalphoenix.view"
+"""Channel metadata entry marking a channel drawn from the samples (not replayed onto Zenoh)."""
+MAZE_METADATA = "metalphoenix.maze"
+"""Metadata record of a recording's maze: file name, corridor_m, wall_m, sha256 of the text."""
 CONNECT_TIMEOUT_S = 10.0
 RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
 """How often an unreachable connect endpoint is retried."""
@@ -70,6 +86,27 @@ def type_of_encoding(encoding: str) -> type[m.Message] | None:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RecordedMaze:
+    """The maze of a recording: the maze file's name and text, and the world's dimensions."""
+
+    name: str
+    text: str
+    corridor_m: float
+    wall_m: float
+
+    @classmethod
+    def load(cls, path: Path, *, corridor_m: float, wall_m: float) -> RecordedMaze:
+        """A maze file as a recording keeps it; MazeError (one line) if it is not a valid maze."""
+        load_maze(path, allow_loops=True)
+        return cls(name=path.name, text=path.read_text(encoding="utf-8"), corridor_m=corridor_m, wall_m=wall_m)
+
+    def world(self) -> World:
+        """The world the run was in; MazeError/ValueError (one line) for a bad stored maze."""
+        maze = parse_maze(self.text, source=self.name, allow_loops=True)
+        return build_world(maze, corridor_m=self.corridor_m, wall_m=self.wall_m)
+
+
+@dataclass(frozen=True, kw_only=True)
 class RecordedSample:
     """One sample of a recording: where it was published, how it was encoded, when it arrived."""
 
@@ -82,13 +119,38 @@ class RecordedSample:
 class McapRecorder:
     """Writes samples to an MCAP stream, registering a channel per (key, encoding) on first use."""
 
-    def __init__(self, *, stream: IO[bytes]) -> None:
+    def __init__(self, *, stream: IO[bytes], maze: RecordedMaze | None = None) -> None:
         self._writer = Writer(stream, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="metalphoenix mp-record")
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str], int] = {}
         self._last_ns = 0
         self.count = 0
+        """How many samples were recorded (the view's drawings not counted)."""
+        self._sequence = 0
+        self._view: RunView | None = None
+        self._view_channels: dict[str, int] = {}
+        if maze is not None:
+            self._add_maze(maze)
+
+    def _add_maze(self, maze: RecordedMaze) -> None:
+        from actors.foxglove.view import CHANNELS, RunView  # the view draws with foxglove-sdk
+
+        data = maze.text.encode("utf-8")
+        now_ns = time.time_ns()
+        self._writer.add_attachment(create_time=now_ns, log_time=now_ns, name=maze.name, media_type="text/plain", data=data)
+        self._writer.add_metadata(MAZE_METADATA, {
+            "file": maze.name, "corridor_m": repr(maze.corridor_m), "wall_m": repr(maze.wall_m),
+            "sha256": hashlib.sha256(data).hexdigest(),
+        })
+        self._view = RunView(world=maze.world())
+        for channel in CHANNELS:
+            if channel.derived:
+                schema_id = self._writer.register_schema(name=channel.schema.name, encoding=channel.schema.encoding,
+                                                         data=channel.schema.data)
+                self._view_channels[channel.topic] = self._writer.register_channel(
+                    topic=channel.topic, message_encoding=channel.message_encoding, schema_id=schema_id,
+                    metadata={VIEW_KEY: "1"})
 
     def _schema_id(self, msg_type: type[m.Message] | None) -> int:
         if msg_type is None:
@@ -112,14 +174,29 @@ class McapRecorder:
         return channel
 
     def add(self, *, key: str, encoding: str, payload: bytes, log_time_ns: int) -> None:
-        """Append one sample; log times are made strictly increasing so replay keeps the order."""
+        """Append one sample (and what the view draws of it); log times are made strictly
+        increasing so replay keeps the order."""
+        self._write(self._channel_id(key, encoding), payload, log_time_ns)
+        self.count += 1
+        if self._view is None:
+            return
+        msg_type = type_of_encoding(encoding)
+        outputs = []
+        if msg_type is not None:
+            try:
+                outputs = self._view.take(m.decode(payload, msg_type))
+            except m.SchemaError:
+                pass  # not a valid message: recorded as it came, not drawn
+        for out in [*outputs, *self._view.due(log_time_ns / 1e9)]:
+            if out.topic in self._view_channels:
+                self._write(self._view_channels[out.topic], out.data, log_time_ns)
+
+    def _write(self, channel_id: int, data: bytes, log_time_ns: int) -> None:
         log_time_ns = max(log_time_ns, self._last_ns + 1)
         self._last_ns = log_time_ns
-        self._writer.add_message(
-            channel_id=self._channel_id(key, encoding), log_time=log_time_ns,
-            publish_time=log_time_ns, data=payload, sequence=self.count,
-        )
-        self.count += 1
+        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, publish_time=log_time_ns,
+                                 data=data, sequence=self._sequence)
+        self._sequence += 1
 
     @property
     def keys(self) -> int:
@@ -136,6 +213,8 @@ def read_recording(path: Path) -> Iterator[RecordedSample]:
     try:
         with open(path, "rb") as stream:
             for schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+                if VIEW_KEY in channel.metadata:
+                    continue  # drawn from the samples for Foxglove: not a Zenoh sample
                 encoding = channel.metadata.get(ENCODING_KEY)
                 if encoding is None:  # an MCAP written by another tool: JSON channels still replay
                     encoding = f"application/json;{schema.name}" if schema is not None else "application/json"
@@ -143,6 +222,23 @@ def read_recording(path: Path) -> Iterator[RecordedSample]:
                                      log_time_ns=message.log_time)
     except (McapError, ValueError, EOFError, struct.error) as exc:
         raise ValueError(f"{path}: not a readable MCAP recording ({exc})") from None
+
+
+def read_maze(path: Path) -> RecordedMaze | None:
+    """The maze a recording holds (None if it holds none); a bad file is a one-line ValueError."""
+    try:
+        with open(path, "rb") as stream:
+            reader = make_reader(stream)
+            record = next((r.metadata for r in reader.iter_metadata() if r.name == MAZE_METADATA), None)
+            if record is None:
+                return None
+            text = next((a.data for a in reader.iter_attachments() if a.name == record.get("file")), None)
+            if text is None:
+                raise ValueError(f"no attachment {record.get('file')!r}")
+            return RecordedMaze(name=record["file"], text=text.decode("utf-8"),
+                                corridor_m=float(record["corridor_m"]), wall_m=float(record["wall_m"]))
+    except (McapError, ValueError, KeyError, EOFError, struct.error) as exc:
+        raise ValueError(f"{path}: no readable maze in the recording ({one_line(exc)})") from None
 
 
 def _session(prog: str, endpoints: Endpoints) -> zenoh.Session:
@@ -169,8 +265,18 @@ def record_main(argv: list[str] | None = None) -> int:
     parser = key_tool_parser("mp-record", "Record every sample on a key expression to an MCAP file (Foxglove opens it).",
                              duration_help="stop after this many seconds (default: on Ctrl-C)")
     parser.add_argument("--out", type=Path, default=None, help="MCAP file to write (default: recording-<time>.mcap here)")
+    parser.add_argument("--maze", type=Path, default=None,
+                        help="the run's maze file: stored in the recording, with the 3D scene drawn (default: none)")
+    add_dimension_args(parser)
     args = parser.parse_args(argv)
     endpoints = endpoints_from_args(args)  # before the file: a bad option leaves no empty recording
+    maze = None
+    if args.maze is not None:
+        try:
+            maze = RecordedMaze.load(args.maze, corridor_m=args.corridor_m, wall_m=args.wall_m)
+            maze.world()
+        except (MazeError, ValueError, OSError) as exc:
+            return refuse(one_line(exc), prog="mp-record")
     out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
     try:
         stream = open(out, "wb")
@@ -185,7 +291,7 @@ def record_main(argv: list[str] | None = None) -> int:
             samples.put(RecordedSample(key=str(sample.key_expr), encoding=str(sample.encoding),
                                        payload=sample.payload.to_bytes(), log_time_ns=time.time_ns()))
 
-    recorder = McapRecorder(stream=stream)
+    recorder = McapRecorder(stream=stream, maze=maze)
     sub = session.declare_subscriber(args.keyexpr, on_sample)
     print(f"mp-record: recording {args.keyexpr} to {out} (Ctrl-C to stop)", file=sys.stderr, flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration

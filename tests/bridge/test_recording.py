@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -9,6 +10,7 @@ import sys
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,9 +21,15 @@ from mcap.reader import make_reader
 
 from bridge import messages as m
 from bridge.keys import Keys
-from bridge.recording import ENCODING_KEY, McapRecorder, json_schema, read_recording, record_main, replay_main
+from bridge.recording import (
+    ENCODING_KEY, MAZE_METADATA, VIEW_KEY, McapRecorder, RecordedMaze, json_schema, read_maze, read_recording, record_main,
+    replay_main,
+)
 from bridge.session import free_loopback_endpoint
+from actors.foxglove.scene import maze_update
 from tests.conftest import MAZE_1, ROOT, wait_for
+from world.geometry import build_world
+from world.maze_file import load_maze
 
 RUN_TYPES = {"Frame", "WheelCommand", "TruthBatch", "Decision", "TreeSnapshot", "RunResult", "Start", "LogRecord", "Heartbeat"}
 """What a launch run publishes."""
@@ -48,7 +56,7 @@ def maze_1_recording(tmp_path_factory: pytest.TempPathFactory) -> Recording:
     keys = Keys(robot=f"t{os.getpid()}_recording")
     endpoint = free_loopback_endpoint()
     path = tmp / "maze_1.mcap"
-    recorder = subprocess.Popen(tool("record_main", "--out", str(path), "--connect", endpoint, keys.all),
+    recorder = subprocess.Popen(tool("record_main", "--out", str(path), "--maze", str(MAZE_1), "--connect", endpoint, keys.all),
                                 cwd=ROOT, stderr=subprocess.PIPE, text=True)
     try:
         assert "recording" in recorder.stderr.readline()
@@ -68,18 +76,20 @@ def test_the_recording_holds_every_message_type_of_the_run_with_its_json_schema(
         reader = make_reader(stream)
         summary = reader.get_summary()
         assert summary is not None and summary.statistics is not None
-        schemas = {s.name: s for s in summary.schemas.values()}
+        samples = {c.id: c for c in summary.channels.values() if VIEW_KEY not in c.metadata}
+        schemas = {summary.schemas[c.schema_id].name: summary.schemas[c.schema_id] for c in samples.values()}
         assert set(schemas) >= RUN_TYPES
         for name, schema in schemas.items():
             assert schema.encoding == "jsonschema" and json.loads(schema.data) == json.loads(json.dumps(json_schema(m.BY_NAME[name])))
-        for channel in summary.channels.values():
+        for channel in samples.values():
             assert channel.topic.startswith(maze_1_recording.keys.root + "/") and channel.message_encoding == "json"
             assert channel.metadata[ENCODING_KEY] == f"application/json;{summary.schemas[channel.schema_id].name}"
         counts: Counter[str] = Counter()
         for schema, channel, message in reader.iter_messages():
-            m.decode(message.data, m.BY_NAME[schema.name])  # every payload is a valid message of its schema
-            counts[schema.name] += 1
-    assert summary.statistics.message_count == sum(counts.values())
+            if channel.id in samples:
+                m.decode(message.data, m.BY_NAME[schema.name])  # every payload is a valid message of its schema
+                counts[schema.name] += 1
+    assert sum(summary.statistics.channel_message_counts[c] for c in samples) == sum(counts.values())
     recorded = list(read_recording(maze_1_recording.path))
     decisions = [m.decode(s.payload, m.Decision) for s in recorded if s.encoding.endswith(";Decision")]
     results = [m.decode(s.payload, m.RunResult) for s in recorded if s.encoding.endswith(";RunResult")]
@@ -90,6 +100,83 @@ def test_the_recording_holds_every_message_type_of_the_run_with_its_json_schema(
     # run is the same run, bit for bit), and the body's truths cover every frame once, in order.
     assert decisions == decision_changes(starts[0].config) and len(decisions) > 100
     assert [t.seq for t in truths] == list(range(len(truths))) and len(truths) > results[0].cycles
+
+
+def _varint(data: bytes, at: int) -> tuple[int, int]:
+    value = shift = 0
+    while True:
+        byte = data[at]
+        value, shift, at = value | (byte & 0x7F) << shift, shift + 7, at + 1
+        if not byte & 0x80:
+            return value, at
+
+
+def stamp_seconds(payload: bytes) -> int:
+    """The seconds of the timestamp in protobuf field 1 of a foxglove.Log / FrameTransform payload."""
+    assert payload[0] == 0x0A  # field 1, length-delimited: the google.protobuf.Timestamp
+    length, at = _varint(payload, 1)
+    inner = payload[at:at + length]
+    return _varint(inner, 1)[0] if inner and inner[0] == 0x08 else 0
+
+
+def test_the_recording_has_the_foxglove_scene_logs_and_the_maze(maze_1_recording: Recording) -> None:
+    with open(maze_1_recording.path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        view = {c.id: c for c in summary.channels.values() if VIEW_KEY in c.metadata}
+        assert {c.topic: summary.schemas[c.schema_id].name for c in view.values()} == {
+            "/maze": "foxglove.SceneUpdate", "/robot": "foxglove.SceneUpdate", "/trail": "foxglove.SceneUpdate",
+            "/pose": "foxglove.FrameTransform", "/log": "foxglove.Log",
+        }
+        for channel in view.values():
+            schema = summary.schemas[channel.schema_id]
+            assert channel.message_encoding == "protobuf" and schema.encoding == "protobuf" and schema.data
+            assert summary.statistics.channel_message_counts[channel.id] > 0, channel.topic
+        payloads: dict[str, list[bytes]] = {}
+        for _, channel, message in reader.iter_messages():
+            if channel.id in view:
+                payloads.setdefault(channel.topic, []).append(message.data)
+        metadata = {r.name: r.metadata for r in reader.iter_metadata()}
+    world = build_world(load_maze(MAZE_1))
+    assert payloads["/maze"][0] == maze_update(world).encode()
+    assert any(b"controller" in log for log in payloads["/log"]) and any(b"agent" in log for log in payloads["/log"])
+    run_s = maze_1_recording.run["sim_time_s"]
+    for topic in ("/log", "/pose"):  # robot time (seconds from the run's start), not wall time
+        assert all(stamp_seconds(p) <= run_s + 1 for p in payloads[topic]), topic
+    assert stamp_seconds(payloads["/pose"][-1]) >= run_s - 1
+    assert metadata[MAZE_METADATA]["sha256"] == hashlib.sha256(MAZE_1.read_bytes()).hexdigest()
+    maze = read_maze(maze_1_recording.path)
+    assert maze is not None and maze.name == "maze_1.txt" and maze.text == MAZE_1.read_text()
+    assert maze.world().wall_boxes.tolist() == world.wall_boxes.tolist()
+    assert all(s.key.startswith(maze_1_recording.keys.root + "/") for s in read_recording(maze_1_recording.path))
+
+
+def test_the_viewer_takes_the_maze_from_a_recording(maze_1_recording: Recording, hub: zenoh.Session, keys: Keys,
+                                                    spawn: Callable[..., subprocess.Popen[str]]) -> None:
+    from tests.foxglove.test_foxglove_actor import WsClient, actor_url
+
+    proc = spawn("actors.foxglove", "--maze", str(maze_1_recording.path), "--port", "0")
+    assert wait_for(lambda: actor_url(hub, keys) is not None or proc.poll() is not None, timeout_s=15)
+    url = actor_url(hub, keys)
+    assert url is not None, proc.stderr.read() if proc.stderr else ""
+    client = WsClient(int(url.rsplit(":", 1)[1]))
+    try:
+        channels = {c["topic"]: c["id"] for c in client.recv_json("advertise")["channels"]}
+        client.send_json({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channels["/maze"]}]})
+        assert client.recv_message(1) == maze_update(build_world(load_maze(MAZE_1))).encode()
+    finally:
+        client.close()
+
+
+def test_a_bad_maze_for_the_recording_is_refused_before_recording(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.txt"
+    bad.write_text("not a maze\n")
+    out = tmp_path / "x.mcap"
+    done = subprocess.run(tool("record_main", "--out", str(out), "--maze", str(bad), "--connect", free_loopback_endpoint()),
+                          cwd=ROOT, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 2 and not out.exists()
+    assert len(done.stderr.strip().splitlines()) == 1 and "bad.txt" in done.stderr and "Traceback" not in done.stderr
 
 
 def decision_changes(config: m.ControllerConfig) -> list[m.Decision]:
