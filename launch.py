@@ -348,7 +348,8 @@ def _run(args: argparse.Namespace, *, cfg: AppConfig, world: World, keys: Keys, 
         watchers=(status, tap), report=lambda message: print(f"launch: {message}", file=sys.stderr, flush=True),
     )
     register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out,
-                    secrets=secrets.folder if secrets is not None else None)
+                    secrets=secrets.folder if secrets is not None else None,
+                    maze=cfg.maze_file, corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     started = time.time()
     try:
         outcome = run_supervisor(supervisor)

@@ -1,7 +1,7 @@
 """The per-user registry of running launches, so that tools find a launch's hub without --connect.
 
 Each launch.py writes one small JSON file while it runs (``launch-<pid>.json``: pid, hub
-endpoint, robot, namespace, run folder, start time) into ``$XDG_RUNTIME_DIR/metalphoenix/`` or,
+endpoint, robot, namespace, run folder, start time, maze file and dimensions) into ``$XDG_RUNTIME_DIR/metalphoenix/`` or,
 when XDG_RUNTIME_DIR is unset, ``/tmp/metalphoenix-<uid>/``; the folder is made 0700 and the
 files 0600. A folder that is not the user's own, or that group or others may write, is refused:
 anyone who can write there could steer the user's tools to another hub. A launch removes its file
@@ -43,6 +43,10 @@ class LaunchEntry:
     secrets: str = ""
     """The launch's folder of credentials (bridge.access), "" when it runs without (--insecure or
     credentials of the user's own): the tools that attach take the ``tools`` files from it."""
+    maze: str = ""
+    """The run's maze file ("" when not said): mp-record stores it in the recording."""
+    corridor_m: float = 0.0
+    wall_m: float = 0.0
 
 
 def registry_dir(*, create: bool, environ: Mapping[str, str] = os.environ) -> Path | None:
@@ -88,7 +92,8 @@ def _read(path: Path) -> LaunchEntry | None:
         data = json.loads(path.read_text())
         entry = LaunchEntry(pid=int(data["pid"]), hub=str(data["hub"]), robot=str(data["robot"]),
                             namespace=str(data["namespace"]), out=str(data["out"]), started=float(data["started"]),
-                            secrets=str(data.get("secrets", "")))
+                            secrets=str(data.get("secrets", "")), maze=str(data.get("maze", "")),
+                            corridor_m=float(data.get("corridor_m", 0.0)), wall_m=float(data.get("wall_m", 0.0)))
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return entry
@@ -139,11 +144,13 @@ def register(entry: LaunchEntry, *, environ: Mapping[str, str] = os.environ) -> 
 
 
 def register_launch(*, prog: str, hub: str, robot: str, namespace: str, out: Path,
-                    secrets: Path | None = None) -> Path | None:
+                    secrets: Path | None = None, maze: Path | None = None, corridor_m: float = 0.0,
+                    wall_m: float = 0.0) -> Path | None:
     """Register this process as a running launch; a refused registry is one warning line on stderr
     (the run goes on: only tools without --connect cannot find it)."""
     entry = LaunchEntry(pid=os.getpid(), hub=hub, robot=robot, namespace=namespace, out=str(out), started=time.time(),
-                        secrets=str(secrets) if secrets is not None else "")
+                        secrets=str(secrets) if secrets is not None else "",
+                        maze=str(maze.absolute()) if maze is not None else "", corridor_m=corridor_m, wall_m=wall_m)
     try:
         return register(entry)
     except RegistryError as exc:

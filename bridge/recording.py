@@ -39,6 +39,7 @@ from mcap.writer import CompressionType, Writer
 
 from bridge import messages as m
 from bridge.cli import add_zenoh_args, endpoints_from_args, key_tool_parser
+from bridge.launches import launch_of_hub
 from bridge.session import DEFAULT_HUB, Endpoints, zenoh_config
 from bridge.prologue import fail, one_line, refuse
 from bridge.publisher import matching
@@ -266,17 +267,24 @@ def record_main(argv: list[str] | None = None) -> int:
                              duration_help="stop after this many seconds (default: on Ctrl-C)")
     parser.add_argument("--out", type=Path, default=None, help="MCAP file to write (default: recording-<time>.mcap here)")
     parser.add_argument("--maze", type=Path, default=None,
-                        help="the run's maze file: stored in the recording, with the 3D scene drawn (default: none)")
+                        help="the run's maze file: stored in the recording, with the 3D scene drawn (default: the maze of the launch recorded)")
     add_dimension_args(parser)
     args = parser.parse_args(argv)
     endpoints = endpoints_from_args(args)  # before the file: a bad option leaves no empty recording
+    maze_file, corridor_m, wall_m = args.maze, args.corridor_m, args.wall_m
+    launch = launch_of_hub(endpoints.connect) if maze_file is None else None
+    if launch is not None and launch.maze:
+        maze_file, corridor_m, wall_m = Path(launch.maze), launch.corridor_m, launch.wall_m
     maze = None
-    if args.maze is not None:
+    if maze_file is not None:
         try:
-            maze = RecordedMaze.load(args.maze, corridor_m=args.corridor_m, wall_m=args.wall_m)
+            maze = RecordedMaze.load(maze_file, corridor_m=corridor_m, wall_m=wall_m)
             maze.world()
         except (MazeError, ValueError, OSError) as exc:
             return refuse(one_line(exc), prog="mp-record")
+    else:
+        print("mp-record: no --maze (and no running launch names one): the recording holds no maze and no 3D scene",
+              file=sys.stderr)
     out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
     try:
         stream = open(out, "wb")
@@ -293,7 +301,8 @@ def record_main(argv: list[str] | None = None) -> int:
 
     recorder = McapRecorder(stream=stream, maze=maze)
     sub = session.declare_subscriber(args.keyexpr, on_sample)
-    print(f"mp-record: recording {args.keyexpr} to {out} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+    with_maze = f" with the maze {maze_file}" if maze is not None else ""
+    print(f"mp-record: recording {args.keyexpr} to {out}{with_maze} (Ctrl-C to stop)", file=sys.stderr, flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):

@@ -169,6 +169,27 @@ def test_the_viewer_takes_the_maze_from_a_recording(maze_1_recording: Recording,
         client.close()
 
 
+def test_without_maze_the_recorder_takes_the_maze_of_the_launch_it_attaches_to(tmp_path: Path) -> None:
+    from bridge.launches import live_launches
+
+    robot = f"t{os.getpid()}_attached"
+    launch = subprocess.Popen([sys.executable, "launch.py", "--body", "kinematic", "--realtime", "--maze", str(MAZE_1),
+                               "--robot", robot, "--listen", free_loopback_endpoint(), "--out", str(tmp_path / "run")],
+                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        assert wait_for(lambda: any(e.robot == robot for e in live_launches()), timeout_s=30)
+        out = tmp_path / "attached.mcap"
+        done = subprocess.run(tool("record_main", "--out", str(out), "--duration", "3"), cwd=ROOT,
+                              capture_output=True, text=True, timeout=60)
+    finally:
+        launch.send_signal(2)
+        launch.wait(timeout=20)
+    assert done.returncode == 0, done.stderr
+    assert f"with the maze {MAZE_1}" in done.stderr
+    maze = read_maze(out)
+    assert maze is not None and maze.text == MAZE_1.read_text()
+
+
 def test_a_bad_maze_for_the_recording_is_refused_before_recording(tmp_path: Path) -> None:
     bad = tmp_path / "bad.txt"
     bad.write_text("not a maze\n")
