@@ -282,9 +282,6 @@ def record_main(argv: list[str] | None = None) -> int:
             maze.world()
         except (MazeError, ValueError, OSError) as exc:
             return refuse(one_line(exc), prog="mp-record")
-    else:
-        print("mp-record: no --maze (and no running launch names one): the recording holds no maze and no 3D scene",
-              file=sys.stderr)
     out: Path = args.out or Path(f"recording-{time.strftime('%Y%m%d-%H%M%S')}.mcap")
     try:
         stream = open(out, "wb")
@@ -301,7 +298,7 @@ def record_main(argv: list[str] | None = None) -> int:
 
     recorder = McapRecorder(stream=stream, maze=maze)
     sub = session.declare_subscriber(args.keyexpr, on_sample)
-    with_maze = f" with the maze {maze_file}" if maze is not None else ""
+    with_maze = f" with the maze {maze_file}" if maze is not None else " (no maze: no 3D scene; --maze FILE adds it)"
     print(f"mp-record: recording {args.keyexpr} to {out}{with_maze} (Ctrl-C to stop)", file=sys.stderr, flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration
     try:

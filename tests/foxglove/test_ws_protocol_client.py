@@ -99,6 +99,13 @@ def ws_protocol_client(url: str, subprotocol: str) -> dict:
     return report
 
 
+def test_a_plain_install_has_what_the_live_view_and_the_recordings_need() -> None:
+    from importlib.metadata import requires
+
+    plain = [req for req in requires("metalphoenix") or [] if "extra ==" not in req]
+    assert any(req.startswith("foxglove-sdk") for req in plain) and any(req.startswith("mcap") for req in plain)
+
+
 def test_two_launches_serve_foxglove_on_two_ports(two_runs: tuple[LiveRun, LiveRun]) -> None:
     first, second = two_runs
     assert first.port != second.port
