@@ -28,6 +28,7 @@ from bridge.recording import (
 from bridge.session import free_loopback_endpoint
 from actors.foxglove.scene import maze_update
 from tests.conftest import MAZE_1, ROOT, wait_for
+from tests.foxglove.protobuf import stamp_seconds
 from world.geometry import build_world
 from world.maze_file import load_maze
 
@@ -100,23 +101,6 @@ def test_the_recording_holds_every_message_type_of_the_run_with_its_json_schema(
     # run is the same run, bit for bit), and the body's truths cover every frame once, in order.
     assert decisions == decision_changes(starts[0].config) and len(decisions) > 100
     assert [t.seq for t in truths] == list(range(len(truths))) and len(truths) > results[0].cycles
-
-
-def _varint(data: bytes, at: int) -> tuple[int, int]:
-    value = shift = 0
-    while True:
-        byte = data[at]
-        value, shift, at = value | (byte & 0x7F) << shift, shift + 7, at + 1
-        if not byte & 0x80:
-            return value, at
-
-
-def stamp_seconds(payload: bytes) -> int:
-    """The seconds of the timestamp in protobuf field 1 of a foxglove.Log / FrameTransform payload."""
-    assert payload[0] == 0x0A  # field 1, length-delimited: the google.protobuf.Timestamp
-    length, at = _varint(payload, 1)
-    inner = payload[at:at + length]
-    return _varint(inner, 1)[0] if inner and inner[0] == 0x08 else 0
 
 
 def test_the_recording_has_the_foxglove_scene_logs_and_the_maze(maze_1_recording: Recording) -> None:

@@ -27,18 +27,20 @@ from world.maze_file import load_maze
 class WsClient:
     """The least websocket client that speaks the Foxglove protocol (no websocket package needed)."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, subprotocol: str = "foxglove.sdk.v1") -> None:
         self.sock = socket.create_connection(("127.0.0.1", port), timeout=5)
         self.rfile = self.sock.makefile("rb")
         key = base64.b64encode(os.urandom(16)).decode()
         self.sock.sendall(
             f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n".encode()
+            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: {subprotocol}\r\n\r\n".encode()
         )
         status = self.rfile.readline()
         assert b" 101 " in status, status
-        while self.rfile.readline() not in (b"\r\n", b""):
-            pass
+        self.headers: dict[str, str] = {}
+        while (line := self.rfile.readline()) not in (b"\r\n", b""):
+            name, _, value = line.decode().partition(":")
+            self.headers[name.strip().lower()] = value.strip()
 
     def recv(self) -> tuple[int, bytes]:
         """The next data frame: (opcode, payload); server frames are unmasked."""
@@ -161,6 +163,31 @@ def test_truth_and_frames_become_the_pose_and_the_robot_rays(
         frames.undeclare()
     finally:
         client.close()
+
+
+@pytest.mark.parametrize("subprotocol", ["foxglove.websocket.v1", "foxglove.sdk.v1"])
+def test_either_subprotocol_is_answered_with_itself_and_speaks_the_same_protocol(
+    keys: Keys, foxglove_actor: tuple[subprocess.Popen[str], int], subprotocol: str,
+) -> None:
+    _, port = foxglove_actor
+    client = WsClient(port, subprotocol)
+    try:
+        assert client.headers["sec-websocket-protocol"] == subprotocol
+        assert client.recv_json("serverInfo")["name"] == f"MetalPhoenix {keys.root}"
+        channels = {c["topic"]: c["id"] for c in client.recv_json("advertise")["channels"]}
+        client.send_json({"op": "subscribe", "subscriptions": [{"id": 5, "channelId": channels["/maze"]}]})
+        assert client.recv_message(5) == maze_update(build_world(load_maze(MAZE_1))).encode()
+    finally:
+        client.close()
+
+
+def test_another_subprotocol_is_refused(foxglove_actor: tuple[subprocess.Popen[str], int]) -> None:
+    _, port = foxglove_actor
+    with socket.create_connection(("127.0.0.1", port), timeout=5) as sock:
+        sock.sendall(f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                     "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n"
+                     "Sec-WebSocket-Protocol: mqtt\r\n\r\n".encode())
+        assert sock.makefile("rb").readline().startswith(b"HTTP/1.1 400")
 
 
 def test_the_actor_listens_on_loopback_only(foxglove_actor: tuple[subprocess.Popen[str], int]) -> None:
