@@ -77,7 +77,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
                         help=f"{' or '.join(n for n, k in kinds.items() if k.hardware)} body: the car's hardware "
                         "(default) or its hardware-free double")
-    parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
+    parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765 "
+                        "(a free port when 8765 is taken; the URL is printed)")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
                         help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
@@ -348,7 +349,8 @@ def _run(args: argparse.Namespace, *, cfg: AppConfig, world: World, keys: Keys, 
         watchers=(status, tap), report=lambda message: print(f"launch: {message}", file=sys.stderr, flush=True),
     )
     register_launch(prog="launch", hub=hub, robot=args.robot, namespace=args.namespace, out=out,
-                    secrets=secrets.folder if secrets is not None else None)
+                    secrets=secrets.folder if secrets is not None else None,
+                    maze=cfg.maze_file, corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     started = time.time()
     try:
         outcome = run_supervisor(supervisor)
