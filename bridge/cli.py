@@ -71,12 +71,15 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
     parser.set_defaults(_default_connect=default_connect, _attach=attach, _prog=parser.prog, _role=role)
 
 
-def key_tool_parser(prog: str, description: str, *,
-                    duration_help: str = "exit after this many seconds") -> argparse.ArgumentParser:
+def key_tool_parser(prog: str, description: str, *, duration_help: str = "exit after this many seconds",
+                    default_key: str | None = "mp/**") -> argparse.ArgumentParser:
     """The parser of a tool on a key expression (mp-echo, mp-hz, mp-record): KEYEXPR, --duration
-    and the Zenoh options, joining the newest running launch by default."""
+    and the Zenoh options, joining the newest running launch by default. default_key None: every
+    key of --robot, and a key that does not start with the namespace is the robot's (bridge.tools)."""
     parser = argparse.ArgumentParser(prog=prog, description=description)
-    parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
+    key_help = ("key expression; relative to the robot unless it starts with the namespace, or a topic name "
+                "(default: every key of --robot)") if default_key is None else "key expression (default %(default)s)"
+    parser.add_argument("keyexpr", nargs="?", default=default_key, help=key_help)
     parser.add_argument("--duration", type=float, default=None, help=duration_help)
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
     return parser

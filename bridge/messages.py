@@ -237,6 +237,8 @@ class LogRecord(Message, frozen=True):
     message: str
     seq: int = 0
     """Per-component sequence number, so that the logger can count what it received."""
+    robot_time_s: float | None = None
+    """The component's robot time when the line was logged (None: it has none yet)."""
 
 
 class LogSeverity(Message, frozen=True):

@@ -1,4 +1,4 @@
-"""``mp-maze``: generate a maze file, or show one with its start, exit and shortest path.
+"""``mp-maze``: generate a maze file, or show one with its start, exit, shortest path and loops.
 
     mp-maze generate --size 8x8 --seed 3 --out mazes/gen_8x8_s3.txt
     mp-maze generate --size 16x16 --seed 3 --loops 20 --out mazes/loops_16x16_k20_s3.txt
@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+import networkx as nx
 
 from bridge.prologue import refuse
 from world.dimensions import add_dimension_args
@@ -32,9 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     gen.add_argument("--loops", type=int, default=None, metavar="K",
                      help="a maze with K loops, start in the south-west corner, 2x2 goal in the centre")
     gen.add_argument("--out", type=Path, help="file to write (default: print it)")
-    show = sub.add_parser("show", help="print a maze with its start, exit and shortest path")
+    show = sub.add_parser("show", help="print any valid maze (loops too) with its start, exit, shortest path and loops")
     show.add_argument("file", type=Path)
-    show.add_argument("--allow-loops", action="store_true", help="accept mazes with loops")
     args = parser.parse_args(argv)
     try:
         if args.command == "generate":
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 args.out.write_text(text, encoding="utf-8")
         else:
-            print(describe(load_maze(args.file, allow_loops=args.allow_loops)))
+            print(describe(load_maze(args.file, allow_loops=True)))
     except (MazeError, ValueError, OSError) as exc:
         return refuse(exc, prog=None)  # the error names its file:line:column
     return 0
@@ -77,7 +78,9 @@ def describe(maze: Maze) -> str:
         row = lines[2 * (maze.height - 1 - r) + 1]
         if row[4 * c + 2] == " ":
             row[4 * c + 2] = "E" if cell in maze.exit_cells else "."
-    dead_ends = sum(1 for _, degree in maze.graph().degree if degree == 1)
+    graph = maze.graph()
+    dead_ends = sum(1 for _, degree in graph.degree if degree == 1)
+    loops = graph.number_of_edges() - graph.number_of_nodes() + nx.number_connected_components(graph)
     if maze.exit:
         exit_text = f"{maze.exit[0]} side {maze.exit[1]}"
     else:
@@ -89,6 +92,7 @@ def describe(maze: Maze) -> str:
             f"start: {maze.start} facing {Compass(maze.start_heading_deg).name}",
             f"exit: {exit_text}",
             f"dead ends: {dead_ends}",
+            f"loops: {loops}" + (" (a perfect maze)" if loops == 0 else ""),
             f"shortest path: {len(path)} cells, {world.shortest_path_m():.2f} m",
         ]
     )
