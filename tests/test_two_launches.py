@@ -83,16 +83,16 @@ def test_a_tool_without_connect_attaches_to_the_newest_launch_and_names_it(tmp_p
         assert wait_for(lambda: len(psutil.Process(newer.pid).children()) == 3, timeout_s=30)  # logger, controller, agent
         children = {c.pid for c in psutil.Process(newer.pid).children()}
         for _ in range(5):  # the actors may still be joining (authenticating) when their processes exist
-            done = subprocess.run([str(BIN / "mp-actors"), "--wait", "2"], capture_output=True, text=True, timeout=30,
-                                  env={**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)})
+            done = subprocess.run([str(BIN / "mp-actors"), "--wait", "2", "--json"], capture_output=True, text=True,
+                                  timeout=30, env={**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)})
             assert done.returncode == 0, done.stderr
-            if "pid=" in done.stdout:
+            if any("pid" in info for info in json.loads(done.stdout)):
                 break
         assert done.stderr.strip().splitlines() == [
             f"mp-actors: attached to the launch of pid {newer.pid} (hub {hub_of[newer.pid]}, robot robot1, "
             f"{tmp_path / 'newer'}); 1 other running: --connect {hub_of[older.pid]}"]
         # The actors it lists are the newer launch's own.
-        pids = {int(pid) for pid in re.findall(r"\bpid=(\d+)", done.stdout)}
+        pids = {info["pid"] for info in json.loads(done.stdout) if "pid" in info}
         assert pids and pids <= children, (done.stdout, children)
     finally:
         for proc in (older, newer):

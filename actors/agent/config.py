@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import msgspec
 
-from actors.controller.strategies import strategies, strategy_names
+from actors.controller.strategies import strategies, strategy_class, strategy_names
 from bridge.keys import check_name
 from bridge.logs import SEVERITIES
 from bridge.prologue import choices_help
@@ -54,7 +54,7 @@ class _Invalid(Exception):
     """Why a value was refused (the caller adds where it came from)."""
 
 
-Kind = Literal["int", "float", "choice", "onoff", "priority", "file", "text", "name", "endpoints"]
+Kind = Literal["int", "float", "choice", "onoff", "priority", "file", "text", "name", "endpoints", "strategy"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -75,9 +75,11 @@ class Spec:
             return f"allowed {self.range_text}"
         if self.kind in ("choice", "onoff"):
             return f"one of {', '.join(self.choices or ('on', 'off'))}"
+        if self.kind == "strategy":
+            return f"one of {', '.join(strategy_names())}, or package.module:Class"
         return {
             "priority": f"each of {', '.join(COMPASS_NAMES)} once",
-            "file": "a file, relative to this config file",
+            "file": "a file: absolute, or relative to this config file's folder, the current folder or the project's",
             "text": "a non-empty text",
             "name": "letters, digits, '_' or '-'",
             "endpoints": "comma-separated <protocol>/<address>, or nothing",
@@ -90,7 +92,8 @@ class Spec:
         return f"{self.lo:{fmt}}–{self.hi:{fmt}}"
 
     def parse(self, text: str, *, base: Path) -> object:
-        """The value of text, or _Invalid; relative paths are taken from base."""
+        """The value of text, or _Invalid; a relative path is looked for in base, then in the
+        current folder, then in the project's folder (``path_candidates``)."""
         if self.kind in ("int", "float"):
             return self._number(text)
         if self.kind == "choice":
@@ -103,13 +106,20 @@ class Spec:
             return text == "on"
         if self.kind == "priority":
             return _priority(text)
+        if self.kind == "strategy":
+            try:
+                strategy_class(text)
+            except ValueError as exc:
+                raise _Invalid(str(exc)) from None
+            return text
         if self.kind == "file":
             if not text:
                 raise _Invalid("empty")
-            path = (base / text).resolve()
-            if not path.is_file():
-                raise _Invalid(f"no such file ({path})")
-            return path
+            tried = path_candidates(text, base=base)
+            found = next((path for path in tried if path.is_file()), None)
+            if found is None:
+                raise _Invalid(f"no such file (tried {', '.join(map(str, tried))})")
+            return found
         if self.kind == "text":
             if not text:
                 raise _Invalid("empty")
@@ -151,7 +161,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "intelligence"): Spec(kind="choice", choices=("low", "mid", "high")),
     ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
     ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
-    ("ROBOT", "strategy"): Spec(kind="choice", choices=strategy_names()),
+    ("ROBOT", "strategy"): Spec(kind="strategy"),
     ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=CORRIDOR_RANGE_M[0], hi=CORRIDOR_RANGE_M[1], fmt=".2f"),
@@ -208,7 +218,9 @@ OVERRIDES: dict[str, Override] = {
     "speed": Override(section="ROBOT", key="speed", help="wheel speed, rad/s"),
     "intelligence": Override(section="ROBOT", key="intelligence", help="intelligence"),
     "seed": Override(section="ROBOT", key="seed", help="seed of intelligence mid and of the simulated sensor noise"),
-    "strategy": Override(section="ROBOT", key="strategy", help="exploration strategy (docs/strategies.md)",
+    "strategy": Override(section="ROBOT", key="strategy", metavar="NAME|MODULE:CLASS",
+                         help="exploration strategy: a registered one, or package.module:Class of your own on "
+                              "PYTHONPATH (docs/strategies.md)",
                          described=lambda: {name: way.description for name, way in strategies().items()}),
     "maze": Override(section="MAZE", key="file", help="maze file in the micromouse text format", metavar="FILE"),
     "severity": Override(section="UTILITY", key="severity", help="log severity"),
@@ -224,7 +236,8 @@ class AppConfig:
     robot: ControllerConfig
     maze_number: int
     maze_file: Path
-    """Absolute; in the file it is relative to the config file's folder."""
+    """Absolute; in the file, relative to the config file's folder, else the current folder, else
+    the project's (``path_candidates``)."""
     corridor_m: float
     wall_m: float
     log_folder: str
@@ -242,6 +255,21 @@ class AppConfig:
     """The config file this was loaded from (absolute), for hot reload."""
 
 
+SHIPPED_CONFIG = Path(__file__).resolve().parents[2] / "config.conf"
+"""The shipped config.conf: a config file's missing keys take their values from it (its own
+relative paths from its folder, the project's)."""
+
+
+def path_candidates(text: str, *, base: Path) -> list[Path]:
+    """Where a file named in a config or an option is looked for, in order: itself if absolute;
+    else in base (the folder of the config file that names it, or the current folder for an
+    option), the current folder, then the project's folder (beside the shipped config.conf)."""
+    if Path(text).is_absolute():
+        return [Path(text)]
+    bases = (base, Path.cwd(), SHIPPED_CONFIG.parent)
+    return list(dict.fromkeys((folder / text).resolve() for folder in bases))
+
+
 def parse_priority(text: str) -> list[str]:
     """Compass names of a priority list: ``SWEN``, ``S,W,E,N`` or ``SOUTH, WEST, EAST, NORTH``."""
     try:
@@ -251,7 +279,9 @@ def parse_priority(text: str) -> list[str]:
 
 
 def load_config(path: Path) -> AppConfig:
-    """Read and validate a config file; ConfigError (one line) on any fault."""
+    """Read and validate a config file; ConfigError (one line) on any fault. A key (or a whole
+    section) the file does not hold takes the shipped config.conf's value (SHIPPED_CONFIG), so
+    a file need hold only what it changes."""
     path = Path(path)
     parser = _read(path)
     unknown = [s for s in parser.sections() if s not in SECTIONS]
@@ -259,24 +289,30 @@ def load_config(path: Path) -> AppConfig:
         unknown.insert(0, parser.default_section)
     if unknown:
         raise ConfigError(f"{path}: [{unknown[0]}]: unknown section (expected {', '.join(SECTIONS)})")
+    shipped = None if not SHIPPED_CONFIG.is_file() or path.resolve() == SHIPPED_CONFIG else SHIPPED_CONFIG
+    defaults = _read(shipped) if shipped is not None else None
     values: dict[tuple[str, str], Any] = {}
     for section in SECTIONS:
-        if not parser.has_section(section):
-            raise ConfigError(f"{path}: [{section}]: missing")
         known = [key for s, key in SPECS if s == section]
-        for key in parser.options(section):
-            if key not in known:
-                raise ConfigError(
-                    f"{path}: [{section}] {key}: unknown key (expected {', '.join(known)})"
-                )
+        if parser.has_section(section):
+            for key in parser.options(section):
+                if key not in known:
+                    raise ConfigError(
+                        f"{path}: [{section}] {key}: unknown key (expected {', '.join(known)})"
+                    )
+        elif defaults is None:
+            raise ConfigError(f"{path}: [{section}]: missing")
         for key in known:
+            source, where = parser, path
             if not parser.has_option(section, key):
-                raise ConfigError(f"{path}: [{section}] {key}: missing ({SPECS[section, key].expected})")
-            text = parser.get(section, key).strip()
+                if defaults is None or not defaults.has_option(section, key):
+                    raise ConfigError(f"{where}: [{section}] {key}: missing ({SPECS[section, key].expected})")
+                source, where = defaults, SHIPPED_CONFIG
+            text = source.get(section, key).strip()
             try:
-                values[section, key] = SPECS[section, key].parse(text, base=path.parent)
+                values[section, key] = SPECS[section, key].parse(text, base=where.parent)
             except _Invalid as exc:
-                raise ConfigError(f"{path}: [{section}] {key} = {text}: {exc}") from None
+                raise ConfigError(f"{where}: [{section}] {key} = {text}: {exc}") from None
     return _build(values, source=path.resolve())
 
 

@@ -17,7 +17,9 @@ from actors.agent.config import (
     config_digest,
     load_config,
     parse_priority,
+    value_of,
 )
+from actors.controller.strategies import strategy_names
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "config.conf"
@@ -34,6 +36,7 @@ MALFORMED = {
     "text": "",
     "name": "a b",
     "endpoints": "127.0.0.1:7447",
+    "strategy": "bogus",
 }
 """A malformed value for each kind, and the words its message must hold (besides the value)."""
 
@@ -56,6 +59,7 @@ def allowed_text(section: str, key: str) -> str:
         "text": "empty",
         "name": "letters, digits",
         "endpoints": "<protocol>/<address>",
+        "strategy": ", ".join(strategy_names()),
     }[spec.kind]
 
 
@@ -148,13 +152,14 @@ def test_shipped_comments_document_the_table_range(section: str, key: str) -> No
 
 
 @pytest.mark.parametrize(("section", "key"), list(SPECS))
-def test_missing_key_is_named(tmp_path: Path, section: str, key: str) -> None:
-    path = write_config(tmp_path, drop=(section, key))
-    assert error_of(path) == f"{path}: [{section}] {key}: missing ({SPECS[section, key].expected})"
+def test_a_missing_key_takes_the_shipped_value(tmp_path: Path, section: str, key: str) -> None:
+    shipped = load_config(SHIPPED)
+    cfg = load_config(write_config(tmp_path, drop=(section, key)))
+    assert value_of(cfg, section, key) == value_of(shipped, section, key)
 
 
 @pytest.mark.parametrize("section", SECTIONS)
-def test_missing_section_is_named(tmp_path: Path, section: str) -> None:
+def test_a_missing_section_takes_the_shipped_values(tmp_path: Path, section: str) -> None:
     kept, inside = [], False
     for line in write_config(tmp_path).read_text(encoding="utf-8").splitlines():
         if line.startswith("["):
@@ -163,7 +168,50 @@ def test_missing_section_is_named(tmp_path: Path, section: str) -> None:
             kept.append(line)
     path = tmp_path / "config.conf"
     path.write_text("\n".join(kept) + "\n", encoding="utf-8")
-    assert error_of(path) == f"{path}: [{section}]: missing"
+    shipped, cfg = load_config(SHIPPED), load_config(path)
+    assert all(value_of(cfg, s, k) == value_of(shipped, s, k) for s, k in SPECS if s == section)
+
+
+def test_a_file_of_only_the_keys_it_changes(tmp_path: Path) -> None:
+    path = tmp_path / "elsewhere" / "mine.conf"
+    path.parent.mkdir()
+    path.write_text("[ROBOT]\nspeed = 9\npriority_list = SWEN\n", encoding="utf-8")
+    cfg = load_config(path)
+    assert cfg.robot.speed == 9 and cfg.robot.priority_list == ["SOUTH", "WEST", "EAST", "NORTH"]
+    assert cfg.maze_file == MAZE  # the shipped [MAZE] file, relative to the shipped file's folder
+    assert cfg.source == path.resolve() and cfg.robot.rot_speed == load_config(SHIPPED).robot.rot_speed
+    assert load_config(write_empty(tmp_path)).robot == load_config(SHIPPED).robot
+
+
+def write_empty(tmp_path: Path) -> Path:
+    path = tmp_path / "empty.conf"
+    path.write_text("# nothing changed\n", encoding="utf-8")
+    return path
+
+
+def test_a_missing_maze_file_names_every_path_tried(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "conf").mkdir()
+    path = tmp_path / "conf" / "mine.conf"
+    path.write_text("[MAZE]\nfile = mazes/none.txt\n", encoding="utf-8")
+    message = error_of(path)
+    tried = [tmp_path / "conf" / "mazes" / "none.txt", tmp_path / "mazes" / "none.txt", ROOT / "mazes" / "none.txt"]
+    assert message == f"{path}: [MAZE] file = mazes/none.txt: no such file (tried {', '.join(map(str, tried))})"
+
+
+def test_a_relative_maze_file_is_looked_for_in_the_config_folder_then_here_then_the_project(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "conf").mkdir()
+    path = tmp_path / "conf" / "mine.conf"
+    path.write_text("[MAZE]\nfile = mazes/maze_1.txt\n", encoding="utf-8")
+    assert load_config(path).maze_file == MAZE  # neither beside the file nor here: the project's
+    (tmp_path / "mazes").mkdir()
+    (tmp_path / "mazes" / "maze_1.txt").write_text(MAZE.read_text())
+    assert load_config(path).maze_file == tmp_path / "mazes" / "maze_1.txt"
+    (tmp_path / "conf" / "mazes").mkdir()
+    (tmp_path / "conf" / "mazes" / "maze_1.txt").write_text(MAZE.read_text())
+    assert load_config(path).maze_file == tmp_path / "conf" / "mazes" / "maze_1.txt"
 
 
 def test_misspelt_section_is_refused_by_name(tmp_path: Path) -> None:

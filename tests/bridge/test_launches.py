@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 
 from bridge.launches import LaunchEntry, RegistryError, live_launches, register, registry_dir
+from bridge.session import DEFAULT_HUB
+from bridge.tools import HUB_WAIT_S
 
 BIN = Path(sys.executable).parent
 
@@ -92,7 +94,9 @@ def test_a_tool_says_in_one_line_that_it_refuses_the_folder(tmp_path: Path) -> N
     folder.chmod(0o777)
     done = subprocess.run([str(BIN / "mp-actors"), "--wait", "0.1"], capture_output=True, text=True, timeout=30,
                           env={**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)})
-    assert done.returncode == 0, done.stderr
     lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1, lines
     assert lines[0].startswith(f"mp-actors: {folder}: refused as the launch registry: writable by group or others")
+    # It falls back to the default hub: where none runs, a second line says so, and the status is 1.
+    assert lines[1:] in ([], [f"mp-actors: no Zenoh hub answers at {DEFAULT_HUB} within {HUB_WAIT_S:g} s "
+                              "(is launch.py running? --connect names another hub)"]), lines
+    assert done.returncode == (1 if lines[1:] else 0), done.stderr

@@ -5,6 +5,7 @@ is the registry's. A new file is tried in a copy of the project, with real proce
 from __future__ import annotations
 
 import json
+import os
 import pkgutil
 import shutil
 import subprocess
@@ -17,7 +18,7 @@ import actors.controller.strategies as package
 from actors.agent.config import SPECS
 from actors.controller.cell_controller import CellController
 from actors.controller.core import Controller
-from actors.controller.strategies import make_controller, strategies, strategy_names, strategy_table
+from actors.controller.strategies import make_controller, strategies, strategy_class, strategy_names, strategy_table
 from actors.controller.strategies.cell import CellStrategy
 from actors.controller.strategies.floodfill import Floodfill
 from actors.controller.strategies.registry import Strategy
@@ -82,7 +83,10 @@ def test_launch_and_the_config_offer_the_registered_strategies() -> None:
     from launch import build_parser
 
     option = next(a for a in build_parser()._actions if "--strategy" in a.option_strings)
-    assert tuple(option.choices or ()) == strategy_names() == SPECS["ROBOT", "strategy"].choices
+    assert option.help is not None and all(f"{name}: " in option.help for name in strategy_names())
+    spec = SPECS["ROBOT", "strategy"]
+    assert all(spec.parse(name, base=ROOT) == name for name in strategy_names())
+    assert spec.expected == f"one of {', '.join(strategy_names())}, or package.module:Class"
 
 
 def test_the_table_of_docs_strategies_is_the_registrys() -> None:
@@ -140,7 +144,7 @@ def test_a_new_strategy_file_is_a_choice_everywhere(tmp_path: Path) -> None:
     helped = run_in(copy, "launch.py", "--help")
     assert helped.returncode == 0, helped.stderr
     words = " ".join(helped.stdout.split())
-    assert "--strategy {" + ",".join(registered) + "}" in words
+    assert "--strategy NAME|MODULE:CLASS" in words
     assert "wallfollower: The right-hand rule: keep a wall on the right; perfect mazes, the exit unknown" in words
 
     table = run_in(copy, "-m", "actors.controller.strategies")
@@ -156,7 +160,8 @@ def test_a_new_strategy_file_is_a_choice_everywhere(tmp_path: Path) -> None:
     config.write_text(shipped.replace("\nstrategy = tree\n", "\nstrategy = bogus\n"), encoding="utf-8")
     refused = run_in(copy, "launch.py", "--body", "kinematic", "--out", str(tmp_path / "refused"))
     assert refused.returncode == 2
-    assert refused.stderr == f"launch: {config.resolve()}: [ROBOT] strategy = bogus: not one of {', '.join(registered)}\n"
+    assert refused.stderr == (f"launch: {config.resolve()}: [ROBOT] strategy = bogus: unknown strategy 'bogus' "
+                              f"(registered: {', '.join(registered)})\n")
 
     # Taken by name from the config file: the controller actor, in its own process, runs it.
     config.write_text(shipped.replace("\nstrategy = tree\n", "\nstrategy = wallfollower\n"), encoding="utf-8")
@@ -170,3 +175,69 @@ def test_a_new_strategy_file_is_a_choice_everywhere(tmp_path: Path) -> None:
     controller_log = (out / "logs" / "controller.log").read_text()
     assert "cell controller started: strategy wallfollower" in controller_log
 
+
+
+EXAMPLE_START, EXAMPLE_END = "<!-- wall follower example -->\n```python\n", "```\n<!-- end of the wall follower example -->"
+
+
+def outside_strategy(tmp_path: Path) -> Path:
+    """docs/strategies.md's wall follower, as its own file in tmp_path/my_strategies (not a package
+    of the project): the folder to put on PYTHONPATH."""
+    text = DOCS.read_text(encoding="utf-8")
+    assert text.count(EXAMPLE_START) == 1 and text.count(EXAMPLE_END) == 1
+    folder = tmp_path / "outside"
+    (folder / "my_strategies").mkdir(parents=True)
+    (folder / "my_strategies" / "wall_follower.py").write_text(
+        text.split(EXAMPLE_START)[1].split(EXAMPLE_END)[0], encoding="utf-8")
+    return folder
+
+
+REFERENCE_OUTSIDE = "my_strategies.wall_follower:WallFollower"
+
+
+def test_a_strategy_outside_the_project_solves_a_generated_maze_through_launch(tmp_path: Path) -> None:
+    from world.generator import generate_maze
+    from world.maze_file import format_maze
+
+    folder = outside_strategy(tmp_path)
+    maze = tmp_path / "gen_7x6_s11.txt"
+    maze.write_text(format_maze(generate_maze(width=7, height=6, seed=11)), encoding="utf-8")
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(folder)}
+    done = subprocess.run(
+        [sys.executable, "launch.py", "--body", "kinematic", "--maze", str(maze), "--strategy", REFERENCE_OUTSIDE,
+         "--out", str(out), "--listen", free_loopback_endpoint(), "--store", str(tmp_path / "store.jsonl")],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    record = json.loads((out / "run.json").read_text())
+    assert (record["strategy"], record["solved"], record["collisions"]) == (REFERENCE_OUTSIDE, True, 0)
+    assert record["cell_map"] is not None  # the cell controller ran it
+    assert f"cell controller started: strategy {REFERENCE_OUTSIDE}" in (out / "logs" / "controller.log").read_text()
+
+
+@pytest.mark.parametrize(("reference", "reason"), [
+    ("no_such_package.mod:Class", "no module 'no_such_package' on the Python path"),
+    ("my_strategies.wall_follower:Nothing", "module my_strategies.wall_follower has no Nothing"),
+    ("my_strategies.wall_follower:CellMap", "CellMap is not a Strategy subclass"),
+    ("my_strategies.wall_follower:", "not package.module:Class"),
+])
+def test_a_bad_strategy_reference_is_one_line_before_anything_starts(tmp_path: Path, reference: str,
+                                                                      reason: str) -> None:
+    folder = outside_strategy(tmp_path)
+    done = subprocess.run([sys.executable, "launch.py", "--body", "kinematic", "--strategy", reference,
+                           "--out", str(tmp_path / "run")], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(folder)},
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and len(done.stderr.splitlines()) == 1, done.stderr
+    assert done.stderr.startswith(f"launch: --strategy {reference}: strategy {reference!r}: ") and reason in done.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_config_file_names_a_strategy_outside_the_project(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from actors.agent.config import load_config
+
+    monkeypatch.syspath_prepend(str(outside_strategy(tmp_path)))
+    config = tmp_path / "mine.conf"
+    config.write_text(f"[ROBOT]\nstrategy = {REFERENCE_OUTSIDE}\n", encoding="utf-8")
+    before = strategies()
+    assert load_config(config).robot.strategy == REFERENCE_OUTSIDE
+    assert strategy_class(REFERENCE_OUTSIDE).__name__ == "WallFollower" and strategies() == before

@@ -20,7 +20,7 @@ import pytest
 
 from bridge.recording import McapRecorder
 from bridge.security import Security, check_tls_files
-from bridge.session import free_loopback_endpoint
+from bridge.session import Endpoints, free_loopback_endpoint, open_session
 from tests.conftest import ROOT
 from tests.reliability.helpers import make_pki
 
@@ -165,12 +165,19 @@ def test_a_bad_robot_name_is_one_line_naming_it() -> None:
 def test_good_tls_files_pass_the_check_and_the_tool_runs(files: dict[str, Path]) -> None:
     check_tls_files(Security(tls_ca=files["ca"], tls_certificate=files["cert"], tls_private_key=files["key"],
                              credentials=files["cred"], users=files["users"]))
-    done = subprocess.run(
-        [str(BIN / "mp-hz"), "--duration", "1", "--listen", "tls/127.0.0.1:0", "--connect", free_loopback_endpoint(),
-         "--tls-ca", str(files["ca"]), "--tls-cert", str(files["cert"]), "--tls-key", str(files["key"]),
-         "--credentials", str(files["cred"]), "--users", str(files["users"])],
-        capture_output=True, text=True, timeout=30)
-    assert done.returncode == 0 and not done.stderr.strip(), done.stderr
+    hub_endpoint = free_loopback_endpoint().replace("tcp/", "tls/")
+    hub = open_session(Endpoints(mode="router", listen=(hub_endpoint,), security=Security(
+        tls_ca=files["ca"], tls_certificate=files["cert"], tls_private_key=files["key"], credentials=files["cred"],
+        users=files["users"])))
+    try:
+        done = subprocess.run(
+            [str(BIN / "mp-hz"), "--duration", "1", "--listen", "tls/127.0.0.1:0", "--connect", hub_endpoint,
+             "--tls-ca", str(files["ca"]), "--tls-cert", str(files["cert"]), "--tls-key", str(files["key"]),
+             "--credentials", str(files["cred"]), "--users", str(files["users"])],
+            capture_output=True, text=True, timeout=30)
+    finally:
+        hub.close()
+    assert done.returncode == 0 and not done.stderr.strip(), done.stderr  # it joined the tls/ hub
 
 
 def test_a_ca_file_with_several_certificates_is_accepted(files: dict[str, Path], tmp_path: Path) -> None:

@@ -126,11 +126,36 @@ def strategy_names() -> tuple[str, ...]:
 
 
 def strategy_class(name: str) -> type[Strategy]:
-    """The strategy called name; ValueError (one line) naming the registered ones."""
+    """The strategy called name, or the class a ``package.module:Class`` reference names (imported
+    from sys.path, so a strategy of one's own may live outside this package); ValueError (one
+    line) naming the registered ones, or what is wrong with the reference."""
+    if ":" in name:
+        return _imported(name)
     try:
         return strategies()[name]
     except KeyError:
         raise ValueError(f"unknown strategy {name!r} (registered: {', '.join(strategy_names())})") from None
+
+
+def _imported(reference: str) -> type[Strategy]:
+    """The Strategy class of a ``package.module:Class`` reference; ValueError (one line)."""
+    module_name, _, class_name = reference.partition(":")
+    if not module_name or not class_name:
+        raise ValueError(f"strategy {reference!r}: not package.module:Class")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise ValueError(f"strategy {reference!r}: no module {exc.name!r} on the Python path "
+                         "(add its folder to PYTHONPATH)") from None
+    except Exception as exc:  # the user's module failed while it was imported: say how, in one line
+        raise ValueError(f"strategy {reference!r}: importing {module_name} failed: {type(exc).__name__}: {exc}") from None
+    cls = getattr(module, class_name, None)
+    if cls is None:
+        raise ValueError(f"strategy {reference!r}: module {module_name} has no {class_name}")
+    if not (isinstance(cls, type) and issubclass(cls, Strategy) and hasattr(cls, "controller")):
+        raise ValueError(f"strategy {reference!r}: {class_name} is not a Strategy subclass with a controller "
+                         "(docs/strategies.md)")
+    return cls
 
 
 def make_controller(config: ControllerConfig) -> RunController:
