@@ -92,7 +92,7 @@ def describe(maze: Maze) -> str:
             f"start: {maze.start} facing {Compass(maze.start_heading_deg).name}",
             f"exit: {exit_text}",
             f"dead ends: {dead_ends}",
-            f"loops: {loops}" + (" (a perfect maze)" if loops == 0 else ""),
+            f"loops: {loops}" + (" (a perfect maze)" if loops == 0 else " (independent cycles of the cell graph)"),
             f"shortest path: {len(path)} cells, {world.shortest_path_m():.2f} m",
         ]
     )
