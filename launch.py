@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
-RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
+RESULT_FILES = ("run.json", "config.conf", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
 MAX_TIMEOUT_S = 3600.0
 """The longest --timeout: an actor that is not alive after an hour will not come."""
 MAX_NOISE_M = 1.0
@@ -200,10 +200,18 @@ def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str
     # its configuration is launch's, whatever the file says by the time it reads it.
     agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--out", str(out), "--body", args.body,
              "--store", str(args.store.resolve()), *override_argv(cfg), *network]
+    agent += ["--command-line", command_line(args)]
     specs.append(ActorSpec(name="agent", argv=agent))
     if secrets is None:
         return specs
     return [ActorSpec(name=spec.name, argv=spec.argv, env=secrets.environ(spec.name)) for spec in specs]
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command line launch was started with (for run.json)."""
+    import shlex
+
+    return shlex.join(["python", "launch.py", *getattr(args, "argv", sys.argv[1:])])
 
 
 RECORDED_TOPICS = (Topics.TRUTH, Topics.DECISION, Topics.TREE, Topics.MAP, Topics.RESULT)
@@ -219,14 +227,15 @@ def write_backup(out: Path, *, tap: Tap, cfg: AppConfig, world: World, body: str
 
     from actors.agent.config import for_maze
     from actors.agent.recorder import RunRecorder
-    from actors.agent.results import ResultWrites
+    from actors.agent.results import ResultWrites, run_provenance
 
     recorder = RunRecorder(world=world)
     for msg in tap.messages():
         recorder.take(msg)
     recorder.finish()
     config = dataclasses.replace(cfg, robot=for_maze(cfg.robot, world))
-    record = recorder.record(config=config, body=body, wall_time_s=wall_time_s, failure=reason)
+    record = recorder.record(config=config, body=body, wall_time_s=wall_time_s, failure=reason,
+                             provenance=run_provenance(cfg, command_line=None))
     writes = ResultWrites(log=logging.getLogger("launch"))
     recorder.write(record, out=out, config=config, writes=writes)
     failed = writes.failed.get(out / "run.json")
@@ -273,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         cfg = apply_overrides(load_config(args.config), **given_overrides(args))
         listen_where = "--listen" if args.listen else f"{cfg.source}: [ZENOH] listen ="

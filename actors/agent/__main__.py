@@ -5,6 +5,7 @@ Exit status: 0 solved, 1 failed (run.json says why), 2 bad input.
 
 from __future__ import annotations
 
+import shlex
 import sys
 from pathlib import Path
 
@@ -25,6 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--body", default="unknown", help="body kind, for the results")
     parser.add_argument("--store", type=Path, default=DEFAULT_STORE,
                         help="store of solved runs, intelligence high learns from it (default %(default)s)")
+    parser.add_argument("--command-line", default=None, metavar="TEXT",
+                        help="the command line that started the run, for run.json (default: this one)")
     add_override_args(parser)  # --severity among them: the agent's own log severity too
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), role="agent")
     args = parser.parse_args(argv)
@@ -39,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         return prologue.refuse(exc, prog="agent")
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
                        store=RunStore(path=args.store), overrides=overrides,
+                       command_line=args.command_line or shlex.join([sys.executable, "-m", "actors.agent", *sys.argv[1:]]),
                        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=cfg.severity)
     return run_actor(actor)
 

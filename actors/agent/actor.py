@@ -28,7 +28,7 @@ from bridge.messages import Abort, AgentCommand, ControllerConfig, Configure, De
 from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import FIELDS, OVERRIDES, AppConfig, ConfigError, apply_overrides, for_maze, load_config, value_of
 from actors.agent.recorder import RunRecorder
-from actors.agent.results import ResultWrites, RunRecord
+from actors.agent.results import ResultWrites, RunRecord, run_provenance
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
@@ -55,9 +55,12 @@ class AgentActor(Actor):
 
     def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
                  analysis_file: Path | None = None, overrides: dict[str, str] | None = None,
-                 hot_reload: bool = True, store: RunStore | None = None, **kwargs: Any) -> None:
+                 hot_reload: bool = True, store: RunStore | None = None, command_line: str | None = None,
+                 **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.world = world
+        self.provenance = run_provenance(config, command_line=command_line)
+        """Where the run comes from (run.json's maze hash, configuration, version, command line), as it starts."""
         self.config = self._with_maze(config)
         self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
         """Command-line overrides (option -> text as typed); they win until the file's key changes."""
@@ -297,7 +300,8 @@ class AgentActor(Actor):
     # --- results -------------------------------------------------------------------------
 
     def _write_results(self, *, wall_time_s: float) -> RunRecord:
-        record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure)
+        record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure,
+                                      provenance=self.provenance)
         writes = ResultWrites(log=self.log)  # a failing disk: one line a file, the rest still tried
         if record.solved and self.store is not None:
             store = self.store

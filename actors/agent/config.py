@@ -372,6 +372,28 @@ def value_of(cfg: AppConfig, section: str, key: str) -> object:
     return getattr(cfg.robot, key) if section == "ROBOT" else getattr(cfg, FIELDS[section, key])
 
 
+def config_values(cfg: AppConfig) -> dict[str, dict[str, str]]:
+    """Every key of cfg as the text a config file holds (section -> key -> value): written out
+    as a file, it loads back to cfg (the maze file absolute)."""
+    values: dict[str, dict[str, str]] = {}
+    for section, key in SPECS:
+        value = value_of(cfg, section, key)
+        if isinstance(value, bool):
+            text = "on" if value else "off"
+        elif isinstance(value, list):
+            text = ", ".join(map(str, value))
+        else:
+            text = str(value)
+        values.setdefault(section, {})[key] = text
+    return values
+
+
+def config_text(values: Mapping[str, Mapping[str, str]]) -> str:
+    """A config file of these values (``config_values``), one section after another."""
+    return "".join(f"[{section}]\n" + "".join(f"{key} = {text}\n" for key, text in keys.items()) + "\n"
+                   for section, keys in values.items())
+
+
 def for_maze(robot: ControllerConfig, world: World) -> ControllerConfig:
     """The controller's configuration with what the maze and its world say: start cell, goal (G)
     cells, size (the longest straight), and the geometry the run drives in: junction distance and

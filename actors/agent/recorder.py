@@ -12,14 +12,16 @@ import logging
 import math
 from pathlib import Path
 
-from actors.agent.config import AppConfig
+from actors.agent.config import AppConfig, config_text
 from actors.agent.poses import PoseLog
-from actors.agent.results import (ResultWrites, RunRecord, append_data_analysis, build_run_record, data_analysis_values,
-                                  write_run_json)
+from actors.agent.results import (Provenance, ResultWrites, RunRecord, append_data_analysis, build_run_record,
+                                  data_analysis_values, write_run_json)
 from bridge.messages import CellMapSnapshot, Decision, Message, RunResult, TreeSnapshot, TruthBatch
 from world.geometry import World
 
 log = logging.getLogger("agent")
+
+CONFIG_HEADER = "# The effective configuration of this run (run.json's config): launch.py --config FILE runs it again.\n"
 
 
 class RunRecorder:
@@ -80,7 +82,8 @@ class RunRecorder:
                 "openings": self.cell_map.openings},
         )
 
-    def record(self, *, config: AppConfig, body: str, wall_time_s: float, failure: str | None) -> RunRecord:
+    def record(self, *, config: AppConfig, body: str, wall_time_s: float, failure: str | None,
+               provenance: Provenance | None = None) -> RunRecord:
         """run.json's content: the controller's result, or the partial run; a failure (why the run
         was ended early: the controller's result of an aborted run then says only "aborted") wins."""
         result = self.result or self.partial_result(failure or "the run ended without a result")
@@ -91,7 +94,7 @@ class RunRecorder:
             distance_m=truth.distance_m if truth else math.nan,
             shortest_path_m=self.world.shortest_path_m(),
             collisions=truth.contacts if truth else 0,
-            failure_override=failure,
+            failure_override=failure, provenance=provenance,
         )
 
     def write(self, record: RunRecord, *, out: Path, config: AppConfig, writes: ResultWrites,
@@ -101,6 +104,10 @@ class RunRecorder:
         analysis_file = analysis_file or out / "data_analysis.conf"
         writes.write(out, lambda: out.mkdir(parents=True, exist_ok=True))
         writes.write(out / "run.json", lambda: write_run_json(out / "run.json", record))
+        values = record.config
+        if values is not None:  # the effective configuration, to run it again with --config
+            writes.write(out / "config.conf", lambda: (out / "config.conf").write_text(
+                CONFIG_HEADER + config_text(values), encoding="utf-8"), needed=False)
         cell_map = record.cell_map
         if cell_map is not None:
             writes.write(out / "cell_map.txt", lambda: self._write_cell_map(cell_map, out / "cell_map.txt"))

@@ -23,7 +23,7 @@ from typing import TypeVar
 
 import msgspec
 
-from actors.agent.config import AppConfig, parse_priority
+from actors.agent.config import AppConfig, config_values, parse_priority
 from bridge.messages import CommandPair, RunResult
 
 
@@ -58,6 +58,66 @@ class RunRecord(msgspec.Struct, frozen=True, kw_only=True):
     strategy: str
     cell_map: dict[str, list[list[int | str]]] | None
     """The cell-map strategies' sensed map (CellMap.to_dict); null for the tree strategy."""
+    maze_file: str | None = None
+    """The maze file's absolute path (this and the keys below: null in a record of an older run)."""
+    maze_sha256: str | None = None
+    """sha256 (hex) of the maze file's bytes when the run started."""
+    config: dict[str, dict[str, str]] | None = None
+    """The effective configuration, file and options together: section -> key -> value, what the
+    run folder's config.conf holds (``launch.py --config <run>/config.conf`` runs it again)."""
+    software_version: str | None = None
+    """The installed metalphoenix package's version."""
+    git_revision: str | None = None
+    """The project's git commit, ``-dirty`` when tracked files differ from it (null: not a git checkout)."""
+    command_line: str | None = None
+    """The command line that started the run."""
+
+
+class Provenance(msgspec.Struct, frozen=True, kw_only=True):
+    """Where a run came from: the trailing keys of run.json (``run_provenance``)."""
+
+    maze_file: str
+    maze_sha256: str | None
+    config: dict[str, dict[str, str]]
+    software_version: str | None
+    git_revision: str | None
+    command_line: str | None
+
+
+PROJECT = Path(__file__).resolve().parents[2]
+
+
+def run_provenance(config: AppConfig, *, command_line: str | None) -> Provenance:
+    """The provenance of a run of config, taken now (call it when the run starts)."""
+    import hashlib
+    from importlib import metadata
+
+    try:
+        digest: str | None = hashlib.sha256(config.maze_file.read_bytes()).hexdigest()
+    except OSError:
+        digest = None
+    try:
+        version: str | None = metadata.version("metalphoenix")
+    except metadata.PackageNotFoundError:
+        version = None
+    return Provenance(maze_file=str(config.maze_file), maze_sha256=digest, config=config_values(config),
+                      software_version=version, git_revision=git_revision(PROJECT), command_line=command_line)
+
+
+def git_revision(folder: Path) -> str | None:
+    """The commit checked out in folder, ``-dirty`` if tracked files changed; None without git."""
+    import subprocess
+
+    if not (folder / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(folder), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+        changed = subprocess.run(["git", "-C", str(folder), "status", "--porcelain", "--untracked-files=no"],
+                                 capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{head}-dirty" if changed else head
 
 
 RUN_KEYS: tuple[str, ...] = RunRecord.__struct_fields__
@@ -107,6 +167,7 @@ def build_run_record(
     shortest_path_m: float,
     collisions: int,
     failure_override: str | None = None,
+    provenance: Provenance | None = None,
 ) -> RunRecord:
     """run.json's content from the controller's result.
 
@@ -137,6 +198,7 @@ def build_run_record(
         collisions=collisions,
         strategy=config.robot.strategy,
         cell_map=result.cell_map,
+        **(msgspec.structs.asdict(provenance) if provenance is not None else {}),
     )
 
 

@@ -33,7 +33,8 @@ REFERENCE = json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.exists() el
 EXPECTED_RUN_KEYS = (
     "solved failure maze body priority_list intelligence seed speed number_of_nodes "
     "number_of_dead_end tree_dict trajectory performed_com_actions sim_time_s wall_time_s "
-    "distance_m shortest_path_m rotations balance_events collisions strategy cell_map"
+    "distance_m shortest_path_m rotations balance_events collisions strategy cell_map "
+    "maze_file maze_sha256 config software_version git_revision command_line"
 ).split()
 EXPECTED_DATA_KEYS = (
     "maze_solved execution_time_sec speed rotation_speed safe_distance safe_side_distance "
