@@ -89,6 +89,8 @@ class Actor:
         self._dispatcher = Dispatcher(rejects=self.rejects, log=self.log)
         self._undeclare: list[Callable[[], None]] = []
         self._log_handler: ZenohLogHandler | None = None
+        self.robot_time_s: float | None = None
+        """The newest robot time this actor knows (its frames' t_s), stamped on its log lines."""
         self._logger_seen = asyncio.Event()
         self._tasks: list[asyncio.Task[Any]] = []
         self._results_pool: ThreadPoolExecutor | None = None
@@ -309,7 +311,8 @@ class Actor:
         # caller's frame, thread or process for each (the logging HOWTO's "Optimization").
         logging._srcfile = None
         logging.logThreads = logging.logProcesses = logging.logMultiprocessing = False
-        self._log_handler = ZenohLogHandler(session=self.session, keys=self.keys, component=self.name)
+        self._log_handler = ZenohLogHandler(session=self.session, keys=self.keys, component=self.name,
+                                            robot_time=lambda: self.robot_time_s)
         root = logging.getLogger()
         root.setLevel(threshold(self.severity))
         root.addHandler(self._log_handler)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import deque
+from collections.abc import Callable
 
 import zenoh
 
@@ -17,14 +18,15 @@ from bridge.keys import Keys
 from bridge.logs import OwnRecordsOnly
 
 
-def log_record(record: logging.LogRecord, *, component: str, seq: int) -> m.LogRecord:
-    """A logging record as the LogRecord message of component, numbered seq."""
+def log_record(record: logging.LogRecord, *, component: str, seq: int,
+               robot_time_s: float | None = None) -> m.LogRecord:
+    """A logging record as the LogRecord message of component, numbered seq, at robot_time_s."""
     try:
         text = record.getMessage()
     except Exception:  # a bad format string must not kill the actor
         text = str(record.msg)
     return m.LogRecord(component=component, level=record.levelno, levelname=record.levelname,
-                       time_s=record.created, message=text, seq=seq)
+                       time_s=record.created, message=text, seq=seq, robot_time_s=robot_time_s)
 
 
 class ZenohLogHandler(logging.Handler):
@@ -35,8 +37,10 @@ class ZenohLogHandler(logging.Handler):
     ``Actor.logs_after``), and published in order with congestion control BLOCK.
     """
 
-    def __init__(self, *, session: zenoh.Session, keys: Keys, component: str) -> None:
+    def __init__(self, *, session: zenoh.Session, keys: Keys, component: str,
+                 robot_time: Callable[[], float | None] = lambda: None) -> None:
         super().__init__(level=logging.NOTSET)
+        self._robot_time = robot_time
         self.addFilter(OwnRecordsOnly())
         self._component = component
         self._pub = session.declare_publisher(
@@ -56,7 +60,7 @@ class ZenohLogHandler(logging.Handler):
             if self._closed:
                 return
             self._seq += 1
-            rec = log_record(record, component=self._component, seq=self._seq)
+            rec = log_record(record, component=self._component, seq=self._seq, robot_time_s=self._robot_time())
             if self._ready and not self._held:
                 self._pub.put(m.encode(rec))
             else:

@@ -105,6 +105,7 @@ class AgentActor(Actor):
         first_decision = isinstance(msg, Decision) and self.recorder.last_decision is None
         had_result = self.recorder.result is not None
         self.recorder.take(msg)
+        self.robot_time_s = self.recorder.robot_time_s
         if self.recorder.result is not None and not had_result:
             self._result_at = time.monotonic()
             self._changed.set()

@@ -128,7 +128,9 @@ class BodyActor(Actor):
 
     def _frame(self, seq: int) -> Frame:
         assert self.core is not None
-        return frame_of(self.core, seq)
+        frame = frame_of(self.core, seq)
+        self.robot_time_s = frame.t_s
+        return frame
 
     def _truth(self, seq: int) -> Truth | None:
         assert self.core is not None

@@ -102,6 +102,7 @@ class ControllerActor(Actor):
             self.controller.abort(cmd.reason)
 
     def _on_frame(self, frame: Frame) -> None:
+        self.robot_time_s = frame.t_s
         with self._lock, self.logs_after():  # the answer first: the body waits on it
             fault = self._gate(frame)
             if fault is None:

@@ -1,4 +1,6 @@
-"""The report's log line format: ``[HH:MM:SS] [Controller][INFO] -> message``."""
+"""The report's log line format: ``[HH:MM:SS] [Controller][INFO] -> message``, with the component's
+robot time beside the wall clock once it has one: ``[HH:MM:SS] [t 12.350 s] [Controller][INFO] -> ...``
+(at 50x real time, one wall second is 50 s of the robot's)."""
 
 from __future__ import annotations
 
@@ -22,7 +24,8 @@ def format_line(rec: LogRecord) -> str:
     """One line of a component's log file (multi-line messages are indented, not split)."""
     clock = time.strftime("%H:%M:%S", time.localtime(rec.time_s))
     text = rec.message.replace("\n", "\n    ")
-    return f"[{clock}] [{rec.component.capitalize()}][{rec.levelname}] -> {text}"
+    robot = "" if rec.robot_time_s is None else f" [t {rec.robot_time_s:.3f} s]"
+    return f"[{clock}]{robot} [{rec.component.capitalize()}][{rec.levelname}] -> {text}"
 
 
 def colour_line(rec: LogRecord) -> str:

@@ -1,9 +1,11 @@
-"""run.json says where a run came from, enough to run it again: launch.py end to end."""
+"""run.json says where a run came from, enough to run it again, and the logs say when in robot
+time: launch.py end to end."""
 
 from __future__ import annotations
 
 import hashlib
 import json
+import re
 import subprocess
 import sys
 import tempfile
@@ -34,6 +36,13 @@ def test_a_run_launched_again_from_its_recorded_configuration_gives_the_same_tre
     assert record["git_revision"] == git_revision(ROOT) and record["git_revision"] is not None
     assert record["command_line"].startswith("python launch.py --listen ")
     assert "--priority SWEN --speed 9" in record["command_line"]
+    # Every line the controller logged once frames came carries their robot time beside the wall clock.
+    stamps = [re.match(r"^\[\d\d:\d\d:\d\d\] \[t (\d+\.\d{3}) s\] \[Controller\]\[", line)
+              for line in (tmp_path / "first" / "logs" / "controller.log").read_text().splitlines()
+              if line.startswith("[")]
+    times = [float(stamp.group(1)) for stamp in stamps if stamp is not None]
+    assert len(times) > 50 and times == sorted(times) and times[-1] <= record["sim_time_s"] + 0.1
+    assert stamps[-1] is not None  # the end of the run: stamped
     # The run folder's config.conf is run.json's configuration, as a file.
     assert (tmp_path / "first" / "config.conf").read_text().endswith(config_text(record["config"]))
 
