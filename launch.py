@@ -219,7 +219,7 @@ RECORDED_TOPICS = (Topics.TRUTH, Topics.DECISION, Topics.TREE, Topics.MAP, Topic
 
 
 def write_backup(out: Path, *, tap: Tap, cfg: AppConfig, world: World, body: str, reason: str,
-                 wall_time_s: float) -> str | None:
+                 wall_time_s: float, command: str | None = None) -> str | None:
     """The results of a run whose agent wrote none (it died): the run as far as launch heard it.
     None, or why run.json could not be written (a full disk: the reason, in one line)."""
     import dataclasses
@@ -235,7 +235,7 @@ def write_backup(out: Path, *, tap: Tap, cfg: AppConfig, world: World, body: str
     recorder.finish()
     config = dataclasses.replace(cfg, robot=for_maze(cfg.robot, world))
     record = recorder.record(config=config, body=body, wall_time_s=wall_time_s, failure=reason,
-                             provenance=run_provenance(cfg, command_line=None))
+                             provenance=run_provenance(cfg, command_line=command))
     writes = ResultWrites(log=logging.getLogger("launch"))
     recorder.write(record, out=out, config=config, writes=writes)
     failed = writes.failed.get(out / "run.json")
@@ -370,7 +370,7 @@ def _run(args: argparse.Namespace, *, cfg: AppConfig, world: World, keys: Keys, 
         # The agent wrote no results (it died, or was killed writing them): launch heard the
         # whole run on the hub and writes them.
         unwritten = write_backup(out, tap=tap, cfg=cfg, world=world, body=args.body, wall_time_s=time.time() - started,
-                                 reason=outcome.message or "the agent ended without results")
+                                 reason=outcome.message or "the agent ended without results", command=command_line(args))
         if unwritten is not None:
             print(f"launch: {unwritten}", file=sys.stderr)
             return 130 if outcome.status == 130 else 1

@@ -46,6 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wait", type=float, default=3.0, help="seconds to wait for a subscriber (default %(default)s)")
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True, role=ROLE)
     parser.set_defaults(mode="client")
+    for action in parser._actions:
+        if "--mode" in action.option_strings:
+            action.help = "Zenoh mode (default client: all it sends goes through the hub)"
     args = parser.parse_args(argv)
     prog = parser.prog
     if not args.control:
