@@ -244,7 +244,8 @@ def echo_main(argv: list[str] | None = None) -> int:
     keys = _keys(parser.prog, args)
     keyexpr = resolve_key(args.keyexpr, keys)
     path = args.field.split(".") if args.field else []
-    if path and (why := check_field(_kinds_on(keyexpr), path)) is not None and _kinds_on(keyexpr):
+    kinds = _kinds_on(keyexpr)
+    if path and kinds and (why := check_field(kinds, path)) is not None:
         fail(parser.prog, why)
     session = join(parser.prog, args)
     samples: queue.SimpleQueue[tuple[float, zenoh.Sample]] = queue.SimpleQueue()
