@@ -104,16 +104,16 @@ class RunRecorder:
         analysis_file = analysis_file or out / "data_analysis.conf"
         writes.write(out, lambda: out.mkdir(parents=True, exist_ok=True))
         writes.write(out / "run.json", lambda: write_run_json(out / "run.json", record))
-        values = record.config
-        if values is not None:  # the effective configuration, to run it again with --config
-            writes.write(out / "config.conf", lambda: (out / "config.conf").write_text(
-                CONFIG_HEADER + config_text(values), encoding="utf-8"), needed=False)
         cell_map = record.cell_map
         if cell_map is not None:
             writes.write(out / "cell_map.txt", lambda: self._write_cell_map(cell_map, out / "cell_map.txt"))
         section = writes.write(analysis_file, lambda: append_data_analysis(
             analysis_file, maze_number=config.maze_number,
             section_values=data_analysis_values(record=record, config=config)))
+        values = record.config
+        if values is not None:  # the effective configuration, to run it again with --config
+            writes.write(out / "config.conf", lambda: (out / "config.conf").write_text(
+                CONFIG_HEADER + config_text(values), encoding="utf-8"), needed=False)
         self.draw(record, out=out, writes=writes)
         return section
 

@@ -89,24 +89,27 @@ def test_a_bad_config_value_names_section_key_value_and_range(tmp_path: Path, se
     assert not (tmp_path / "out").exists(), "a run folder was made for a run that never started"
 
 
-@pytest.mark.parametrize(("section", "key", "allowed"), [
-    ("ROBOT", "speed", "5–10"),
-    ("ROBOT", "priority_list", None),
-    ("MAZE", "wall_m", "0.10–0.20"),
-    ("UTILITY", "severity", "none, low, mid, high"),
+@pytest.mark.parametrize(("section", "key", "value", "allowed"), [
+    ("ROBOT", "speed", "12", "5–10"),
+    ("ROBOT", "priority_list", "NNNN", "NORTH, SOUTH, EAST, WEST"),
+    ("MAZE", "wall_m", "0.3", "0.10–0.20"),
+    ("UTILITY", "severity", "loud", "none, low, mid, high"),
 ])
-def test_a_missing_config_key_is_named_with_its_range(tmp_path: Path, section: str, key: str, allowed: str | None) -> None:
-    line = _one_line(_launch(tmp_path, "--config", str(_config(tmp_path, section, key, None))))
-    assert f"[{section}] {key}: missing" in line, line
-    if allowed is not None:
-        assert allowed in line, line
-
-
-def test_a_missing_section_is_named(tmp_path: Path) -> None:
-    path = tmp_path / "config.conf"
-    path.write_text(CONFIG.split("[UTILITY]")[0].replace("file = mazes/maze_1.txt", f"file = {MAZE_1}"))
+def test_a_config_of_only_the_keys_it_changes_is_checked_the_same(tmp_path: Path, section: str, key: str,
+                                                                  value: str, allowed: str) -> None:
+    path = tmp_path / "mine.conf"
+    path.write_text(f"[{section}]\n{key} = {value}\n")
     line = _one_line(_launch(tmp_path, "--config", str(path)))
-    assert "[UTILITY]: missing" in line, line
+    assert line.startswith(f"launch: {path}: [{section}] {key} = {value}:") and allowed in line, line
+    assert not (tmp_path / "out").exists(), "a run folder was made for a run that never started"
+
+
+def test_a_maze_file_found_nowhere_names_every_path_tried(tmp_path: Path) -> None:
+    path = tmp_path / "mine.conf"
+    path.write_text("[MAZE]\nfile = mazes/none.txt\n")
+    line = _one_line(_launch(tmp_path, "--config", str(path)))
+    tried = ", ".join(str(folder / "mazes" / "none.txt") for folder in (tmp_path, ROOT))  # ROOT is the current folder
+    assert line == f"launch: {path}: [MAZE] file = mazes/none.txt: no such file (tried {tried})", line
 
 
 def _maze(lines: list[str], edit: str) -> str:
@@ -147,15 +150,15 @@ def test_a_bad_maze_file_names_line_and_column(tmp_path: Path, edit: str, where:
     assert what in line, line
 
 
-def test_a_loop_is_refused_where_a_tree_is_required_and_run_by_launch(tmp_path: Path) -> None:
-    """The report's mazes are trees: ``mp-maze show`` refuses a loop (line and column); launch
-    accepts it, since the cell-map strategies explore mazes with loops."""
+def test_a_maze_with_a_loop_is_shown_with_its_loop_counted(tmp_path: Path) -> None:
+    """A maze with a loop is valid: ``mp-maze show`` describes it, as launch runs it (the cell-map
+    strategies explore mazes with loops)."""
     maze = tmp_path / "loop.txt"
     maze.write_text(_maze(MAZE_1.read_text().splitlines(), "a loop"))
     done = subprocess.run([sys.executable, "-m", "world.cli", "show", str(maze)], cwd=ROOT, capture_output=True,
                           text=True, timeout=30)
-    line = _one_line(done)
-    assert line.startswith(f"{maze}:4:5: loop: ") and "a tree is required" in line, line
+    assert done.returncode == 0 and not done.stderr, done.stderr
+    assert "loops: 1 (independent cycles of the cell graph)" in done.stdout.splitlines()
 
 
 def _big_file(tmp_path: Path) -> Path:
