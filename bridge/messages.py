@@ -188,8 +188,9 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     route: list[str] = msgspec.field(default_factory=list)
     """Intelligence high: the compass actions of a known root -> FINAL branch (empty: explore)."""
     strategy: str = "tree"
-    """A registered strategy's name (actors.controller.strategies; tree: the report's algorithm):
-    the agent's configuration refuses any other, and so does the controller at Start."""
+    """A registered strategy's name (actors.controller.strategies; tree: the report's algorithm),
+    or ``package.module:Class`` of a Strategy importable from the Python path: the agent's
+    configuration refuses any other, and so does the controller at Start."""
     cell_pitch_m: float = dimensions.CELL_PITCH_M
     """Corridor plus wall: the distance between cell centres, for dead reckoning on the cell grid."""
     start_cell: tuple[int, int] = (0, 0)
