@@ -127,8 +127,8 @@ def test_mp_hz_reports_rate_period_statistics_and_bandwidth(hub, hub_endpoint: s
 def test_mp_actors_shows_a_table_or_json(spawn, hub, hub_endpoint: str, keys: Keys) -> None:
     proc = spawn("tests.bridge.toy_actors", "sleeper", "--no-logger", "--name", "body")
     assert wait_for(lambda: "body" in alive_tokens(hub, keys))
-    table = _tool("actors_main", "--robot", keys.robot, "--connect", hub_endpoint)
-    as_json = _tool("actors_main", "--robot", keys.robot, "--connect", hub_endpoint, "--json")
+    table = _tool("actors_main", "--robot", keys.robot, "--connect", hub_endpoint, "--wait", "3")
+    as_json = _tool("actors_main", "--robot", keys.robot, "--connect", hub_endpoint, "--wait", "3", "--json")
     header, row = table.stdout.splitlines()
     assert header.split() == ["ACTOR", "PID", "ACCEPTED", "REJECTED", "INFO"]
     assert row.split()[:2] == ["body", str(proc.pid)]
