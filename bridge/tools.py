@@ -104,12 +104,6 @@ def _decoded(sample: zenoh.Sample) -> m.Message | str:
         return f"<undecodable: {exc}> {payload[:200]!r}"
 
 
-def decode_sample(sample: zenoh.Sample) -> str:
-    """A sample as one line of JSON (decoded and validated when it is one of ours)."""
-    msg = _decoded(sample)
-    return msg if isinstance(msg, str) else m.encode(msg).decode()
-
-
 def robot_time_s(msg: m.Message) -> float | None:
     """The robot time a message carries (a truth batch: its newest), None if it carries none."""
     if isinstance(msg, m.TruthBatch):
