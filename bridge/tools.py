@@ -86,6 +86,16 @@ def resolve_key(keyexpr: str | None, keys: Keys) -> str:
     return f"{keys.root}/{keyexpr}"
 
 
+def check_key(prog: str, keyexpr: str) -> str:
+    """keyexpr, if Zenoh takes it as a key expression; else one line and exit status 2 (before
+    the tool joins: bad input is said first)."""
+    try:
+        zenoh.KeyExpr(keyexpr)
+    except (zenoh.ZError, ValueError) as exc:
+        fail(prog, f"key expression {keyexpr!r}: {one_line(exc)}")
+    return keyexpr
+
+
 def _subscribe(prog: str, session: zenoh.Session, keyexpr: str,
                callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber[None]:
     try:
@@ -236,7 +246,7 @@ def echo_main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pretty", action="store_true", help="one field a line, a header line per sample")
     args = parser.parse_args(argv)
     keys = _keys(parser.prog, args)
-    keyexpr = resolve_key(args.keyexpr, keys)
+    keyexpr = check_key(parser.prog, resolve_key(args.keyexpr, keys))
     path = args.field.split(".") if args.field else []
     kinds = _kinds_on(keyexpr)
     if path and kinds and (why := check_field(kinds, path)) is not None:
@@ -332,7 +342,7 @@ def hz_main(argv: list[str] | None = None) -> int:
         default_key=None)
     args = parser.parse_args(argv)
     keys = _keys(parser.prog, args)
-    keyexpr = resolve_key(args.keyexpr, keys)
+    keyexpr = check_key(parser.prog, resolve_key(args.keyexpr, keys))
     session = join(parser.prog, args)
     stats: dict[str, KeyStats] = {}
     lock = threading.Lock()
