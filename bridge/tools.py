@@ -427,6 +427,11 @@ def topics_main(argv: list[str] | None = None) -> int:
 # --- mp-actors ---------------------------------------------------------------------------
 
 
+QUERY_TIMEOUT_S = 10.0
+"""How long mp-actors waits for the answers to a query: a query ends as soon as every answer is
+in, so this bounds only a peer that never answers (a busy machine answers late, not never)."""
+
+
 def actors_main(argv: list[str] | None = None) -> int:
     """mp-actors: the live actors of a robot, from their liveliness tokens and info queries."""
     parser = argparse.ArgumentParser(prog="mp-actors", description="List the live actors of a robot: a table "
@@ -438,11 +443,11 @@ def actors_main(argv: list[str] | None = None) -> int:
     keys = _keys(parser.prog, args)
     session = join(parser.prog, args)
     time.sleep(args.wait)
-    names = sorted({actor_of(str(r.ok.key_expr)) for r in session.liveliness().get(keys.alive_all, timeout=args.wait) if r.ok})
+    names = sorted({actor_of(str(r.ok.key_expr)) for r in session.liveliness().get(keys.alive_all, timeout=QUERY_TIMEOUT_S) if r.ok})
     infos: list[dict[str, Any]] = []
     for name in names:
         info: dict[str, Any] = {"actor": name}
-        for reply in session.get(keys.info(name), timeout=args.wait):
+        for reply in session.get(keys.info(name), timeout=QUERY_TIMEOUT_S):
             if reply.ok is not None:
                 try:
                     info = {"actor": name, **msgspec.json.decode(reply.ok.payload.to_bytes())}
