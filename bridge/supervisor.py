@@ -18,6 +18,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -96,6 +97,7 @@ class Supervisor:
         remote: tuple[str, ...] = (),
         watchers: tuple[Any, ...] = (),
         report: Callable[[str], None] | None = None,
+        handle_signals: bool = True,
     ) -> None:
         self.specs = specs
         self.keys = keys
@@ -109,7 +111,13 @@ class Supervisor:
         """Objects with attach(session)/detach() that watch the run on the hub session."""
         self.report = report
         """Told the outcome's one-line message the moment it is known (before the stopping)."""
+        self.handle_signals = handle_signals
+        """SIGINT and SIGTERM stop the run (off for a supervisor on another thread: ``stop``)."""
         self.watch = Watch(timeout_s=hang_timeout_s, remote_timeout_s=remote_timeout_s)
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.started = threading.Event()
+        """Set once every actor is alive (the run is watched from then on)."""
+        self._closing = False
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.alive: set[str] = set()
         self._changed = asyncio.Event()
@@ -136,6 +144,13 @@ class Supervisor:
                 if proc.poll() is None:
                     proc.kill()
         self._stop.set()
+
+    def stop(self) -> None:
+        """From any thread: end the run as asked, not as interrupted (outcome status 0), the
+        actors stopped in order as after Ctrl-C."""
+        self._closing = True
+        if self.loop is not None:
+            self.loop.call_soon_threadsafe(self._stop.set)
 
     # --- processes ------------------------------------------------------------------------
 
@@ -201,9 +216,10 @@ class Supervisor:
         return None
 
     async def _watch(self) -> Outcome:
+        self.started.set()
         while True:
-            if self._stop.is_set():
-                return Outcome(status=130, message="interrupted")
+            if self._stop.is_set() or self._closing:
+                return Outcome(status=0) if self._closing else Outcome(status=130, message="interrupted")
             exited = self._exited()
             if exited is not None:
                 name, code = exited
@@ -253,9 +269,10 @@ class Supervisor:
 
     async def run(self) -> Outcome:
         """Start, supervise and stop every actor; never leaves a child process behind."""
-        loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, self._on_signal)
+        self.loop = loop = asyncio.get_running_loop()
+        if self.handle_signals:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.add_signal_handler(sig, self._on_signal)
         session = self.hub if isinstance(self.hub, zenoh.Session) else open_session(self.hub)  # an open one is closed here
         subs = []
         try:

@@ -53,7 +53,6 @@ from world.geometry import World, build_world
 from world.generator import generate_maze
 from world.maze_file import MAX_SIDE, Maze, load_maze
 
-ENV_ID = "MetalPhoenix/Maze-v0"
 GOAL_REWARD = 1.0
 TIME_PENALTY_PER_S = 0.01
 CONTACT_PENALTY = 0.1
@@ -244,8 +243,3 @@ class MazeEnv(gymnasium.Env[Observation, Any]):
             yield from motion.tick(STOP)
         return True
 
-
-def register_env() -> None:
-    """Register ``MetalPhoenix/Maze-v0`` with Gymnasium (once)."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="metalphoenix.gym_env:MazeEnv")
