@@ -37,8 +37,8 @@ ROLES = ("launch", *ACTOR_ROLES, "tools", "control")
 PUTS: dict[str, tuple[str, ...]] = {
     "body": ("frame", "truth"),
     "controller": ("wheels", "decision", "tree", "map", "result"),
-    "agent": ("control", "severity"),
-    "launch": ("stop",),
+    "agent": ("control", "severity", "done"),
+    "launch": ("stop", "run"),
     "logger": ("stop",),  # a log file that cannot be written stops the run
     "control": ("control",),
 }

@@ -27,6 +27,8 @@ TOPICS: dict[str, tuple[str, type[m.Message] | object]] = {
     "control": ("agent/control", m.AgentCommand),
     "severity": ("agent/severity", m.LogSeverity),
     "stop": ("launch/stop", m.Abort),
+    "run": ("launch/run", m.NewRun),
+    "done": ("agent/done", m.RunDone),
 }
 """Topic name -> (key suffix under the robot, message type or union)."""
 

@@ -48,6 +48,8 @@ class Frame(Message, frozen=True):
     right_m: float | None
     yaw_deg: float
     gate: bool = False
+    run: int = 0
+    """The run of a warm robot this frame belongs to (NewRun.run; 0: the body's first world)."""
 
 
 class WheelCommand(Message, frozen=True):
@@ -81,6 +83,8 @@ class TruthBatch(Message, frozen=True):
     """
 
     truths: list[Truth]
+    run: int = 0
+    """The run these truths belong to (as Frame.run)."""
 
 
 # --- controller -> world -----------------------------------------------------------------
@@ -201,6 +205,8 @@ class Start(Message, frozen=True):
 
     config: ControllerConfig
     run_id: str
+    run: int = 0
+    """The run whose frames to answer (Frame.run); frames of any other run are not this run's."""
 
 
 class Configure(Message, frozen=True):
@@ -216,6 +222,43 @@ class Abort(Message, frozen=True):
 
 
 AgentCommand: TypeAlias = Union[Start, Configure, Abort]
+
+
+# --- launch -> actors: the runs of a warm robot (metalphoenix.Robot) ---------------------
+
+
+class NewRun(Message, frozen=True):
+    """The next run of a robot whose actors stay up: the body loads this world (its frames then
+    carry ``run``), the agent explores it as launch's options say and writes the results to
+    ``out``, the logger writes to ``log_folder``. Only the robot's launch sends it."""
+
+    run: int
+    """1, 2, ...: increasing, so a frame or truth of an earlier world is told apart."""
+    out: str
+    config: str
+    """The config file (absolute) the agent reads, then the overrides."""
+    maze_file: str
+    corridor_m: float
+    wall_m: float
+    store: str
+    log_folder: str
+    overrides: dict[str, str] = {}
+    """launch.py option (priority, speed, intelligence, seed, strategy) -> its text."""
+    noise_sigma_m: float = 0.0
+    seed: int = 0
+    """The body's noise seed."""
+    faults: list[str] = []
+    """launch.py --fault specs for a simulated body."""
+    draw: bool = True
+    """Draw tree.png and trajectory.png (after RunDone, while the next run goes on)."""
+
+
+class RunDone(Message, frozen=True):
+    """The agent has written the results of a NewRun (run.json in ``out``)."""
+
+    run: int
+    out: str
+    solved: bool
 
 
 # --- runtime -----------------------------------------------------------------------------
@@ -260,6 +303,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Start,
     Configure,
     Abort,
+    NewRun,
+    RunDone,
     LogRecord,
     LogSeverity,
     Heartbeat,

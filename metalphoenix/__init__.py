@@ -2,6 +2,8 @@
 
 - ``explore(maze=..., body=..., priority=...)``: one run, as ``launch.py`` runs it (the actor
   processes over Zenoh), its run.json as an ``ExploreResult``.
+- ``Robot(body=...)``: the actors started once; ``robot.explore(maze=..., priority=...)`` runs
+  maze after maze on them, each run the run a separate launch makes.
 - ``MetalPhoenix/Maze-v0``: registered with Gymnasium on import (when it is installed).
 
 docs/api.md has an example of each.
@@ -15,8 +17,9 @@ from typing import Any
 
 from metalphoenix.launching import Report, explore_with, options_of
 from metalphoenix.result import BadInput, ExploreResult, NoResults
+from metalphoenix.robot import Robot, RobotStopped
 
-__all__ = ["BadInput", "ExploreResult", "NoResults", "explore"]
+__all__ = ["BadInput", "ExploreResult", "NoResults", "Robot", "RobotStopped", "explore"]
 
 ENV_ID = "MetalPhoenix/Maze-v0"
 

@@ -32,6 +32,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strategy", default=None)
     parser.add_argument("--store", type=Path, default=DEFAULT_STORE,
                         help="store of solved runs, intelligence high learns from it (default %(default)s)")
+    parser.add_argument("--serve", action="store_true",
+                        help="explore each NewRun of a warm robot (metalphoenix.Robot) until stopped, not the config's maze once")
     add_actor_args(parser, default_connect=(DEFAULT_HUB,), role="agent")
     args = parser.parse_args(argv)
     try:
@@ -47,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     overrides = {"priority": args.priority, "speed": args.speed, "intelligence": args.intelligence,
                  "seed": args.seed, "strategy": args.strategy, "maze": args.maze}
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
-                       store=RunStore(path=args.store),
+                       store=RunStore(path=args.store), serve=args.serve, hot_reload=not args.serve,
                        overrides={k: str(v) for k, v in overrides.items() if v is not None},
                        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
     return run_actor(actor)

@@ -22,7 +22,8 @@ from typing import Any
 import msgspec
 
 from bridge.actor import BATCH_PERIOD_S, Actor, Publisher
-from bridge.messages import Abort, ControllerConfig, Configure, Decision, LogSeverity, Message, Start
+from bridge.messages import (Abort, ControllerConfig, Configure, Decision, LogSeverity, Message, NewRun, RunDone,
+                             Start, TruthBatch)
 from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
 from actors.agent.recorder import RunRecorder
@@ -53,8 +54,13 @@ class AgentActor(Actor):
 
     def __init__(self, *, config: AppConfig, world: World, out: Path, body: str,
                  analysis_file: Path | None = None, overrides: dict[str, str] | None = None,
-                 hot_reload: bool = True, store: RunStore | None = None, **kwargs: Any) -> None:
+                 hot_reload: bool = True, store: RunStore | None = None, serve: bool = False, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        self.serving = serve
+        """Run each NewRun of a warm robot, one after another, instead of config's maze once."""
+        self.run_number = 0
+        """The NewRun being explored (0: the run of the command line)."""
+        self._runs: asyncio.Queue[NewRun] = asyncio.Queue()
         self.world = world
         self.config = self._with_maze(config)
         self.overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
@@ -97,6 +103,8 @@ class AgentActor(Actor):
             self._changed.set()
 
     def _on_message(self, msg: Message) -> None:
+        if isinstance(msg, TruthBatch) and msg.run != self.run_number:
+            return  # the poses of another world
         first_decision = isinstance(msg, Decision) and self.recorder.last_decision is None
         had_result = self.recorder.result is not None
         self.recorder.take(msg)
@@ -128,8 +136,69 @@ class AgentActor(Actor):
         self._drains = (self.batch_topic("truth", self._on_message), self.batch_topic("decision", self._on_message))
         self.subscribe_topic("stop", self._on_stop_request)
         control = self.topic_publisher("control", block=True)
+        if self.serving:
+            return await self._serve(control, self.topic_publisher("done", block=True))
         if self.hot_reload:
             self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))
+        return await self._explore(control)
+
+    def declare(self) -> None:
+        # Before the token: a warm robot sends its first NewRun once it sees the agent alive.
+        if self.serving:
+            self.subscribe_topic("run", self._runs.put_nowait)
+
+    async def _serve(self, control: Publisher, done: Publisher) -> int:
+        """Each NewRun in turn: explore it, write its results, say so (RunDone), then draw them
+        while the next run goes on; until stopped."""
+        drawings: list[asyncio.Task[Any]] = []
+        while not self.stop_requested.is_set():
+            waiting = asyncio.ensure_future(self._runs.get())
+            stopping = asyncio.ensure_future(self.stop_requested.wait())
+            await asyncio.wait((waiting, stopping), return_when=asyncio.FIRST_COMPLETED)
+            stopping.cancel()
+            if not waiting.done():
+                waiting.cancel()
+                break
+            msg = waiting.result()
+            try:
+                self._begin(msg)
+            except (ConfigError, ValueError, OSError) as exc:
+                self.log.error("run %d refused: %s", msg.run, exc)
+                done.put(RunDone(run=msg.run, out=msg.out, solved=False))
+                continue
+            await self._explore(control, draw=False)
+            done.put(RunDone(run=msg.run, out=msg.out, solved=bool(self.record and self.record["solved"])))
+            if msg.draw and self.record is not None:  # off the next run's path: it starts meanwhile
+                drawings.append(self.spawn(self.at_base_priority(functools.partial(
+                    self.recorder.draw, self.record, out=self.out, writes=ResultWrites(log=self.log)))))
+        await asyncio.gather(*drawings, return_exceptions=True)
+        return 0
+
+    def _begin(self, msg: NewRun) -> None:
+        """A fresh mission for a NewRun: its configuration, world, run folder and recorder."""
+        from world.geometry import build_world
+        from world.maze_file import load_maze
+
+        cfg = apply_overrides(load_config(Path(msg.config)), **msg.overrides, maze=msg.maze_file)
+        self.world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m,
+                                 wall_m=cfg.wall_m)
+        self.config = self._with_maze(cfg)
+        self.overrides = dict(msg.overrides)
+        self.out = Path(msg.out)
+        self.analysis_file = self.out / "data_analysis.conf"
+        self.store = RunStore(path=Path(msg.store))
+        self.maze_hash = maze_hash(cfg.maze_file)
+        self.learned = {}
+        self.recorder = RunRecorder(world=self.world)
+        self._result_at = None
+        self._lost = {}
+        self.failure = None
+        self.record = None
+        self.run_number = msg.run
+
+    async def _explore(self, control: Publisher, *, draw: bool = True) -> int:
+        """One run: wait for the peers, Start, follow it to its end, write the results (without
+        the drawings unless draw)."""
         wall_start = time.monotonic()
         try:
             await self._wait_for_peers(control)
@@ -139,7 +208,7 @@ class AgentActor(Actor):
                 self.log.info("starting run %s: maze %s, priority %s, intelligence %s", run_id,
                               self.world.maze.name, ", ".join(self.config.robot.priority_list), self.config.robot.intelligence)
                 wall_start = time.monotonic()  # the run's wall time: from Start to its result
-                await self._follow(control, Start(config=self._robot(self.config), run_id=run_id))
+                await self._follow(control, Start(config=self._robot(self.config), run_id=run_id, run=self.run_number))
         finally:
             if self.recorder.result is None and self.failure is None:
                 self.failure = "interrupted"
@@ -153,7 +222,8 @@ class AgentActor(Actor):
             self.recorder.finish()
             # In a thread: drawing imports matplotlib, which must not stall the heartbeat; at the
             # base priority: the run is over, and at nice +10 beside other work it crawls.
-            self.record = await self.at_base_priority(functools.partial(self._write_results, wall_time_s=wall_end - wall_start))
+            self.record = await self.at_base_priority(functools.partial(self._write_results, wall_time_s=wall_end - wall_start,
+                                                                        draw=draw))
         return 0 if self.record["solved"] else 1
 
     async def _result_after_abort(self) -> None:
@@ -225,8 +295,12 @@ class AgentActor(Actor):
                 self.log.error(self.failure)
                 return
             await asyncio.sleep(MATCH_POLL_S)
-        frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
-                                 until=lambda: self.failure is not None or self.stop_requested.is_set())
+        frame = None
+        while frame is None or getattr(frame, "run", 0) != self.run_number:  # a frame of this run's world
+            frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
+                                     until=lambda: self.failure is not None or self.stop_requested.is_set())
+            if frame is None:
+                break
         if frame is None and self.failure is None and not self.stop_requested.is_set():
             self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
             self.log.error(self.failure)
@@ -291,7 +365,7 @@ class AgentActor(Actor):
 
     # --- results -------------------------------------------------------------------------
 
-    def _write_results(self, *, wall_time_s: float) -> dict[str, Any]:
+    def _write_results(self, *, wall_time_s: float, draw: bool = True) -> dict[str, Any]:
         record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure)
         writes = ResultWrites(log=self.log)  # a failing disk: one line a file, the rest still tried
         if record["solved"] and self.store is not None:
@@ -303,7 +377,7 @@ class AgentActor(Actor):
             except ValueError as exc:
                 self.log.warning("run not added to the store %s: %s", store.path, exc)
         section = self.recorder.write(record, out=self.out, config=self.config, analysis_file=self.analysis_file,
-                                      writes=writes)
+                                      writes=writes, draw=draw)
         writes.check()  # a needed file failed: the agent ends with that one line, exit status 1
         self.log.info("results written to %s (section %s): %s", self.out, section,
                       "solved" if record["solved"] else f"failed: {record['failure']}")

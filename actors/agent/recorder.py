@@ -95,9 +95,9 @@ class RunRecorder:
         )
 
     def write(self, record: dict[str, Any], *, out: Path, config: AppConfig, writes: ResultWrites,
-              analysis_file: Path | None = None) -> str | None:
-        """run.json, data_analysis.conf (returns its section), cell_map.txt and the drawings; a
-        file that cannot be written is one line (``writes``) and the others are still tried."""
+              analysis_file: Path | None = None, draw: bool = True) -> str | None:
+        """run.json, data_analysis.conf (returns its section), cell_map.txt and (draw) the
+        drawings; a file that cannot be written is one line (``writes``) and the others are still tried."""
         analysis_file = analysis_file or out / "data_analysis.conf"
         writes.write(out, lambda: out.mkdir(parents=True, exist_ok=True))
         writes.write(out / "run.json", lambda: write_run_json(out / "run.json", record))
@@ -106,7 +106,8 @@ class RunRecorder:
         section = writes.write(analysis_file, lambda: append_data_analysis(
             analysis_file, maze_number=config.maze_number,
             section_values=data_analysis_values(record=record, config=config)))
-        self.draw(record, out=out, writes=writes)
+        if draw:
+            self.draw(record, out=out, writes=writes)
         return section
 
     def _write_cell_map(self, data: dict[str, Any], path: Path) -> None:

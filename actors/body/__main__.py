@@ -18,7 +18,8 @@ from bridge.actor import run_actor
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.body.actor import BodyActor
-from actors.body.registry import body_kinds, get_body
+from actors.body.registry import BodyCore, body_kinds, get_body
+from bridge.messages import NewRun
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,6 +60,14 @@ def main(argv: list[str] | None = None) -> int:
                          hardware=args.hardware, car_file=args.car)
         return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core
 
+    def remake(msg: NewRun) -> BodyCore:
+        """The core of a warm robot's next run (bridge.messages.NewRun)."""
+        new_world = build_world(load_maze(msg.maze_file, allow_loops=True), corridor_m=msg.corridor_m, wall_m=msg.wall_m)
+        core = kind.make(world=new_world, noise_sigma_m=msg.noise_sigma_m, seed=msg.seed, gui=args.gui,
+                         hardware=args.hardware, car_file=args.car)
+        new_faults = [parse_fault(text) for text in msg.faults]
+        return FaultyBody(core=core, faults=new_faults, seed=msg.seed) if new_faults else core
+
     keys = keys_from_args(args)
     endpoints = endpoints_from_args(args)
     security = endpoints.security
@@ -67,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         access = write_access_file(peer_body_access(keys))
         endpoints = dataclasses.replace(endpoints, security=dataclasses.replace(security, access=access))
     actor = BodyActor(
-        make_core=make_core, kind=args.kind, lockstep=kind.lockstep and not args.realtime,
+        make_core=make_core, kind=args.kind, lockstep=kind.lockstep and not args.realtime, remake=remake,
         keys=keys, endpoints=endpoints, severity=args.severity,
     )
     return run_actor(actor)

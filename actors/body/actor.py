@@ -21,10 +21,11 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from bridge.actor import Actor, Handler, Poll, Publisher, Rejected
-from bridge.messages import Frame, Truth, TruthBatch, WheelCommand
+from bridge.messages import Frame, NewRun, Truth, TruthBatch, WheelCommand
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
 
@@ -62,8 +63,9 @@ def refusing(handler: Handler, *, log: logging.Logger) -> Handler:
 class TruthBatcher:
     """Collects each frame's truth and publishes what it holds every ``period_s`` (or when told)."""
 
-    def __init__(self, *, publisher: Publisher, period_s: float) -> None:
+    def __init__(self, *, publisher: Publisher, period_s: float, run: int = 0) -> None:
         self._pub = publisher
+        self._run = run
         self._period_s = period_s
         self._pending: list[Truth] = []
         self._sent_at = time.monotonic()
@@ -78,7 +80,7 @@ class TruthBatcher:
     def flush(self) -> None:
         """Publish the truths held, if any."""
         if self._pending:
-            self._pub.put(TruthBatch(truths=self._pending))
+            self._pub.put(TruthBatch(truths=self._pending, run=self._run))
             self._pending = []
         self._sent_at = time.monotonic()
 
@@ -88,9 +90,15 @@ class BodyActor(Actor):
 
     name = "body"
 
-    def __init__(self, *, make_core: Callable[[], BodyCore], kind: str, lockstep: bool = True, **kwargs: Any) -> None:
+    def __init__(self, *, make_core: Callable[[], BodyCore], kind: str, lockstep: bool = True,
+                 remake: Callable[[NewRun], BodyCore] | None = None, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.make_core = make_core
+        self.remake = remake
+        """The core of a NewRun's world (lockstep bodies; None: NewRun is not taken)."""
+        self.run_number = 0
+        """The run of a warm robot the frames belong to (NewRun.run)."""
+        self._next_run: NewRun | None = None
         self.kind = kind
         self.lockstep = lockstep
         self.core: BodyCore | None = None
@@ -122,7 +130,7 @@ class BodyActor(Actor):
 
     def _frame(self, seq: int) -> Frame:
         assert self.core is not None
-        return frame_of(self.core, seq)
+        return frame_of(self.core, seq, run=self.run_number)
 
     def _truth(self, seq: int) -> Truth | None:
         assert self.core is not None
@@ -144,22 +152,60 @@ class BodyActor(Actor):
             # channel itself: no event-loop hop, no thread switch on the hot path. The event
             # loop keeps the heartbeat and the rest.
             commands = self.poll_topic("wheels", refusing(self._on_command, log=self.log))
-            batcher = TruthBatcher(publisher=truths, period_s=TRUTH_BATCH_S)
-            worker = threading.Thread(target=self._lockstep, args=(frames, batcher, commands), name="lockstep")
-            worker.start()
-            try:
-                while worker.is_alive() and not self.stop_requested.is_set():
-                    await asyncio.sleep(WAKE_S)
-                    if self._waiting:
-                        commands.wake()
-            finally:
-                self._halt.set()
-                commands.wake()
-                await asyncio.to_thread(worker.join)
+            while True:
+                batcher = TruthBatcher(publisher=truths, period_s=TRUTH_BATCH_S, run=self.run_number)
+                worker = threading.Thread(target=self._lockstep, args=(frames, batcher, commands), name="lockstep")
+                worker.start()
+                try:
+                    while worker.is_alive() and not self.stop_requested.is_set():
+                        await asyncio.sleep(WAKE_S)
+                        if self._waiting:
+                            commands.wake()
+                finally:
+                    self._halt.set()
+                    commands.wake()
+                    await asyncio.to_thread(worker.join)
+                new_run, self._next_run = self._next_run, None
+                if new_run is None or self.stop_requested.is_set():
+                    break
+                await self._load(new_run)
+                if self.core is None:
+                    break
         else:
             self.subscribe_topic("wheels", refusing(self._on_command, log=self.log), in_thread=True)
             await self._realtime(frames, TruthBatcher(publisher=truths, period_s=0.0))
         return 0
+
+    def declare(self) -> None:
+        # Before the token: a warm robot sends its first NewRun once it sees the body alive.
+        if self.remake is not None and self.lockstep:
+            self.subscribe_topic("run", self._on_new_run)
+
+    def _on_new_run(self, msg: NewRun) -> None:
+        """A warm robot's next run: the lockstep loop ends, and starts again in its world."""
+        if msg.run > self.run_number:
+            self._next_run = msg
+            self._halt.set()
+
+    async def _load(self, msg: NewRun) -> None:
+        """The world of a NewRun replaces the current one; its frames start again at seq 0."""
+        assert self.remake is not None
+        old, self.core = self.core, None
+        if old is not None:
+            old.close()
+        try:
+            self.core = await asyncio.to_thread(self.remake, msg)
+        except (ValueError, OSError, RuntimeError) as exc:
+            self.log.error("cannot load the world of run %d (%s): %s", msg.run, msg.maze_file, exc)
+            self.request_stop()
+            return
+        self.run_number = msg.run
+        self._command = None
+        self._waiting_seq = -1
+        self._halt.clear()
+        if self._next_run is not None:  # another came meanwhile: it wins
+            self._halt.set()
+        self.log.info("run %d: world %s loaded", msg.run, Path(msg.maze_file).name)
 
     def _lockstep(self, frames: Publisher, truths: TruthBatcher, commands: Poll) -> None:
         """Frame k out, the physics of period k, then the answer to frame k (drained: it has

@@ -23,10 +23,11 @@ Wheels = tuple[float, float]
 """Left and right wheel speed, rad/s."""
 
 
-def frame_of(core: BodyCore, seq: int) -> Frame:
-    """The sensor frame a body core gives now, numbered seq."""
+def frame_of(core: BodyCore, seq: int, *, run: int = 0) -> Frame:
+    """The sensor frame a body core gives now, numbered seq, of a warm robot's run."""
     front, left, right, yaw, gate = core.sense()
-    return Frame(seq=seq, t_s=core.time_s, front_m=front, left_m=left, right_m=right, yaw_deg=yaw, gate=gate)
+    return Frame(seq=seq, t_s=core.time_s, front_m=front, left_m=left, right_m=right, yaw_deg=yaw, gate=gate,
+                 run=run)
 
 
 class DelayedWheels:

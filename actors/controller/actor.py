@@ -34,6 +34,8 @@ class ControllerActor(Actor):
         self._last: WheelCommand | None = None
         self._unanswered: Frame | None = None
         """The newest frame seen before a run started: Start answers it at once."""
+        self._run = 0
+        """The run (Frame.run) whose frames the running controller answers."""
         self._decided: tuple[Any, ...] | None = None
         """What the last published decision said (all but its seq and time)."""
         self._lock = threading.Lock()
@@ -77,8 +79,9 @@ class ControllerActor(Actor):
             self._last = None
             self._decided = None
             self.log.info("run %s started", cmd.run_id)
+            self._run = cmd.run
             waiting, self._unanswered = self._unanswered, None
-            if waiting is not None:  # the body is waiting on it: no need to wait for its re-publication
+            if waiting is not None and waiting.run == cmd.run:  # the body is waiting on it: no need to wait for its re-publication
                 with self.logs_after():
                     self._frame(waiting, refused=frame_fault(waiting) is not None)
         elif self.controller is None:
@@ -102,7 +105,7 @@ class ControllerActor(Actor):
 
     def _frame(self, frame: Frame, *, refused: bool = False) -> None:
         ctl = self.controller
-        if ctl is None:
+        if ctl is None or frame.run != self._run:  # no run yet, or a frame of another world
             self._unanswered = frame
             return
         if self._last is not None and frame.seq == self._last.seq:

@@ -24,7 +24,7 @@ import msgspec
 from bridge.actor import Actor, Publisher, Rejected
 from bridge.keys import actor_of, check_name
 from bridge.logs import passes
-from bridge.messages import Abort, LogRecord
+from bridge.messages import Abort, LogRecord, NewRun
 from actors.logger.format import colour_line, format_line
 
 DRAIN_QUIET_S = 0.15
@@ -72,11 +72,26 @@ class LoggerActor(Actor):
         # Before the token: every actor publishes the records it held once it sees the token.
         self.folder.mkdir(parents=True, exist_ok=True)
         self.subscribe(self.keys.logs, LogRecord, self._on_record, keyed=True)
+        self.subscribe_topic("run", self._on_new_run)
 
     async def main(self) -> int:
         self._stop_pub = self.topic_publisher("stop", block=True)
         await self.stop_requested.wait()
         return 0
+
+    def _on_new_run(self, msg: NewRun) -> None:
+        """A warm robot's next run: its records go to the log folder of its run folder."""
+        self._flush()
+        for f in self._files.values():
+            with contextlib.suppress(OSError):
+                f.close()
+        self._files.clear()
+        self.unwritable.clear()
+        self.folder = Path(msg.log_folder)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            self._failed("logger", exc)
 
     def _path(self, component: str) -> Path:
         return self.folder / f"{component}.{self.ext}"

@@ -43,10 +43,10 @@ def test_every_topic_is_put_by_the_roles_the_keys_name_and_every_actor_owns_its_
         expected = {keys.topic(topic) for topic in PUTS.get(role, ())}
         if role in ACTOR_ROLES:
             expected |= {keys.log(role), keys.heartbeat(role)}
-        if role == "launch":  # the hub forwards what every role may put
-            expected = {key for other in policies.values() if other["id"] not in ("everyone", "launch")
-                        for rule_id in other["rules"] for key in rules[rule_id]["key_exprs"]
-                        if "put" in rules[rule_id]["messages"]}
+        if role == "launch":  # the hub forwards what every role may put, and puts its own
+            expected |= {key for other in policies.values() if other["id"] not in ("everyone", "launch")
+                         for rule_id in other["rules"] for key in rules[rule_id]["key_exprs"]
+                         if "put" in rules[rule_id]["messages"]}
         assert allowed == expected, role
     assert all(topic in {t for puts in PUTS.values() for t in puts} for topic in TOPICS)
 
