@@ -31,7 +31,8 @@ def throughput(*, count: int, jobs: int, priority: str, out: Path) -> dict[str, 
     walls, solved = {}, {}
     for n in (1, jobs):
         started = time.monotonic()
-        rows = run_batch(specs, out=out / f"jobs_{n}", jobs=n, label=f"{count} runs, {n} at a time")
+        rows = run_batch(specs, out=out / f"jobs_{n}", jobs=n, label=f"{count} runs, {n} at a time",
+                         warm=False)
         walls[n] = time.monotonic() - started
         solved[n] = sum(1 for r in rows if r["solved"])
         for r in rows:

@@ -1,13 +1,16 @@
 """``mp-bench``: run a maze suite over bodies, priority lists and intelligence levels, in parallel.
 
 The suite is the shipped ``mazes/*.txt`` plus ``--count`` generated perfect mazes of each
-``--sizes`` (seeds ``--first-seed`` on), written to a temporary folder. Every combination is one
-``launch.py`` process with its own robot name and its own free loopback hub, so ``--jobs`` runs
-share nothing but the CPU and the suite's own run store (``store.jsonl``: intelligence high
+``--sizes`` (seeds ``--first-seed`` on), written to a temporary folder. Each of the ``--jobs``
+runs at a time is a warm ``metalphoenix.Robot`` (its actors started once, with its own robot name
+and its own free loopback hub) that runs combination after combination; ``--cold`` makes every
+combination its own ``launch.py`` process instead. Jobs share nothing but the CPU and the suite's
+own run store (``store.jsonl``: intelligence high
 learns from the suite's solved runs, never from the user's ``runs/store.jsonl``; its runs go
 last). Writes ``results.csv`` and ``results.json`` (one row per run), ``summary.png`` (success
 rate and distance ÷ shortest path per strategy and maze size) and each run's own folder under
-``runs/``; prints a summary table.
+``runs/``; prints a summary table. A warm run's drawings are made while the next run goes on
+(``--no-draw``: none).
 
     mp-bench --sizes 8x8 16x16 --count 5 --bodies kinematic pybullet --priorities SWEN NWES --jobs 2
 """
@@ -15,6 +18,7 @@ rate and distance ÷ shortest path per strategy and maze size) and each run's ow
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import itertools
 import json
@@ -23,15 +27,19 @@ import signal
 import subprocess
 import sys
 import tempfile
+import queue
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bridge.session import free_loopback_endpoint
+
+if TYPE_CHECKING:
+    from metalphoenix.robot import Robot
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH = ROOT / "launch.py"
@@ -42,7 +50,8 @@ COLUMNS: tuple[str, ...] = (
     "collisions", "robot_time_s", "wall_time_s", "launch_wall_s", "real_time_factor",
 )
 """The columns of results.csv, in order. wall_time_s is the run itself (agent's start to result);
-launch_wall_s the whole launch process (start-up, drawing and shutdown included)."""
+launch_wall_s the whole launch process (start-up, drawing and shutdown included), or on a warm
+robot the whole ``Robot.explore`` (the new world, the run and run.json)."""
 STOP_GRACE_S = 10.0
 _PORT_RETRIES = 3
 _ports_lock = threading.Lock()
@@ -159,12 +168,68 @@ def row_of(spec: RunSpec, *, out: Path, status: int | None, launch_wall_s: float
     return row
 
 
+class WarmJobs:
+    """One warm robot per job and body kind, lent to one run at a time (``lend``)."""
+
+    def __init__(self, *, jobs: int) -> None:
+        self._slots: queue.Queue[dict[str, Robot]] = queue.Queue()
+        for _ in range(jobs):
+            self._slots.put({})
+        self._all: list[dict[str, Robot]] = []
+
+    @contextlib.contextmanager
+    def lend(self, body: str) -> Iterator[Robot]:
+        """A running robot of body, for the runs of one job; a robot whose actors stopped is
+        replaced by a new one."""
+        from metalphoenix.robot import Robot
+
+        slot = self._slots.get()
+        try:
+            robot = slot.get(body)
+            if robot is None or not robot.running:
+                if robot is not None:
+                    robot.close()
+                robot = slot[body] = Robot(body=body, robot=robot_name(), listen=(fresh_endpoint(),),
+                                           report=lambda _message: None)
+                robot.start()
+                if slot not in self._all:
+                    self._all.append(slot)
+            yield robot
+        finally:
+            self._slots.put(slot)
+
+    def close(self) -> None:
+        for slot in self._all:
+            for robot in slot.values():
+                robot.close()
+
+
+def run_warm(spec: RunSpec, *, robots: WarmJobs, out: Path, store: Path, draw: bool = True) -> dict[str, Any]:
+    """Run spec on a warm robot of its body into out; its results row (COLUMNS)."""
+    from metalphoenix.robot import RobotStopped
+    from metalphoenix.result import BadInput
+
+    started = time.monotonic()
+    try:
+        with robots.lend(spec.body) as robot:
+            result = robot.explore(maze=spec.maze, priority=spec.priority, intelligence=spec.intelligence,
+                                   speed=spec.speed, store=store, out=out, draw=draw)
+        status: int | None = result.exit_status
+    except (RobotStopped, BadInput) as exc:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "launch.txt").write_text(f"mp-bench: {exc}\n")
+        status = 1
+    return row_of(spec, out=out, status=status, launch_wall_s=time.monotonic() - started, timeout_s=0.0)
+
+
 def run_batch(specs: Sequence[RunSpec], *, out: Path, jobs: int, timeout_s: float = 1800.0,
-              label: str = "runs") -> list[dict[str, Any]]:
+              label: str = "runs", warm: bool = True, draw: bool = True) -> list[dict[str, Any]]:
     """Run every spec (``jobs`` at a time) into ``out/runs/<run>``; the rows in spec order.
 
-    The runs share the store ``out/store.jsonl``. Runs of intelligence high go last, so that
-    they learn from every other solved run of the batch.
+    warm: each job is a warm robot (one per body kind) running spec after spec, its drawings
+    made while the next run goes on (draw=False: none); else every spec is its own launch,
+    stopped after timeout_s. The runs share the store ``out/store.jsonl``. Runs of
+    intelligence high go last, so that they learn from every other solved run of the batch.
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -173,15 +238,24 @@ def run_batch(specs: Sequence[RunSpec], *, out: Path, jobs: int, timeout_s: floa
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[last]}"))
     phases = [[k for k, s in enumerate(specs) if (s.intelligence == "high") == high] for high in (False, True)]
-    with Progress(*columns, transient=False) as bar, ThreadPoolExecutor(max_workers=jobs) as pool:
-        task = bar.add_task(label, total=len(specs), last="")
-        for phase in phases:
-            futures = {pool.submit(run_one, specs[k], out=dirs[k], robot=robot_name(), store=out / "store.jsonl",
-                                   timeout_s=timeout_s): k for k in phase}
-            for future in as_completed(futures):
-                k = futures[future]
-                rows[k] = row = future.result()
-                bar.update(task, advance=1, last=f"{row['run']}: {'solved' if row['solved'] else 'FAILED'}")
+    robots = WarmJobs(jobs=jobs)
+
+    def one(k: int) -> dict[str, Any]:
+        if warm:
+            return run_warm(specs[k], robots=robots, out=dirs[k], store=out / "store.jsonl", draw=draw)
+        return run_one(specs[k], out=dirs[k], robot=robot_name(), store=out / "store.jsonl", timeout_s=timeout_s)
+
+    try:
+        with Progress(*columns, transient=False) as bar, ThreadPoolExecutor(max_workers=jobs) as pool:
+            task = bar.add_task(label, total=len(specs), last="")
+            for phase in phases:
+                futures = {pool.submit(one, k): k for k in phase}
+                for future in as_completed(futures):
+                    k = futures[future]
+                    rows[k] = row = future.result()
+                    bar.update(task, advance=1, last=f"{row['run']}: {'solved' if row['solved'] else 'FAILED'}")
+    finally:
+        robots.close()
     return [row for row in rows if row is not None]
 
 
@@ -340,7 +414,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="priority lists, e.g. SWEN NWES (default NWES)")
     parser.add_argument("--intelligence", nargs="+", choices=("low", "mid", "high"), default=["low"], help="intelligence levels (default low)")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at a time (default: the CPU count)")
-    parser.add_argument("--timeout", type=float, default=1800.0, help="seconds before a run is stopped (default %(default)s)")
+    parser.add_argument("--timeout", type=float, default=1800.0,
+                        help="seconds before a --cold run is stopped (default %(default)s)")
+    parser.add_argument("--cold", action="store_true",
+                        help="every run its own launch.py process (default: each job a warm robot, run after run)")
+    parser.add_argument("--no-draw", dest="draw", action="store_false",
+                        help="warm robots draw no tree.png or trajectory.png")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default runs/bench-<time>/)")
     return parser
 
@@ -361,7 +440,8 @@ def main(argv: list[str] | None = None) -> int:
         if not specs:
             parser.error("the suite is empty: no shipped mazes and --count 0")
         started = time.monotonic()
-        rows = run_batch(specs, out=out, jobs=args.jobs, timeout_s=args.timeout, label="mp-bench")
+        rows = run_batch(specs, out=out, jobs=args.jobs, timeout_s=args.timeout, label="mp-bench", warm=not args.cold,
+                         draw=args.draw)
         wall_s = time.monotonic() - started
     write_results(rows, out)
     summary = summarize(rows)

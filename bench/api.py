@@ -1,0 +1,175 @@
+"""What the Python API buys: warm robots against one launch per run, two jobs, the Gymnasium env.
+
+1. ``--count`` generated 8x8 mazes (seeds 1 on) with the PyBullet body, SWEN, one at a time,
+   each maze as its own ``launch.py`` and then on one warm ``metalphoenix.Robot`` (its start
+   counted), turn about so that a shared machine's load weighs on both alike: runs per minute
+   of each and their ratio (target >= 1.8x), and whether every run has the same tree, node
+   counts, trajectory and distance in both (and in 2.).
+2. The same mazes on two warm robots at a time: the speed-up over one, beside the bound
+   2 / (the cores one warm run uses: CPU time of this process and the robot's actors during its
+   runs over their wall time), and the share of the bound reached (target >= 85 %).
+3. ``MetalPhoenix/Maze-v0`` steps per second: wheels on the kinematic and PyBullet bodies, the
+   report's policy on the primitives (Maze_1).
+
+    python -m bench.api [--count 40] [--no-draw]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import psutil
+
+from bench.suite import ROOT, RunSpec, WarmJobs, robot_name, run_batch, run_one, run_warm, suite_mazes
+
+SAME = ("solved", "tree_dict", "number_of_nodes", "number_of_dead_end", "trajectory", "performed_com_actions",
+        "distance_m", "sim_time_s", "collisions")
+"""The run.json fields a warm run must share with its launch."""
+
+
+def cpu_s(pids: list[int]) -> float:
+    """CPU seconds so far of these processes (this one included by the caller's list)."""
+    total = 0.0
+    for pid in pids:
+        try:
+            times = psutil.Process(pid).cpu_times()
+        except psutil.Error:
+            continue
+        total += times.user + times.system
+    return total
+
+
+def interleaved(specs: list[RunSpec], *, out: Path, draw: bool) -> dict[str, Any]:
+    """Each maze once as its own launch, then once on one warm robot, turn about (a shared
+    machine's load then weighs on both alike); the warm robot's start counts to its time, and
+    its CPU (this process and its actors, during its runs) gives the cores one run uses."""
+    robots = WarmJobs(jobs=1)
+    cold_rows: list[dict[str, Any]] = []
+    warm_rows: list[dict[str, Any]] = []
+    cold_s = warm_s = warm_cpu_s = 0.0
+    try:
+        started = time.monotonic()
+        with robots.lend("pybullet") as robot:
+            pids = [psutil.Process().pid, *robot.pids.values()]
+        warm_s += time.monotonic() - started
+        for k, spec in enumerate(specs):
+            started = time.monotonic()
+            cold_rows.append(run_one(spec, out=out / "cold" / "runs" / spec.run_id, robot=robot_name(),
+                                     store=out / "cold" / "store.jsonl"))
+            cold_s += time.monotonic() - started
+            cpu_before, started = cpu_s(pids), time.monotonic()
+            warm_rows.append(run_warm(spec, robots=robots, out=out / "warm" / "runs" / spec.run_id,
+                                      store=out / "warm" / "store.jsonl", draw=draw))
+            warm_s += time.monotonic() - started
+            warm_cpu_s += cpu_s(pids) - cpu_before
+            print(f"  {k + 1}/{len(specs)} {spec.maze.stem}: launch {cold_rows[-1]['launch_wall_s']:.1f} s, "
+                  f"warm {warm_rows[-1]['launch_wall_s']:.1f} s", flush=True)
+    finally:
+        robots.close()
+    return {"cold_s": cold_s, "warm_s": warm_s, "warm_cpu_s": warm_cpu_s, "cold": cold_rows, "warm": warm_rows}
+
+
+def record(out: Path, row: dict[str, Any]) -> dict[str, Any]:
+    run: dict[str, Any] = json.loads((out / "runs" / row["run"] / "run.json").read_text())
+    return {name: run[name] for name in SAME}
+
+
+def gym_steps_per_s() -> dict[str, float]:
+    """Steps per second of the environment: wheels (kinematic, pybullet), primitives (policy)."""
+    import gymnasium
+    import numpy as np
+
+    import metalphoenix  # noqa: F401  (registers the environment)
+    from actors.agent.config import apply_overrides, load_config
+    from metalphoenix.policy import ReportPolicy
+
+    rates: dict[str, float] = {}
+    for body, steps in (("kinematic", 20_000), ("pybullet", 4_000)):
+        env = gymnasium.make("MetalPhoenix/Maze-v0", body=body, size=(8, 8))
+        env.reset(seed=1)
+        rng = np.random.default_rng(1)
+        started = time.perf_counter()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = env.step(rng.uniform(-10.0, 10.0, size=2))
+            if terminated or truncated:
+                env.reset()
+        rates[f"wheels, {body} (steps/s)"] = steps / (time.perf_counter() - started)
+        env.close()
+    robot = apply_overrides(load_config(ROOT / "config.conf"), priority="SWEN").robot
+    env = gymnasium.make("MetalPhoenix/Maze-v0", maze=ROOT / "mazes" / "maze_1.txt", actions="primitives", config=robot)
+    policy = ReportPolicy(config=robot)
+    obs, info = env.reset(seed=0)
+    steps, started = 0, time.perf_counter()
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        steps += 1
+        if terminated or truncated:
+            break
+    wall_s = time.perf_counter() - started
+    rates["primitives, kinematic, Maze_1 (steps/s)"] = steps / wall_s
+    rates["primitives, kinematic, Maze_1 (control periods/s)"] = info["t_s"] / 0.05 / wall_s
+    return rates
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m bench.api", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--count", type=int, default=40, help="generated 8x8 mazes (default %(default)s)")
+    parser.add_argument("--no-draw", dest="draw", action="store_false", help="warm robots draw nothing")
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default runs/bench-api-<time>/)")
+    args = parser.parse_args(argv)
+    if args.count < 1:
+        parser.error("--count must be >= 1")
+    out = (args.out or ROOT / "runs" / time.strftime("bench-api-%Y%m%d-%H%M%S")).resolve()
+    load_before = psutil.getloadavg()[0]
+    with tempfile.TemporaryDirectory(prefix="mp-bench-api-") as tmp:
+        mazes = suite_mazes(folder=Path(tmp), shipped=False, sizes=[(8, 8)], seeds=range(1, args.count + 1))
+        specs = [RunSpec(maze=path, width=w, height=h, body="pybullet", priority="SWEN") for path, w, h in mazes]
+        print("one launch per run and one warm robot, turn about:", flush=True)
+        pair = interleaved(specs, out=out, draw=args.draw)
+        started = time.monotonic()
+        two = run_batch(specs, out=out / "warm2", jobs=2, draw=args.draw, label="two warm robots")
+        two_s = time.monotonic() - started
+    cold, warm = pair["cold"], pair["warm"]
+    cold_s, warm_s = pair["cold_s"], pair["warm_s"]
+    same = sum(record(out / "cold", a) == record(out / "warm", b) == record(out / "warm2", c)
+               for a, b, c in zip(cold, warm, two))
+    cores = pair["warm_cpu_s"] / sum(r["launch_wall_s"] for r in warm)
+    bound = 2.0 / cores
+    speedup = warm_s / two_s
+    rates = gym_steps_per_s()
+    n = len(specs)
+    results = {
+        "runs": n, "load_before": load_before, "load_after": psutil.getloadavg()[0], "draw": args.draw,
+        "cold": {"wall_s": cold_s, "runs_per_min": 60 * n / cold_s, "solved": sum(bool(r["solved"]) for r in cold)},
+        "warm": {"wall_s": warm_s, "runs_per_min": 60 * n / warm_s, "solved": sum(bool(r["solved"]) for r in warm)},
+        "warm_two_jobs": {"wall_s": two_s, "runs_per_min": 60 * n / two_s,
+                          "solved": sum(bool(r["solved"]) for r in two)},
+        "warm_over_cold": (60 * n / warm_s) / (60 * n / cold_s), "same_runs": same,
+        "cores_one_run": cores, "bound": bound, "speedup_two_jobs": speedup, "share_of_bound": speedup / bound,
+        "gym": rates,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "api.json").write_text(json.dumps(results, indent=2) + "\n")
+    print(f"{n} generated 8x8 mazes, pybullet, SWEN (load {load_before:.1f} before, {results['load_after']:.1f} after)")
+    for name in ("cold", "warm", "warm_two_jobs"):
+        r = results[name]
+        print(f"  {name:14s} {r['wall_s']:7.1f} s wall  {r['runs_per_min']:5.1f} runs/min  solved {r['solved']}/{n}")
+    print(f"warm / one launch per run: {results['warm_over_cold']:.2f}x runs per minute (target >= 1.8x); "
+          f"same trees, counts, trajectories and distances: {same}/{n}")
+    print(f"two warm robots / one: {speedup:.2f}x; bound 2 / {cores:.2f} cores one run uses = {bound:.2f}x; "
+          f"{100 * speedup / bound:.0f} % of the bound (target >= 85 %)")
+    for name, rate in rates.items():
+        print(f"gym {name}: {rate:,.0f}")
+    print(f"results: {out}/ (api.json, cold/, warm/, warm2/)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
