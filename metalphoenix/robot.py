@@ -68,6 +68,8 @@ class Robot:
         self._done: dict[int, m.RunDone] = {}
         self._done_changed = threading.Condition()
         self._registered: Path | None = None
+        self.hub: str | None = None
+        """The hub's endpoint, once started."""
 
     # --- the actors -----------------------------------------------------------------------
 
@@ -100,6 +102,7 @@ class Robot:
         take_secrets(checked, report=self.report)
         session, hub, _ = open_hub_for(checked)
         self._session = session
+        self.hub = hub
         try:
             out = make_run_folder(checked.options, checked.cfg, checked.planned)
         except BadInput:

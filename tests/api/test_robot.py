@@ -14,6 +14,9 @@ import pytest
 
 import metalphoenix
 from metalphoenix import BadInput, ExploreResult
+from bridge import messages as m
+from bridge.security import Security
+from bridge.session import Endpoints, open_session
 from metalphoenix.robot import Robot, RobotStopped
 from tests.conftest import MAZE_1, REFERENCE
 from world.generator import generate_maze
@@ -95,3 +98,32 @@ def test_pybullet_runs_on_one_robot_equal_their_launches(tmp_path: Path) -> None
     for a, w in zip(alone, warm):
         assert a.solved and same_run(a, w) == {}
         assert not (w.out / "tree.png").exists()  # draw=False: no drawing
+
+
+def test_only_the_robots_launch_may_send_a_new_run(tmp_path: Path) -> None:
+    """A session with the robot's read-only tools credentials puts NewRun messages of its own:
+    the access control drops them, and the robot's own run is the published one."""
+    forged_maze = mazes(tmp_path, [(4, 4, 1)])[0]
+    with Robot(body="kinematic", out=tmp_path / "robot") as robot:
+        secrets = robot._plan.secrets if robot._plan is not None else None
+        assert secrets is not None and robot.hub is not None
+        tools = open_session(Endpoints(connect=(robot.hub,), security=Security(
+            credentials=secrets.credentials("tools"), users=secrets.users, access=secrets.access)))
+        keys = robot._plan.keys if robot._plan is not None else None
+        assert keys is not None
+        heard: list[int] = []
+        tools.declare_subscriber(keys.topic("frame"), lambda _sample: heard.append(1))
+        try:
+            for number in (1, 2, 99):
+                forged = m.NewRun(run=number, out=str(tmp_path / "forged"), config=str(MAZE_1.parents[1] / "config.conf"),
+                                  maze_file=str(forged_maze), corridor_m=0.47, wall_m=0.10, store=str(STORE),
+                                  log_folder=str(tmp_path / "forged" / "logs"))
+                tools.put(keys.topic("run"), m.encode(forged))
+            result = robot.explore(maze=MAZE_1, priority="SWEN", store=STORE, out=tmp_path / "real")
+            assert heard, "the tools session is not linked to the robot: it read no frame"
+        finally:
+            tools.close()  # type: ignore[no-untyped-call]
+    reference = json.loads(REFERENCE.read_text())["Maze_1_SWEN_0"]
+    assert result.solved and result.tree_dict == reference["tree_dict"]
+    assert not (tmp_path / "forged").exists()
+    assert "run 1: world maze_1.txt loaded" in (result.out / "logs" / "body.log").read_text()
