@@ -45,14 +45,22 @@ def cpu_s(pids: list[int]) -> float:
     return total
 
 
+def drawn(folder: Path, *, timeout_s: float = 60.0) -> None:
+    """Until a warm run's drawings are written (tree.png, trajectory.png)."""
+    deadline = time.monotonic() + timeout_s
+    while not all((folder / name).exists() for name in ("tree.png", "trajectory.png")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+
+
 def interleaved(specs: list[RunSpec], *, out: Path, draw: bool) -> dict[str, Any]:
     """Each maze once as its own launch, then once on one warm robot, turn about (a shared
-    machine's load then weighs on both alike); the warm robot's start counts to its time, and
-    its CPU (this process and its actors, during its runs) gives the cores one run uses."""
+    machine's load then weighs on both alike); the warm robot's start and the wait for each
+    run's drawings count to its time, and its CPU (this process and its actors, during its
+    runs) gives the cores one run uses."""
     robots = WarmJobs(jobs=1)
     cold_rows: list[dict[str, Any]] = []
     warm_rows: list[dict[str, Any]] = []
-    cold_s = warm_s = warm_cpu_s = 0.0
+    cold_s = warm_s = warm_cpu_s = warm_runs_s = 0.0
     try:
         started = time.monotonic()
         with robots.lend("pybullet") as robot:
@@ -66,13 +74,17 @@ def interleaved(specs: list[RunSpec], *, out: Path, draw: bool) -> dict[str, Any
             cpu_before, started = cpu_s(pids), time.monotonic()
             warm_rows.append(run_warm(spec, robots=robots, out=out / "warm" / "runs" / spec.run_id,
                                       store=out / "warm" / "store.jsonl", draw=draw))
+            if draw:  # its drawings would be made during the next launch: they count as the robot's time
+                drawn(out / "warm" / "runs" / spec.run_id)
             warm_s += time.monotonic() - started
+            warm_runs_s += time.monotonic() - started
             warm_cpu_s += cpu_s(pids) - cpu_before
             print(f"  {k + 1}/{len(specs)} {spec.maze.stem}: launch {cold_rows[-1]['launch_wall_s']:.1f} s, "
                   f"warm {warm_rows[-1]['launch_wall_s']:.1f} s", flush=True)
     finally:
         robots.close()
-    return {"cold_s": cold_s, "warm_s": warm_s, "warm_cpu_s": warm_cpu_s, "cold": cold_rows, "warm": warm_rows}
+    return {"cold_s": cold_s, "warm_s": warm_s, "warm_cpu_s": warm_cpu_s, "warm_runs_s": warm_runs_s,
+            "cold": cold_rows, "warm": warm_rows}
 
 
 def record(out: Path, row: dict[str, Any]) -> dict[str, Any]:
@@ -140,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     cold_s, warm_s = pair["cold_s"], pair["warm_s"]
     same = sum(record(out / "cold", a) == record(out / "warm", b) == record(out / "warm2", c)
                for a, b, c in zip(cold, warm, two))
-    cores = pair["warm_cpu_s"] / sum(r["launch_wall_s"] for r in warm)
+    cores = pair["warm_cpu_s"] / pair["warm_runs_s"]
     bound = 2.0 / cores
     speedup = warm_s / two_s
     rates = gym_steps_per_s()

@@ -34,7 +34,6 @@ from typing import Any, Literal, SupportsFloat
 
 import gymnasium
 import numpy as np
-import numpy.typing as npt
 from gymnasium import spaces
 
 from actors.agent.budget import robot_time_budget_s
