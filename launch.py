@@ -1,5 +1,7 @@
 """Explore a maze: start the logger, body, controller and agent actors and supervise them.
 
+The run itself is metalphoenix.launching's (as ``metalphoenix.explore``); this is its command line.
+
 Exit status: 0 the maze was solved, 1 the run failed (the reason is in run.json) or an actor
 died, 2 bad input (config, maze file, options), 130 interrupted.
 """
@@ -7,12 +9,20 @@ died, 2 bad input (config, maze file, options), 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, NoReturn
 
+from actors.body.registry import bodies
 from bridge.cli import add_zenoh_args
+from bridge.prologue import choices_help
+from bridge.supervisor import ActorSpec
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
+from metalphoenix import launching
+
+if TYPE_CHECKING:
+    from actors.agent.config import AppConfig
+    from bridge.access import LaunchSecrets
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
@@ -22,13 +32,15 @@ RESULT_FILES = ("run.json", "data_analysis.conf", "tree.png", "trajectory.png", 
 class OneLineParser(argparse.ArgumentParser):
     """argparse, but a bad option is one line on stderr (exit 2), as every other bad input."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(2, f"launch: {message} (see --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from actors.body.registry import body_kinds
+    from actors.agent.config import add_override_args
+    from actors.body.registry import DEFAULT_BODY
 
+    kinds = bodies()
     parser = OneLineParser(
         prog="python launch.py",
         description="Explore a maze with the MetalPhoenix robot: logger, body, controller and agent "
@@ -36,18 +48,12 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit status: 0 solved, 1 run failed or an actor died, 2 bad input, 130 interrupted.",
     )
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="config file (default: config.conf beside launch.py)")
-    parser.add_argument("--maze", type=Path, default=None, help="maze file in the micromouse text format (default: [MAZE] file of the config)")
     parser.add_argument(
-        "--body", default="pybullet", choices=(*body_kinds(), "remote"),
-        help="body kind (default %(default)s); 'remote' starts no body and waits for one started elsewhere, e.g. on the car",
+        "--body", default=DEFAULT_BODY, choices=tuple(kinds),
+        help="body kind: " + choices_help({name: kind.description for name, kind in kinds.items()}, default=DEFAULT_BODY),
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
-    parser.add_argument("--priority", default=None, help="priority list override: SWEN or SOUTH,WEST,EAST,NORTH")
-    parser.add_argument("--speed", default=None, help="wheel speed override, rad/s (5-10)")
-    parser.add_argument("--intelligence", default=None, choices=("low", "mid", "high"), help="intelligence override")
-    parser.add_argument("--seed", type=int, default=None, help="seed for intelligence mid and sensor noise")
-    parser.add_argument("--strategy", default=None, choices=("tree", "tremaux", "floodfill"),
-                        help="strategy override: the report's tree search, or tremaux / floodfill for mazes with loops")
+    add_override_args(parser)
     parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a sensor fault into a simulated body (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
@@ -55,9 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
     parser.add_argument("--hardware", default="real", choices=("real", "fake"),
-                        help="freenove body: the car's hardware (default) or its hardware-free double")
+                        help=f"{' or '.join(n for n, k in kinds.items() if k.hardware)} body: the car's hardware "
+                        "(default) or its hardware-free double")
     parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765")
-    parser.add_argument("--severity", default=None, choices=("none", "low", "mid", "high"), help="log severity override")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
                         help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
@@ -70,27 +76,37 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--insecure", action="store_true",
                         help="no per-launch credentials nor access control: any process on this machine can read "
                         "and steer the run (the behaviour before they existed; see docs/security.md)")
-    add_zenoh_args(parser)
-    parser.set_defaults(listen=None)
+    add_zenoh_args(parser, config_section="ZENOH")
     return parser
 
 
 def summary(out: Path) -> list[str]:
-    """The three-line summary of a run from its run.json."""
-    record = json.loads((out / "run.json").read_text())
-    verdict = "SOLVED" if record["solved"] else f"FAILED: {record['failure']}"
-    priority = "".join(p[0] for p in record["priority_list"])
-    num = {k: "-" if record[k] is None else f"{record[k]:.{d}f}"  # null: not measured (e.g. the agent died)
-           for k, d in (("sim_time_s", 1), ("wall_time_s", 1), ("distance_m", 2), ("shortest_path_m", 2))}
+    """The three-line summary of a run from its run.json (ValueError: not a run record)."""
+    from actors.agent.results import read_run_json
+
+    record = read_run_json(out / "run.json")
+    verdict = "SOLVED" if record.solved else f"FAILED: {record.failure}"
+    priority = "".join(p[0] for p in record.priority_list)
+
+    def num(value: float | None, decimals: int) -> str:
+        return "-" if value is None else f"{value:.{decimals}f}"  # None: not measured (e.g. the agent died)
+
     return [
-        f"{record['maze']} on the {record['body']} body, {record['strategy']}, priority {priority}, "
-        f"intelligence {record['intelligence']}: "
-        f"{verdict} ({num['sim_time_s']} s robot time, {num['wall_time_s']} s wall)",
-        f"nodes {record['number_of_nodes']}, dead ends {record['number_of_dead_end']}, distance {num['distance_m']} m "
-        f"(shortest {num['shortest_path_m']} m), rotations {record['rotations']}, balance {record['balance_events']}, "
-        f"collisions {record['collisions']}",
+        f"{record.maze} on the {record.body} body, {record.strategy}, priority {priority}, "
+        f"intelligence {record.intelligence}: "
+        f"{verdict} ({num(record.sim_time_s, 1)} s robot time, {num(record.wall_time_s, 1)} s wall)",
+        f"nodes {record.number_of_nodes}, dead ends {record.number_of_dead_end}, distance {num(record.distance_m, 2)} m "
+        f"(shortest {num(record.shortest_path_m, 2)} m), rotations {record.rotations}, balance {record.balance_events}, "
+        f"collisions {record.collisions}",
         f"results: {out}/ ({', '.join(f for f in RESULT_FILES if (out / f).exists())})",
     ]
+
+
+def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str,
+                secrets: LaunchSecrets | None = None) -> list[ActorSpec]:
+    """The command lines of the actors of a parsed command line (metalphoenix.launching.actor_specs)."""
+    options = launching.with_config_network(launching.options_from_args(args), cfg)
+    return launching.actor_specs(options, cfg=cfg, out=out, hub=hub, secrets=secrets)
 
 
 def report(message: str) -> None:
@@ -99,14 +115,12 @@ def report(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from metalphoenix.launching import Options, explore_with, options_of
     from metalphoenix.result import BadInput, NoResults
 
-    args = build_parser().parse_args(argv)
-    options = options_of(**{name: getattr(args, name) for name in Options.__dataclass_fields__})
+    options = launching.options_from_args(build_parser().parse_args(argv))
     try:
-        result = explore_with(options, report=report, live=True,
-                              report_hub=lambda line: print(line, file=sys.stderr, flush=True))
+        result = launching.explore_with(options, report=report, live=True,
+                                        report_hub=lambda line: print(line, file=sys.stderr, flush=True))
     except BadInput as exc:
         report(str(exc))
         return 2

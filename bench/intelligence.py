@@ -11,15 +11,15 @@ stops short of a corner cell's centre (safe_dist) and sees the gate with its nos
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import tempfile
 from pathlib import Path
 
-from actors.agent.store import RunStore, StoredRun
+from bridge import prologue
+from actors.agent.store import RunStore, StoredRun, final_route
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import run_lockstep
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from bridge.messages import ControllerConfig, RunResult
 from world.generator import generate_maze
@@ -35,11 +35,11 @@ def run_in_process(maze: Maze, config: ControllerConfig) -> tuple[RunResult, flo
     ctl = Controller(config=config, model=FREENOVE_4WD)
     result = run_lockstep(sim, ctl)
     assert result is not None
-    return result, sim.truth()[3]
+    return result, sim.truth().distance_m
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m bench.intelligence", description=__doc__.split("\n")[0])
+    parser = prologue.parser("python -m bench.intelligence", __doc__)
     parser.add_argument("--mazes", type=int, default=20, help="number of generated mazes (default %(default)s)")
     parser.add_argument("--speed", type=float, default=8.0, help="wheel speed, rad/s (default %(default)s)")
     args = parser.parse_args(argv)
@@ -55,11 +55,10 @@ def main(argv: list[str] | None = None) -> int:
             shortest_m = build_world(maze).shortest_path_m()
             first, first_m = run_in_process(maze, low)
             if first.solved:
-                record = {"solved": True, "maze": maze.name, "priority_list": PRIORITY, "intelligence": "low",
-                          "sim_time_s": first.t_s, "distance_m": first_m,
-                          "number_of_dead_end": first.number_of_dead_end, "tree_dict": first.tree_dict}
-                store.append(StoredRun.from_record(record, maze_hash=key, cells=maze.width * maze.height,
-                                                   guided=False))
+                store.append(StoredRun(maze_hash=key, maze=maze.name, cells=maze.width * maze.height,
+                                       priority_list=PRIORITY, intelligence="low", guided=False, sim_time_s=first.t_s,
+                                       distance_m=first_m, number_of_dead_end=first.number_of_dead_end,
+                                       route=final_route(first.tree_dict)))
             route = store.best_route(key) or []
             second, second_m = run_in_process(maze, ControllerConfig(
                 speed=args.speed, priority_list=PRIORITY, intelligence="high", route=route))

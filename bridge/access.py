@@ -38,7 +38,7 @@ PUTS: dict[str, tuple[str, ...]] = {
     "body": ("frame", "truth"),
     "controller": ("wheels", "decision", "tree", "map", "result"),
     "agent": ("control", "severity", "done"),
-    "launch": ("stop", "run"),
+    "launch": ("stop", "run", "run_logs"),
     "logger": ("stop",),  # a log file that cannot be written stops the run
     "control": ("control",),
 }
@@ -111,7 +111,7 @@ def access_control(keys: Keys, zids: Mapping[str, str]) -> dict[str, Any]:
 
 
 def new_zid() -> str:
-    """A random Zenoh id: 16 bytes in hex, without the leading 0 Zenoh refuses."""
+    """A random Zenoh identifier of 16 bytes in hex, never starting with a 0 (which Zenoh refuses)."""
     while True:
         zid = secrets.token_hex(16)
         if not zid.startswith("0"):

@@ -12,42 +12,51 @@ import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import NoReturn
+from typing import TypedDict
 
 from bridge.access import ACCESS_FILE, ENV_ACCESS, ENV_CREDENTIALS, ENV_USERS, ENV_ZID, USERS_FILE, credentials_file
 from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
 from bridge.launches import LaunchEntry, attach, launch_of_hub
 from bridge.logs import SEVERITIES
+from bridge.prologue import fail
 from bridge.security import OPTIONS, Security, check_tls_files
-from bridge.session import EPHEMERAL_LOOPBACK, Endpoints
+from bridge.session import DEFAULT_HUB, EPHEMERAL_LOOPBACK, Endpoints
 
 SECURITY_OPTIONS: dict[str, str] = OPTIONS
 """Security field -> its command-line option (launch forwards them to the actors it starts)."""
 
 
 def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
-                   attach: bool = False, role: str = "tools") -> None:
+                   attach: bool = False, role: str = "tools", config_section: str | None = None) -> None:
     """--robot, --namespace, --connect, --listen, --mode.
 
     With attach, no --connect means the hub of the newest running launch (bridge.launches), and
     default_connect only when none runs. A session that joins a registered launch without
-    security options of its own takes that launch's files of role (bridge.access).
+    security options of its own takes that launch's files of role (bridge.access). With
+    config_section, --namespace, --connect, --listen and --mode default to None: the keys of that
+    name in that section of a config file give them (launch's [ZENOH]), and their help says so.
     """
     group = parser.add_argument_group("zenoh")
     default = ", ".join(default_connect) or "none"
     if attach:
         default = f"the hub of the newest running launch, else {default}"
+    defaults = {"namespace": f"default {DEFAULT_NAMESPACE}", "connect": f"default {default}",
+                "listen": f"default {EPHEMERAL_LOOPBACK}: loopback only", "mode": "default peer"}
+    if config_section is not None:
+        defaults = {option: f"default: [{config_section}] {option} of the config file" for option in defaults}
     group.add_argument("--robot", default=DEFAULT_ROBOT, help="robot name: every key is <namespace>/<robot>/... (default %(default)s)")
-    group.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="key namespace (default %(default)s)")
+    group.add_argument("--namespace", default=DEFAULT_NAMESPACE, help=f"key namespace ({defaults['namespace']})")
     group.add_argument(
         "--connect", action="append", default=None, metavar="ENDPOINT",
-        help=f"Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeatable; default {default})",
+        help=f"Zenoh endpoint to connect to, e.g. tcp/192.168.1.20:7447 (repeatable; {defaults['connect']})",
     )
     group.add_argument(
         "--listen", action="append", default=None, metavar="ENDPOINT",
-        help=f"Zenoh endpoint to listen on (repeatable; default {EPHEMERAL_LOOPBACK}: loopback only)",
+        help=f"Zenoh endpoint to listen on (repeatable; {defaults['listen']})",
     )
-    group.add_argument("--mode", default="peer", choices=("peer", "client", "router"), help="Zenoh mode (default %(default)s)")
+    group.add_argument("--mode", default="peer", choices=("peer", "client", "router"), help=f"Zenoh mode ({defaults['mode']})")
+    if config_section is not None:
+        parser.set_defaults(namespace=None, mode=None)
     secure = parser.add_argument_group("security (a car on Wi-Fi: see docs/security.md)")
     secure.add_argument("--tls-ca", type=Path, default=None, dest="tls_ca", metavar="FILE",
                         help="CA certificate (PEM) that signed the certificate of the tls/ peers to connect to")
@@ -60,6 +69,17 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
     secure.add_argument("--users", type=Path, default=None, metavar="FILE",
                         help="file of user:password lines: the only peers this session admits")
     parser.set_defaults(_default_connect=default_connect, _attach=attach, _prog=parser.prog, _role=role)
+
+
+def key_tool_parser(prog: str, description: str, *,
+                    duration_help: str = "exit after this many seconds") -> argparse.ArgumentParser:
+    """The parser of a tool on a key expression (mp-echo, mp-hz, mp-record): KEYEXPR, --duration
+    and the Zenoh options, joining the newest running launch by default."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("keyexpr", nargs="?", default="mp/**", help="key expression (default %(default)s)")
+    parser.add_argument("--duration", type=float, default=None, help=duration_help)
+    add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), attach=True)
+    return parser
 
 
 def add_actor_args(parser: argparse.ArgumentParser, *, default_connect: tuple[str, ...] = (),
@@ -104,11 +124,6 @@ def security_argv(security: Security | None) -> list[str]:
     return argv
 
 
-def _exit_bad_input(prog: str, message: object) -> NoReturn:
-    print(f"{prog}: {message}", file=sys.stderr)
-    raise SystemExit(2)
-
-
 def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
     """The Endpoints the parsed options describe. A bad security file or endpoint is a user error,
     like a bad option to argparse: one line ``<prog>: <what is wrong>`` on stderr, exit status 2."""
@@ -131,8 +146,21 @@ def endpoints_from_args(args: argparse.Namespace) -> Endpoints:
         if entry is not None:
             endpoints = Endpoints(mode=args.mode, listen=listen, connect=connect, security=security)
     except ValueError as exc:
-        _exit_bad_input(prog, exc)
+        fail(prog, exc)
     return endpoints
+
+
+class ActorOptions(TypedDict):
+    """What every actor's constructor takes from the command line (``Actor(**actor_options(args))``)."""
+
+    keys: Keys
+    endpoints: Endpoints
+    severity: str
+
+
+def actor_options(args: argparse.Namespace) -> ActorOptions:
+    """The robot, endpoints and severity of the options of ``add_actor_args``."""
+    return ActorOptions(keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=args.severity)
 
 
 def keys_from_args(args: argparse.Namespace) -> Keys:

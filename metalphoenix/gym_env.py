@@ -40,13 +40,14 @@ from actors.agent.budget import robot_time_budget_s
 from actors.agent.config import for_maze
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore, get_body
-from actors.body.robot_model import FREENOVE_4WD
+from world.robot_model import FREENOVE_4WD, Wheels
 from actors.controller.base import Performed
-from actors.controller.enums import Command, ControllerFailure, Pair
+from actors.controller.enums import ControllerFailure, Pair
 from actors.controller.guard import SensorGuard
 from actors.controller.latency import LatencyPredictor
-from actors.controller.motion import STOP, Motion, Wheels
+from actors.controller.motion import STOP, Motion
 from bridge.messages import ControllerConfig, Frame
+from world.enums import Command
 from metalphoenix.primitives import ACTIONS, OPEN, Observation, observation_of, pair_of
 from world.geometry import World, build_world
 from world.generator import generate_maze
@@ -164,11 +165,11 @@ class MazeEnv(gymnasium.Env[Observation, Any]):
 
     def _contacts(self) -> int:
         truth = self._core.truth() if self._core is not None else None
-        return 0 if truth is None else truth[4]
+        return 0 if truth is None else truth.contacts
 
     def _distance_m(self) -> float:
         truth = self._core.truth() if self._core is not None else None
-        return 0.0 if truth is None else truth[3]
+        return 0.0 if truth is None else truth.distance_m
 
     def _observe(self, frame: Frame) -> Observation:
         obs = observation_of(frame)

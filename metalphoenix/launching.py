@@ -1,15 +1,17 @@
 """A launch: check the options, open the hub, start and supervise the actors, keep the results.
 
 ``launch.py`` and ``metalphoenix.explore`` are this module: ``plan`` refuses bad input before
-anything is made (``BadInput``, one line), ``run`` opens the hub (the first free loopback port
-from 7447 without ``listen``), starts the logger, body, controller and agent under
-bridge.supervisor, registers the launch for the tools, and writes the results from what the hub
-heard when the agent could not. ``open_hub_for``, ``actor_specs`` and ``make_supervisor`` are the
-pieces a ``metalphoenix.Robot`` reuses to keep the same actors for many runs.
+anything is made (``BadInput``, one line), ``run`` opens the hub (without ``listen``, nor a
+[ZENOH] listen key, the first free loopback port from 7447), starts the logger, body, controller
+and agent under bridge.supervisor, registers the launch for the tools, and writes the results
+from what the hub heard when the agent could not. ``open_hub_for``, ``actor_specs`` and
+``make_supervisor`` are the pieces a ``metalphoenix.Robot`` reuses to keep the same actors for
+many runs.
 """
 
 from __future__ import annotations
 
+import argparse
 import atexit
 import dataclasses
 import logging
@@ -17,24 +19,24 @@ import math
 import sys
 import tempfile
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import zenoh
 
-from actors.agent.config import AppConfig, ConfigError, apply_overrides, load_config
+from actors.agent.config import OVERRIDES, AppConfig, ConfigError, apply_overrides, load_config, override_argv
+from actors.body.registry import DEFAULT_BODY, bodies, get_body
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.cli import security_argv, security_from_args
-from bridge.keys import DEFAULT_NAMESPACE, DEFAULT_ROBOT, Keys
-from bridge.logs import SEVERITIES
+from bridge.keys import DEFAULT_ROBOT, Keys, Topics
 from bridge.launches import RegistryError, register_launch, registry_dir
+from bridge.prologue import one_line
 from bridge.security import Security
 from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
 from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
 from bridge.tap import Tap
-from bridge.tools import zenoh_message
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 from metalphoenix.result import BadInput, ExploreResult, NoResults
 from world.geometry import World
@@ -46,7 +48,7 @@ MAX_TIMEOUT_S = 3600.0
 """The longest start-up timeout: an actor that is not alive after an hour will not come."""
 MAX_NOISE_M = 1.0
 """The largest noise sigma: beyond a metre the readings say nothing about the walls."""
-RECORDED_TOPICS = ("truth", "decision", "tree", "map", "result")
+RECORDED_TOPICS = (Topics.TRUTH, Topics.DECISION, Topics.TREE, Topics.MAP, Topics.RESULT)
 """What a launch keeps of a run on the hub, to write its results if the agent cannot."""
 INSECURE_WARNING = ("--insecure: no authentication, no access control: any process on this machine can "
                     "read this run, steer the robot and forge its results")
@@ -57,34 +59,31 @@ log = logging.getLogger("metalphoenix")
 
 @dataclass(frozen=True, kw_only=True)
 class Options:
-    """launch.py's options, by the same names (``launch.py --help`` documents each)."""
+    """launch.py's options, by the same names (``launch.py --help`` documents each); those of
+    actors.agent.config.OVERRIDES (maze, priority, speed, ...) in ``overrides``."""
 
     config: Path = DEFAULT_CONFIG
-    maze: Path | None = None
-    body: str = "pybullet"
+    body: str = DEFAULT_BODY
     out: Path | None = None
-    priority: str | None = None
-    speed: str | float | None = None
-    intelligence: str | None = None
-    seed: int | None = None
-    strategy: str | None = None
+    overrides: Mapping[str, str] = field(default_factory=dict)
+    """OVERRIDES option -> its text, as typed: what launch's command line gave."""
     noise: float = 0.0
     fault: tuple[str, ...] = ()
     gui: bool = False
     realtime: bool = False
     hardware: str = "real"
     foxglove: bool = False
-    severity: str | None = None
     store: Path = DEFAULT_STORE
     timeout: float = 30.0
     hang_timeout: float = HANG_TIMEOUT_S
     remote_timeout: float = REMOTE_TIMEOUT_S
     insecure: bool = False
     robot: str = DEFAULT_ROBOT
-    namespace: str = DEFAULT_NAMESPACE
+    namespace: str | None = None
+    """None: [ZENOH] namespace of the config file (as mode, connect and listen)."""
     listen: tuple[str, ...] | None = None
     connect: tuple[str, ...] | None = None
-    mode: str = "peer"
+    mode: str | None = None
     tls_ca: Path | None = None
     tls_certificate: Path | None = None
     tls_private_key: Path | None = None
@@ -92,11 +91,16 @@ class Options:
     users: Path | None = None
 
 
+OPTION_NAMES: tuple[str, ...] = (*(f.name for f in dataclasses.fields(Options) if f.name != "overrides"), *OVERRIDES)
+"""Every option of a launch, by launch.py's names."""
+
+
 @dataclass(kw_only=True)
 class Plan:
     """A launch whose input passed every check: nothing is made yet but its credentials."""
 
     options: Options
+    """With the Zenoh options the config file gave (``with_config_network``)."""
     cfg: AppConfig
     world: World
     keys: Keys
@@ -117,16 +121,32 @@ class Plan:
 
 
 def options_of(**kwargs: Any) -> Options:
-    """Options from keyword arguments; BadInput naming an unknown one."""
-    known = {f.name for f in dataclasses.fields(Options)}
-    unknown = sorted(set(kwargs) - known)
+    """Options from keyword arguments by launch.py's names (None: not given); BadInput naming an
+    unknown one."""
+    unknown = sorted(set(kwargs) - set(OPTION_NAMES))
     if unknown:
-        raise BadInput(f"unknown option {unknown[0]!r} (known: {', '.join(sorted(known))})")
-    paths = {name: Path(value) for name, value in kwargs.items()
-             if name in ("config", "maze", "out", "store") and value is not None}
-    lists = {name: tuple(value) for name, value in kwargs.items()
-             if name in ("fault", "listen", "connect") and value is not None and not isinstance(value, str)}
-    return Options(**{**kwargs, **paths, **lists})
+        raise BadInput(f"unknown option {unknown[0]!r} (known: {', '.join(sorted(OPTION_NAMES))})")
+    overrides = {name: str(value) for name, value in kwargs.items() if name in OVERRIDES and value is not None}
+    given = {name: value for name, value in kwargs.items() if name not in OVERRIDES and value is not None}
+    paths = {name: Path(value) for name, value in given.items() if name in ("config", "out", "store")}
+    lists = {name: (value,) if isinstance(value, str) else tuple(value)
+             for name, value in given.items() if name in ("fault", "listen", "connect")}
+    return Options(**{**given, **paths, **lists}, overrides=overrides)
+
+
+def options_from_args(args: argparse.Namespace) -> Options:
+    """The Options of launch.py's parsed command line."""
+    return options_of(**{name: getattr(args, name) for name in OPTION_NAMES})
+
+
+def with_config_network(options: Options, cfg: AppConfig) -> Options:
+    """The Zenoh options that were not given set to the config's [ZENOH] keys: an option
+    overrides its key. listen stays None when neither names one (the hub then searches a free
+    port from DEFAULT_HUB)."""
+    return dataclasses.replace(
+        options, namespace=options.namespace or cfg.namespace, mode=options.mode or cfg.zenoh_mode,
+        connect=options.connect or tuple(cfg.zenoh_connect) or None,
+        listen=options.listen or tuple(cfg.zenoh_listen) or None)
 
 
 def run_config(options: Options) -> tuple[AppConfig, World]:
@@ -136,13 +156,7 @@ def run_config(options: Options) -> tuple[AppConfig, World]:
     from world.maze_file import MazeError, load_maze
 
     try:
-        cfg = load_config(options.config)
-        cfg = apply_overrides(cfg, priority=options.priority, speed=options.speed, intelligence=options.intelligence,
-                              strategy=options.strategy, seed=options.seed, maze=options.maze)
-        if options.severity is not None:
-            if options.severity not in SEVERITIES:
-                raise ValueError(f"--severity {options.severity}: choose from {', '.join(SEVERITIES)}")
-            cfg = dataclasses.replace(cfg, severity=options.severity)
+        cfg = apply_overrides(load_config(options.config), **options.overrides)
         world = build_world(load_maze(cfg.maze_file, allow_loops=True), corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     except (ConfigError, MazeError, ValueError, OSError) as exc:
         raise BadInput(str(exc)) from None
@@ -152,17 +166,22 @@ def run_config(options: Options) -> tuple[AppConfig, World]:
 def check_body(options: Options) -> None:
     """Refuse the body options no actor could use; BadInput naming the option and what is allowed."""
     from actors.body.faults import parse_fault
-    from actors.body.registry import body_kinds
 
-    if options.body not in (*body_kinds(), "remote"):
-        raise BadInput(f"--body {options.body}: choose from {', '.join((*body_kinds(), 'remote'))}")
-    if options.fault and options.body in ("remote", "freenove"):
-        raise BadInput(f"--fault needs a simulated body (kinematic, pybullet), not --body {options.body}")
+    kinds = bodies()
+    if options.body not in kinds:
+        raise BadInput(f"--body {options.body}: choose from {', '.join(kinds)}")
+    if options.fault and not get_body(options.body).simulated:
+        simulated = ", ".join(name for name, kind in kinds.items() if kind.simulated)
+        raise BadInput(f"--fault needs a simulated body ({simulated}), not --body {options.body}")
     try:
         for fault in options.fault:
             parse_fault(fault)
     except ValueError as exc:
         raise BadInput(str(exc)) from None
+
+
+def check_numbers(options: Options) -> None:
+    """Refuse the numeric options no actor could use; BadInput naming the option and what is allowed."""
     if not (math.isfinite(options.timeout) and 0.0 < options.timeout <= MAX_TIMEOUT_S):
         raise BadInput(f"--timeout {options.timeout:g}: allowed seconds > 0 and <= {MAX_TIMEOUT_S:g}")
     if not (math.isfinite(options.noise) and 0.0 <= options.noise <= MAX_NOISE_M):
@@ -181,19 +200,28 @@ def check_run_folder(options: Options, cfg: AppConfig) -> Path:
 
 
 def plan(options: Options) -> Plan:
-    """Every check a launch makes before it makes anything; BadInput in one line."""
+    """Every check a launch makes before it makes anything, in launch.py's order; BadInput in one line."""
     cfg, world = run_config(options)
+    listen_where = "--listen" if options.listen else f"{cfg.source}: [ZENOH] listen ="
+    options = with_config_network(options, cfg)
+    check_body(options)
     try:
+        assert options.namespace is not None
         keys = Keys(robot=options.robot, namespace=options.namespace)
         hub = (options.listen or (DEFAULT_HUB,))[0]
         if hub.endswith(":0"):
-            raise ValueError(f"--listen {hub}: the hub needs a fixed port for the actors to connect to")
-        explicit = security_from_args(options, environ={})  # type: ignore[arg-type]  # the same fields
+            raise ValueError(f"{listen_where} {hub}: the hub needs a fixed port for the actors to connect to")
+        explicit = security_of(options)
     except ValueError as exc:
         raise BadInput(str(exc)) from None
-    check_body(options)
+    check_numbers(options)
     return Plan(options=options, cfg=cfg, world=world, keys=keys, planned=check_run_folder(options, cfg),
                 explicit=explicit)
+
+
+def security_of(options: Options) -> Security | None:
+    """The Security the options give (bridge.cli.security_from_args); ValueError: a bad file."""
+    return security_from_args(argparse.Namespace(**dataclasses.asdict(options)), environ={})
 
 
 def take_secrets(plan: Plan, *, report: Report) -> None:
@@ -271,14 +299,17 @@ def make_run_folder(options: Options, cfg: AppConfig, planned: Path) -> Path:
 
 def actor_specs(options: Options, *, cfg: AppConfig, out: Path, hub: str, secrets: LaunchSecrets | None = None,
                 serve: bool = False) -> list[ActorSpec]:
-    """The command lines of the actors, all connected to the hub; with secrets, each gets its
-    role's files through its environment. serve: the agent waits for NewRun messages and runs
-    each (a metalphoenix.Robot) instead of running cfg's maze once."""
+    """The command lines of the actors, all connected to the hub (options: after
+    ``with_config_network``); with secrets, each gets its role's files through its environment.
+    serve: the agent waits for NewRun messages and runs each (a metalphoenix.Robot) instead of
+    running cfg's maze once."""
     py = sys.executable
-    common = ["--robot", options.robot, "--namespace", options.namespace, "--connect", hub, "--severity", cfg.severity,
-              *security_argv(security_from_args(options, environ={}))]  # type: ignore[arg-type]
+    network = ["--robot", options.robot, "--namespace", str(options.namespace), "--mode", str(options.mode),
+               "--connect", hub, *security_argv(security_of(options))]
     for endpoint in options.connect or ():
-        common += ["--connect", endpoint]
+        network += ["--connect", endpoint]
+    common = [*network, "--severity", cfg.severity]
+    kind = get_body(options.body)
     specs = [
         ActorSpec(
             name="logger",
@@ -287,7 +318,7 @@ def actor_specs(options: Options, *, cfg: AppConfig, out: Path, hub: str, secret
         ),
         ActorSpec(name="controller", argv=[py, "-m", "actors.controller", *common]),
     ]
-    if options.body != "remote":
+    if kind.local:
         body = [py, "-m", "actors.body", "--kind", options.body, "--maze", str(cfg.maze_file),
                 "--corridor-m", str(cfg.corridor_m), "--wall-m", str(cfg.wall_m),
                 "--noise", str(options.noise), "--seed", str(cfg.robot.seed), *common]
@@ -297,21 +328,19 @@ def actor_specs(options: Options, *, cfg: AppConfig, out: Path, hub: str, secret
             body.append("--realtime")
         for fault in options.fault:
             body += ["--fault", fault]
-        if options.body == "freenove":
+        if kind.hardware:
             body += ["--hardware", options.hardware]
         specs.append(ActorSpec(name="body", argv=body))
     if options.foxglove:
         specs.append(ActorSpec(name="foxglove", argv=[
             py, "-m", "actors.foxglove", "--maze", str(cfg.maze_file), "--corridor-m", str(cfg.corridor_m),
             "--wall-m", str(cfg.wall_m), *common]))
-    agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--maze", str(cfg.maze_file), "--out", str(out),
-             "--body", options.body, "--store", str(options.store.resolve()), *common]
+    # The agent loads the same file with every override at launch's value (--maze, --severity...):
+    # its configuration is launch's, whatever the file says by the time it reads it.
+    agent = [py, "-m", "actors.agent", "--config", str(cfg.source), "--out", str(out), "--body", options.body,
+             "--store", str(options.store.resolve()), *override_argv(cfg), *network]
     if serve:
         agent.append("--serve")
-    for opt in ("priority", "speed", "intelligence", "seed", "strategy"):
-        value = getattr(options, opt)
-        if value is not None:
-            agent += [f"--{opt}", str(value)]
     specs.append(ActorSpec(name="agent", argv=agent))
     if secrets is None:
         return specs
@@ -329,7 +358,7 @@ def open_hub_for(plan: Plan) -> tuple[zenoh.Session, str, bool]:
     try:  # without listen, the first free port from 7447: a second launch just works
         session, hub = open_hub(endpoints, search=options.listen is None)
     except ConnectionError as exc:
-        raise BadInput(zenoh_message(exc)) from None
+        raise BadInput(one_line(exc)) from None
     return session, hub, options.listen is None
 
 
@@ -341,7 +370,7 @@ def make_supervisor(plan: Plan, *, session: zenoh.Session, hub: str, out: Path, 
         specs=actor_specs(options, cfg=plan.cfg, out=out, hub=hub, secrets=plan.secrets, serve=serve),
         keys=plan.keys, hub=session, final="agent", startup_timeout_s=options.timeout,
         hang_timeout_s=options.hang_timeout, remote_timeout_s=options.remote_timeout,
-        remote=("body",) if options.body == "remote" else (), watchers=watchers, report=report,
+        remote=() if get_body(options.body).local else ("body",), watchers=watchers, report=report,
         handle_signals=not serve,
     )
 
@@ -369,7 +398,8 @@ def write_backup(out: Path, *, tap: Tap, cfg: AppConfig, world: World, body: str
 def run(plan: Plan, *, report: Report, live: bool = False, report_hub: Report | None = None) -> ExploreResult:
     """Open the hub, run the actors, write what the agent could not: the run's result. report
     is told the supervisor's verdicts, report_hub (else report) the hub's line.
-    BadInput: the hub or the run folder cannot be made; NoResults: run.json cannot be written."""
+    BadInput: the hub or the run folder cannot be made; NoResults: run.json cannot be written
+    or read."""
     from actors.agent.console import LiveStatus
 
     options, cfg = plan.options, plan.cfg
@@ -377,13 +407,13 @@ def run(plan: Plan, *, report: Report, live: bool = False, report_hub: Report | 
     try:  # only now: every check passed and the hub is ours
         out = make_run_folder(options, cfg, plan.planned)
     except BadInput:
-        session.close()  # type: ignore[no-untyped-call]
+        session.close()
         raise
     (report_hub or report)(hub_line(hub, searched=searched))
     tap = Tap(keys=plan.keys, topics=RECORDED_TOPICS)
     watchers: tuple[Any, ...] = (LiveStatus(keys=plan.keys), tap) if live else (tap,)
     supervisor = make_supervisor(plan, session=session, hub=hub, out=out, watchers=watchers, report=report)
-    register_launch(prog="launch", hub=hub, robot=options.robot, namespace=options.namespace, out=out,
+    register_launch(prog="launch", hub=hub, robot=options.robot, namespace=plan.keys.namespace, out=out,
                     secrets=plan.secrets.folder if plan.secrets is not None else None)
     started = time.time()
     try:
@@ -406,7 +436,10 @@ def run(plan: Plan, *, report: Report, live: bool = False, report_hub: Report | 
         status = 1
     else:
         status = outcome.final_status if outcome.final_status is not None else outcome.status
-    return ExploreResult.from_folder(out, exit_status=status)
+    try:
+        return ExploreResult.from_folder(out, exit_status=status)
+    except (ValueError, OSError) as exc:
+        raise NoResults(str(exc), status=130 if interrupted else 1) from None
 
 
 def explore_with(options: Options, *, report: Report | None = None, live: bool = False,

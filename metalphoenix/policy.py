@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from actors.controller.enums import Command, Compass, Mode, Position, State
 from actors.controller.policy import DecisionMaker, Status, control_policy
 from actors.controller.tree import Tree
 from bridge.messages import ControllerConfig
+from world.enums import Command, Compass, Mode, Position, State
 from metalphoenix.primitives import Observation, action_of, frame_of_observation
 
 

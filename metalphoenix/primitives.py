@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from actors.controller.enums import Command, Compass, Pair
+from actors.controller.enums import Pair
 from bridge.messages import Frame
+from world.enums import Command, Compass
 
 ACTIONS: tuple[tuple[str, str | None], ...] = (
     ("START", None), ("STOP", None), ("BALANCE", None),

@@ -18,9 +18,13 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import msgspec
 import zenoh
 
+from actors.agent.config import OVERRIDES
+from actors.body.registry import bodies, get_body
 from bridge import messages as m
+from bridge.keys import Topics
 from bridge.launches import register_launch
 from bridge.supervisor import Outcome, Supervisor, run_supervisor
 from metalphoenix.launching import (ROOT, Plan, Report, check_body, check_run_folder, log, make_run_folder,
@@ -34,9 +38,9 @@ ROBOT_OPTIONS = ("body", "gui", "hardware", "severity", "timeout", "hang_timeout
 a run's, given to explore()."""
 RUN_OPTIONS = ("config", "maze", "out", "priority", "speed", "intelligence", "seed", "strategy", "noise", "fault",
                "store")
-OVERRIDES = ("priority", "speed", "intelligence", "seed", "strategy")
-"""Options the agent applies over the config file (launch passes them on its command line)."""
 POLL_S = 0.02
+LOG_FOLDER_TIMEOUT_S = 10.0
+"""How long a run waits for the logger to write into its log folder."""
 
 
 class RobotStopped(RuntimeError):
@@ -54,9 +58,10 @@ class Robot:
         if unknown:
             raise BadInput(f"{unknown[0]!r} is not an option of Robot() (a run's option goes to explore())")
         self.options = options_of(body=body, **options)
-        if self.options.body in ("remote", "freenove"):
-            raise BadInput(f"body {self.options.body!r}: a Robot needs a simulated body (kinematic, pybullet)")
         check_body(self.options)
+        if not get_body(self.options.body).simulated:
+            simulated = ", ".join(name for name, kind in bodies().items() if kind.simulated)
+            raise BadInput(f"body {self.options.body!r}: a Robot needs a simulated body ({simulated})")
         self.out = None if out is None else Path(out)
         self.report = report or log.warning
         self.runs = 0
@@ -106,14 +111,16 @@ class Robot:
         try:
             out = make_run_folder(checked.options, checked.cfg, checked.planned)
         except BadInput:
-            session.close()  # type: ignore[no-untyped-call]
+            session.close()
             raise
-        session.declare_subscriber(checked.keys.topic("done"), self._on_done)
-        self._runs = session.declare_publisher(checked.keys.topic("run"), congestion_control=zenoh.CongestionControl.BLOCK)
+        session.declare_subscriber(checked.keys.topic(Topics.DONE), self._on_done)
+        self._runs = session.declare_publisher(checked.keys.topic(Topics.RUN), congestion_control=zenoh.CongestionControl.BLOCK)
+        self._run_logs = session.declare_publisher(checked.keys.topic(Topics.RUN_LOGS),
+                                                   congestion_control=zenoh.CongestionControl.BLOCK)
         supervisor = self._supervisor = make_supervisor(checked, session=session, hub=hub, out=out, watchers=(),
                                                         report=self.report, serve=True)
         self._registered = register_launch(prog="robot", hub=hub, robot=checked.options.robot,
-                                           namespace=checked.options.namespace, out=out,
+                                           namespace=checked.keys.namespace, out=out,
                                            secrets=checked.secrets.folder if checked.secrets is not None else None)
         self._thread = threading.Thread(target=self._supervise, args=(supervisor,), name="robot-supervisor", daemon=True)
         self._thread.start()
@@ -129,13 +136,24 @@ class Robot:
 
     def _on_done(self, sample: zenoh.Sample) -> None:
         try:
-            msg = m.decode(sample.payload.to_bytes(), m.RunDone)
+            msg = Topics.DONE.decode(sample.payload.to_bytes())
         except m.SchemaError:
             return
-        assert isinstance(msg, m.RunDone)
         with self._done_changed:
             self._done[msg.run] = msg
             self._done_changed.notify_all()
+
+    def _wait_for_log_folder(self, message: m.NewRun) -> None:
+        """Until the logger says (its info) that it writes into the run's log folder;
+        RobotStopped if it does not within LOG_FOLDER_TIMEOUT_S."""
+        assert self._session is not None and self._plan is not None
+        deadline = time.monotonic() + LOG_FOLDER_TIMEOUT_S
+        while time.monotonic() < deadline and self.running:
+            for reply in self._session.get(self._plan.keys.info("logger"), timeout=POLL_S * 10):
+                if reply.ok is not None and msgspec.json.decode(reply.ok.payload.to_bytes()).get("folder") == message.log_folder:
+                    return
+            time.sleep(POLL_S / 10)
+        raise RobotStopped(f"the logger did not take the log folder of run {message.run}: {self._why()}")
 
     def _why(self) -> str:
         outcome = self._outcome
@@ -166,7 +184,8 @@ class Robot:
             raise BadInput(f"{wrong[0]!r} is not an option of a run (a robot's option goes to Robot())")
         if self._plan is None or not self.running:
             raise RobotStopped(f"the robot is not running ({self._why()})")
-        options = options_of(**{**{name: getattr(self.options, name) for name in ROBOT_OPTIONS}, **run})
+        robot = {name: getattr(self.options, name) for name in ROBOT_OPTIONS if name not in OVERRIDES}
+        options = options_of(**robot, **{**self.options.overrides, **run})
         cfg, _ = run_config(options)  # the agent and the body build the world themselves
         check_body(options)
         out = make_run_folder(options, cfg, check_run_folder(options, cfg))
@@ -175,9 +194,13 @@ class Robot:
         message = m.NewRun(
             run=number, out=str(out), config=str(cfg.source), maze_file=str(cfg.maze_file), corridor_m=cfg.corridor_m,
             wall_m=cfg.wall_m, store=str(options.store.resolve()), log_folder=str(out / cfg.log_folder),
-            overrides={name: str(getattr(options, name)) for name in OVERRIDES if getattr(options, name) is not None},
+            overrides={name: text for name, text in options.overrides.items() if name != "maze"},
             noise_sigma_m=options.noise, seed=cfg.robot.seed, faults=list(options.fault), draw=draw)
-        self._runs.put(m.encode(message), encoding=zenoh.Encoding(m.encoding_of(m.NewRun)))
+        payload, encoding = m.encode(message), zenoh.Encoding(m.encoding_of(m.NewRun))
+        # The logger first: every record of the run, from its first, goes to the run's logs/.
+        self._run_logs.put(payload, encoding=encoding)
+        self._wait_for_log_folder(message)
+        self._runs.put(payload, encoding=encoding)
         with self._done_changed:
             while number not in self._done:
                 if not self.running:

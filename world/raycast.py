@@ -27,7 +27,7 @@ def cast_rays(
     t_near = np.maximum(x_near, y_near)
     t_far = np.minimum(x_far, y_far)
     hit = (t_near <= t_far) & (t_far >= 0.0)
-    dist = np.where(hit, np.maximum(t_near, 0.0), np.inf).min(axis=1)
+    dist: np.ndarray = np.where(hit, np.maximum(t_near, 0.0), np.inf).min(axis=1)
     dist[dist > max_range_m] = np.inf
     return dist
 
@@ -59,7 +59,7 @@ def rect_overlaps(boxes: np.ndarray, corners: np.ndarray) -> np.ndarray:
     overlap = (lo[0] < boxes[:, 2]) & (hi[0] > boxes[:, 0])
     overlap &= (lo[1] < boxes[:, 3]) & (hi[1] > boxes[:, 1])
     if not overlap.any():
-        return overlap
+        return np.asarray(overlap)
     centre = (boxes[:, :2] + boxes[:, 2:]) * 0.5
     half = (boxes[:, 2:] - boxes[:, :2]) * 0.5
     for axis in (corners[1] - corners[0], corners[3] - corners[0]):
@@ -67,7 +67,7 @@ def rect_overlaps(boxes: np.ndarray, corners: np.ndarray) -> np.ndarray:
         c = centre @ axis
         r = half @ np.abs(axis)
         overlap &= (c - r < proj.max()) & (c + r > proj.min())
-    return overlap
+    return np.asarray(overlap)
 
 
 def boxes_near(boxes: np.ndarray, x_m: float, y_m: float, radius_m: float) -> np.ndarray:
@@ -75,7 +75,8 @@ def boxes_near(boxes: np.ndarray, x_m: float, y_m: float, radius_m: float) -> np
     boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
     dx = np.maximum(np.maximum(boxes[:, 0] - x_m, x_m - boxes[:, 2]), 0.0)
     dy = np.maximum(np.maximum(boxes[:, 1] - y_m, y_m - boxes[:, 3]), 0.0)
-    return boxes[dx * dx + dy * dy <= radius_m * radius_m]
+    near: np.ndarray = boxes[dx * dx + dy * dy <= radius_m * radius_m]
+    return near
 
 
 def footprint_corners(

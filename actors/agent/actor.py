@@ -21,13 +21,15 @@ from typing import Any
 
 import msgspec
 
-from bridge.actor import BATCH_PERIOD_S, Actor, Publisher
-from bridge.messages import (Abort, ControllerConfig, Configure, Decision, LogSeverity, Message, NewRun, RunDone,
-                             Start, TruthBatch)
+from bridge.actor import BATCH_PERIOD_S, Actor
+from bridge.keys import Topics
+from bridge.publisher import Publisher
+from bridge.messages import (Abort, AgentCommand, ControllerConfig, Configure, Decision, LogSeverity, Message, NewRun,
+                             RunDone, Start, TruthBatch)
 from actors.agent.budget import robot_time_budget_s
-from actors.agent.config import AppConfig, ConfigError, apply_overrides, for_maze, load_config
+from actors.agent.config import FIELDS, OVERRIDES, AppConfig, ConfigError, apply_overrides, for_maze, load_config, value_of
 from actors.agent.recorder import RunRecorder
-from actors.agent.results import ResultWrites
+from actors.agent.results import ResultWrites, RunRecord
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
 from world.geometry import World
 
@@ -81,7 +83,7 @@ class AgentActor(Actor):
         """Watched actors whose token went (monotonic time), until launch says why or the grace ends."""
         self.failure: str | None = None
         self._changed = asyncio.Event()
-        self.record: dict[str, Any] | None = None
+        self.record: RunRecord | None = None
         self._drains: tuple[Callable[[], None], ...] = ()
 
     # --- what the agent hears ------------------------------------------------------------
@@ -129,25 +131,27 @@ class AgentActor(Actor):
 
     async def main(self) -> int:
         self.watch_alive(self._on_alive)
-        for topic in ("result", "tree", "map"):
-            self.subscribe_topic(topic, self._on_message)
+        self.subscribe_topic(Topics.RESULT, self._on_message)
+        self.subscribe_topic(Topics.TREE, self._on_message)
+        self.subscribe_topic(Topics.MAP, self._on_message)
         # A lockstep run sends truth batches 20 times a second and decisions up to hundreds of
         # times a second: both taken in batches (the pose log takes them in either order).
-        self._drains = (self.batch_topic("truth", self._on_message), self.batch_topic("decision", self._on_message))
-        self.subscribe_topic("stop", self._on_stop_request)
-        control = self.topic_publisher("control", block=True)
+        self._drains = (self.batch_topic(Topics.TRUTH, self._on_message),
+                        self.batch_topic(Topics.DECISION, self._on_message))
+        self.subscribe_topic(Topics.STOP, self._on_stop_request)
+        control = self.topic_publisher(Topics.CONTROL, block=True)
         if self.serving:
-            return await self._serve(control, self.topic_publisher("done", block=True))
+            return await self._serve(control, self.topic_publisher(Topics.DONE, block=True))
         if self.hot_reload:
-            self.spawn(self._watch_config(control, self.topic_publisher("severity", block=True)))
+            self.spawn(self._watch_config(control, self.topic_publisher(Topics.SEVERITY, block=True)))
         return await self._explore(control)
 
     def declare(self) -> None:
         # Before the token: a warm robot sends its first NewRun once it sees the agent alive.
         if self.serving:
-            self.subscribe_topic("run", self._runs.put_nowait)
+            self.subscribe_topic(Topics.RUN, self._runs.put_nowait)
 
-    async def _serve(self, control: Publisher, done: Publisher) -> int:
+    async def _serve(self, control: Publisher[AgentCommand], done: Publisher[RunDone]) -> int:
         """Each NewRun in turn: explore it, write its results, say so (RunDone), then draw them
         while the next run goes on; until stopped."""
         drawings: list[asyncio.Task[Any]] = []
@@ -167,7 +171,7 @@ class AgentActor(Actor):
                 done.put(RunDone(run=msg.run, out=msg.out, solved=False))
                 continue
             await self._explore(control, draw=False)
-            done.put(RunDone(run=msg.run, out=msg.out, solved=bool(self.record and self.record["solved"])))
+            done.put(RunDone(run=msg.run, out=msg.out, solved=self.record is not None and self.record.solved))
             if msg.draw and self.record is not None:  # off the next run's path: it starts meanwhile
                 drawings.append(self.spawn(self.at_base_priority(functools.partial(
                     self.recorder.draw, self.record, out=self.out, writes=ResultWrites(log=self.log)))))
@@ -196,7 +200,7 @@ class AgentActor(Actor):
         self.record = None
         self.run_number = msg.run
 
-    async def _explore(self, control: Publisher, *, draw: bool = True) -> int:
+    async def _explore(self, control: Publisher[AgentCommand], *, draw: bool = True) -> int:
         """One run: wait for the peers, Start, follow it to its end, write the results (without
         the drawings unless draw)."""
         wall_start = time.monotonic()
@@ -224,7 +228,7 @@ class AgentActor(Actor):
             # base priority: the run is over, and at nice +10 beside other work it crawls.
             self.record = await self.at_base_priority(functools.partial(self._write_results, wall_time_s=wall_end - wall_start,
                                                                         draw=draw))
-        return 0 if self.record["solved"] else 1
+        return 0 if self.record.solved else 1
 
     async def _result_after_abort(self) -> None:
         """Wait (up to ABORT_RESULT_S) for the controller's result of the aborted run: it holds
@@ -267,7 +271,7 @@ class AgentActor(Actor):
         """The controller's configuration, with the robot-time budget of this maze."""
         return msgspec.structs.replace(cfg.robot, time_budget_s=robot_time_budget_s(world=self.world, config=cfg.robot))
 
-    async def _wait_for_peers(self, control: Publisher) -> None:
+    async def _wait_for_peers(self, control: Publisher[AgentCommand]) -> None:
         """Until the body and the controller are alive, the controller takes control messages,
         and the body senses (a body builds its world, or sets up its hardware, after it comes
         alive: the run starts with its first frame).
@@ -291,13 +295,13 @@ class AgentActor(Actor):
             await self._wait_change(0.1)
         while not control.matching and self.failure is None and not self.stop_requested.is_set():
             if time.monotonic() > deadline:
-                self.failure = f"controller takes no {self.keys.topic('control')} messages after {PEER_TIMEOUT_S:.0f} s"
+                self.failure = f"controller takes no {self.keys.topic(Topics.CONTROL)} messages after {PEER_TIMEOUT_S:.0f} s"
                 self.log.error(self.failure)
                 return
             await asyncio.sleep(MATCH_POLL_S)
         frame = None
-        while frame is None or getattr(frame, "run", 0) != self.run_number:  # a frame of this run's world
-            frame = await self.first("frame", timeout_s=max(0.0, deadline - time.monotonic()),
+        while frame is None or frame.run != self.run_number:  # a frame of this run's world
+            frame = await self.first(Topics.FRAME, timeout_s=max(0.0, deadline - time.monotonic()),
                                      until=lambda: self.failure is not None or self.stop_requested.is_set())
             if frame is None:
                 break
@@ -305,7 +309,7 @@ class AgentActor(Actor):
             self.failure = f"body sends no frames after {PEER_TIMEOUT_S:.0f} s"
             self.log.error(self.failure)
 
-    async def _follow(self, control: Publisher, start: Start) -> None:
+    async def _follow(self, control: Publisher[AgentCommand], start: Start) -> None:
         next_start = 0.0
         while self.recorder.result is None and self.failure is None:
             now = time.monotonic()
@@ -331,7 +335,7 @@ class AgentActor(Actor):
 
     # --- hot reload (SPEC §8) -------------------------------------------------------------
 
-    async def _watch_config(self, control: Any, severity: Any) -> None:
+    async def _watch_config(self, control: Publisher[AgentCommand], severity: Publisher[LogSeverity]) -> None:
         """Apply each edit of the config file from the controller's next cycle on.
 
         A key edited in the file wins over its command-line override; a bad edit is refused
@@ -357,18 +361,20 @@ class AgentActor(Actor):
                               cfg.robot.speed, cfg.robot.rot_speed, ", ".join(cfg.robot.priority_list),
                               cfg.robot.intelligence)
             if cfg.severity != self.config.severity:
-                severity.put(LogSeverity(severity=cfg.severity))  # type: ignore[arg-type]
+                severity.put(LogSeverity(severity=cfg.severity))  # type: ignore[arg-type]  # SPECS let only SEVERITIES in
                 self.log.info("log severity now %s", cfg.severity)
             if (cfg.maze_file, cfg.corridor_m, cfg.wall_m) != (self.config.maze_file, self.config.corridor_m, self.config.wall_m):
                 self.log.warning("[MAZE] edits apply to the next run, not this one")
+            if any(value_of(cfg, "ZENOH", key) != value_of(self.config, "ZENOH", key) for s, key in FIELDS if s == "ZENOH"):
+                self.log.warning("[ZENOH] edits apply to the next launch, not this one")
             self.config = cfg
 
     # --- results -------------------------------------------------------------------------
 
-    def _write_results(self, *, wall_time_s: float, draw: bool = True) -> dict[str, Any]:
+    def _write_results(self, *, wall_time_s: float, draw: bool = True) -> RunRecord:
         record = self.recorder.record(config=self.config, body=self.body, wall_time_s=wall_time_s, failure=self.failure)
         writes = ResultWrites(log=self.log)  # a failing disk: one line a file, the rest still tried
-        if record["solved"] and self.store is not None:
+        if record.solved and self.store is not None:
             store = self.store
             try:
                 writes.write(store.path, lambda: store.append(StoredRun.from_record(
@@ -380,17 +386,11 @@ class AgentActor(Actor):
                                       writes=writes, draw=draw)
         writes.check()  # a needed file failed: the agent ends with that one line, exit status 1
         self.log.info("results written to %s (section %s): %s", self.out, section,
-                      "solved" if record["solved"] else f"failed: {record['failure']}")
+                      "solved" if record.solved else f"failed: {record.failure}")
         return record
-
-
-_OVERRIDE_FIELD = {"priority": "priority_list", "speed": "speed", "intelligence": "intelligence", "seed": "seed",
-                   "strategy": "strategy"}
 
 
 def _same(old: AppConfig, new: AppConfig, option: str) -> bool:
     """Whether the file left the key behind a command-line option unchanged."""
-    if option == "maze":
-        return old.maze_file == new.maze_file
-    field = _OVERRIDE_FIELD[option]
-    return getattr(old.robot, field) == getattr(new.robot, field)
+    override = OVERRIDES[option]
+    return value_of(old, override.section, override.key) == value_of(new, override.section, override.key)

@@ -16,9 +16,10 @@ import os
 from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
-
 import msgspec
+
+from actors.agent.results import RunRecord
+from actors.controller.tree import parse_edges
 
 DEFAULT_STORE = Path("runs") / "store.jsonl"
 """The default store, relative to the project folder (launch passes it absolute)."""
@@ -26,7 +27,6 @@ FASTEST_FRACTION = 0.25
 """best_priority votes among this fraction of the eligible runs, the fastest by robot time per
 cell (at least one run)."""
 
-_NAMES = {name[0]: name for name in ("NORTH", "SOUTH", "EAST", "WEST")}
 
 
 class StoreError(ValueError):
@@ -54,16 +54,16 @@ class StoredRun(msgspec.Struct, frozen=True, kw_only=True):
     """The FINAL branch: compass actions root -> FINAL."""
 
     @classmethod
-    def from_record(cls, record: Mapping[str, Any], *, maze_hash: str, cells: int,
-                    guided: bool) -> StoredRun:
+    def from_record(cls, record: RunRecord, *, maze_hash: str, cells: int, guided: bool) -> StoredRun:
         """The entry of a solved run from its run.json record (ValueError if not solved)."""
-        if not record["solved"]:
-            raise ValueError(f"run of {record['maze']} is not solved: the store keeps solved runs only")
-        return cls(maze_hash=maze_hash, maze=record["maze"], cells=cells,
-                   priority_list=list(record["priority_list"]), intelligence=record["intelligence"],
-                   guided=guided, sim_time_s=record["sim_time_s"], distance_m=record["distance_m"],
-                   number_of_dead_end=record["number_of_dead_end"],
-                   route=final_route(record["tree_dict"]))
+        if not record.solved:
+            raise ValueError(f"run of {record.maze} is not solved: the store keeps solved runs only")
+        if record.sim_time_s is None:
+            raise ValueError(f"run of {record.maze} has no robot time: the store compares runs by it")
+        return cls(maze_hash=maze_hash, maze=record.maze, cells=cells,
+                   priority_list=list(record.priority_list), intelligence=record.intelligence,
+                   guided=guided, sim_time_s=record.sim_time_s, distance_m=record.distance_m,
+                   number_of_dead_end=record.number_of_dead_end, route=final_route(record.tree_dict))
 
 
 def maze_hash(path: Path) -> str:
@@ -72,9 +72,9 @@ def maze_hash(path: Path) -> str:
 
 
 def final_route(tree_dict: Mapping[str, Mapping[str, str]]) -> list[str]:
-    """The compass actions root -> FINAL: up the chain of labels from FINAL, the second letter
-    of each label ``(slot , action , type)`` is the action. ValueError if there is no FINAL."""
-    parent = {child: (node, label) for node, kids in tree_dict.items() for child, label in kids.items()}
+    """The compass actions root -> FINAL: up the chain of edges from FINAL, each edge's action.
+    ValueError if there is no FINAL (or a label is not one)."""
+    parent = {child: (node, edge) for node, kids in parse_edges(tree_dict).items() for child, edge in kids.items()}
     if "FINAL" not in parent:
         if "FINAL" in tree_dict:  # the exit was seen at the start: nothing to follow
             return []
@@ -82,9 +82,8 @@ def final_route(tree_dict: Mapping[str, Mapping[str, str]]) -> list[str]:
     route: list[str] = []
     node = "FINAL"
     while node in parent and len(route) <= len(parent):
-        node, label = parent[node]
-        letter = label.strip("() ").split(",")[1].strip()
-        route.append(_NAMES[letter])
+        node, edge = parent[node]
+        route.append(edge.action.name)
     return route[::-1]
 
 

@@ -16,13 +16,14 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, replace
+from typing import Literal, cast
 
 import numpy as np
 
+from actors.body.readings import GroundTruth, SensorReading
 from actors.body.registry import BodyCore
-from actors.body.robot_model import FREENOVE_4WD, RobotModel
+from world.robot_model import FREENOVE_4WD, RobotModel
 
 SENSORS: tuple[str, ...] = ("front", "left", "right")
 FaultKind = Literal["stuck", "dropout", "noise"]
@@ -89,9 +90,9 @@ def parse_fault(text: str) -> Fault:
             raise ValueError(f"fault {text!r}: {group} {raw!r} is not a number") from None
 
     try:
-        return Fault(kind=match["kind"], sensors=sensors, value_m=number("value"),  # type: ignore[arg-type]
-                     start_s=number("start") or 0.0,
-                     duration_s=math.inf if match["duration"] is None else number("duration"))  # type: ignore[arg-type]
+        value_m, start_s, duration_s = number("value"), number("start"), number("duration")
+        return Fault(kind=cast(FaultKind, match["kind"]), sensors=sensors, value_m=value_m,  # Fault checks the kind
+                     start_s=start_s or 0.0, duration_s=math.inf if duration_s is None else duration_s)
     except ValueError as exc:
         raise ValueError(f"fault {text!r}: {exc}") from None
 
@@ -120,17 +121,17 @@ class FaultyBody:
     def time_s(self) -> float:
         return self._core.time_s
 
-    def sense(self) -> tuple[float | None, float | None, float | None, float, bool]:
-        """The wrapped core's frame with the active faults applied to front, left and right."""
-        front, left, right, yaw_deg, gate = self._core.sense()
-        readings = {"front": front, "left": left, "right": right}
+    def sense(self) -> SensorReading:
+        """The wrapped core's reading with the active faults applied to front, left and right."""
+        reading = self._core.sense()
+        ranges = {"front": reading.front_m, "left": reading.left_m, "right": reading.right_m}
         t_s = self._core.time_s
         for k, fault in enumerate(self._faults):
             if not fault.active(t_s):
                 continue
             for name in fault.sensors:
-                readings[name] = self._faulty(k, fault, name, readings[name])
-        return readings["front"], readings["left"], readings["right"], yaw_deg, gate
+                ranges[name] = self._faulty(k, fault, name, ranges[name])
+        return replace(reading, front_m=ranges["front"], left_m=ranges["left"], right_m=ranges["right"])
 
     def _faulty(self, k: int, fault: Fault, name: str, reading: float | None) -> float | None:
         if fault.kind == "dropout":
@@ -149,7 +150,7 @@ class FaultyBody:
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
         self._core.apply(left_rad_s, right_rad_s)
 
-    def truth(self) -> tuple[float, float, float, float, int, bool] | None:
+    def truth(self) -> GroundTruth | None:
         return self._core.truth()
 
     def close(self) -> None:
