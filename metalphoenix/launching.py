@@ -414,7 +414,8 @@ def run(plan: Plan, *, report: Report, live: bool = False, report_hub: Report | 
     watchers: tuple[Any, ...] = (LiveStatus(keys=plan.keys), tap) if live else (tap,)
     supervisor = make_supervisor(plan, session=session, hub=hub, out=out, watchers=watchers, report=report)
     register_launch(prog="launch", hub=hub, robot=options.robot, namespace=plan.keys.namespace, out=out,
-                    secrets=plan.secrets.folder if plan.secrets is not None else None)
+                    secrets=plan.secrets.folder if plan.secrets is not None else None,
+                    maze=cfg.maze_file, corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     started = time.time()
     try:
         outcome = run_supervisor(supervisor)
