@@ -1,17 +1,18 @@
 """What the Python API buys: warm robots against one launch per run, two jobs, the Gymnasium env.
 
 1. ``--count`` generated 8x8 mazes (seeds 1 on) with the PyBullet body, SWEN, one at a time,
-   each maze as its own ``launch.py`` and then on one warm ``metalphoenix.Robot`` (its start
-   counted), turn about so that a shared machine's load weighs on both alike: runs per minute
-   of each and their ratio (target >= 1.8x), and whether every run has the same tree, node
-   counts, trajectory and distance in both (and in 2.).
+   in blocks of ``--block``: each block as its own ``launch.py`` per maze and then on one warm
+   ``metalphoenix.Robot`` (its start counted; its drawings made while its next run goes on, the
+   block's last waited for), in turn so that a shared machine's load weighs on both alike: runs
+   per minute of each and their ratio (target >= 1.8x), and whether every run has the same
+   tree, node counts, trajectory and distance in both (and in 2.).
 2. The same mazes on two warm robots at a time: the speed-up over one, beside the bound
    2 / (the cores one warm run uses: CPU time of this process and the robot's actors during its
    runs over their wall time), and the share of the bound reached (target >= 85 %).
 3. ``MetalPhoenix/Maze-v0`` steps per second: wheels on the kinematic and PyBullet bodies, the
    report's policy on the primitives (Maze_1).
 
-    python -m bench.api [--count 40] [--no-draw]
+    python -m bench.api [--count 40] [--block 5] [--no-draw]
 """
 
 from __future__ import annotations
@@ -52,11 +53,13 @@ def drawn(folder: Path, *, timeout_s: float = 60.0) -> None:
         time.sleep(0.02)
 
 
-def interleaved(specs: list[RunSpec], *, out: Path, draw: bool) -> dict[str, Any]:
-    """Each maze once as its own launch, then once on one warm robot, turn about (a shared
-    machine's load then weighs on both alike); the warm robot's start and the wait for each
-    run's drawings count to its time, and its CPU (this process and its actors, during its
-    runs) gives the cores one run uses."""
+def interleaved(specs: list[RunSpec], *, out: Path, draw: bool, block: int) -> dict[str, Any]:
+    """The mazes in blocks of ``block``: each block's mazes as their own launches, then on one
+    warm robot, block about (a shared machine's load then weighs on both alike). A warm run's
+    drawings are made while its next run goes on, as in mp-bench; the block's time ends once
+    the last of them is written, so none is made during a launch. The robot's start counts to
+    its time, and its CPU (this process and its actors, during its runs) gives the cores one
+    run uses."""
     robots = WarmJobs(jobs=1)
     cold_rows: list[dict[str, Any]] = []
     warm_rows: list[dict[str, Any]] = []
@@ -66,21 +69,26 @@ def interleaved(specs: list[RunSpec], *, out: Path, draw: bool) -> dict[str, Any
         with robots.lend("pybullet") as robot:
             pids = [psutil.Process().pid, *robot.pids.values()]
         warm_s += time.monotonic() - started
-        for k, spec in enumerate(specs):
-            started = time.monotonic()
-            cold_rows.append(run_one(spec, out=out / "cold" / "runs" / spec.run_id, robot=robot_name(),
-                                     store=out / "cold" / "store.jsonl"))
-            cold_s += time.monotonic() - started
+        for first in range(0, len(specs), block):
+            chunk = specs[first:first + block]
+            for spec in chunk:
+                started = time.monotonic()
+                cold_rows.append(run_one(spec, out=out / "cold" / "runs" / spec.run_id, robot=robot_name(),
+                                         store=out / "cold" / "store.jsonl"))
+                cold_s += time.monotonic() - started
             cpu_before, started = cpu_s(pids), time.monotonic()
-            warm_rows.append(run_warm(spec, robots=robots, out=out / "warm" / "runs" / spec.run_id,
-                                      store=out / "warm" / "store.jsonl", draw=draw))
-            if draw:  # its drawings would be made during the next launch: they count as the robot's time
-                drawn(out / "warm" / "runs" / spec.run_id)
+            for spec in chunk:
+                warm_rows.append(run_warm(spec, robots=robots, out=out / "warm" / "runs" / spec.run_id,
+                                          store=out / "warm" / "store.jsonl", draw=draw))
+            if draw:
+                for spec in chunk:
+                    drawn(out / "warm" / "runs" / spec.run_id)
             warm_s += time.monotonic() - started
             warm_runs_s += time.monotonic() - started
             warm_cpu_s += cpu_s(pids) - cpu_before
-            print(f"  {k + 1}/{len(specs)} {spec.maze.stem}: launch {cold_rows[-1]['launch_wall_s']:.1f} s, "
-                  f"warm {warm_rows[-1]['launch_wall_s']:.1f} s", flush=True)
+            for k, spec in enumerate(chunk, start=first):
+                print(f"  {k + 1}/{len(specs)} {spec.maze.stem}: launch {cold_rows[k]['launch_wall_s']:.1f} s, "
+                      f"warm {warm_rows[k]['launch_wall_s']:.1f} s", flush=True)
     finally:
         robots.close()
     return {"cold_s": cold_s, "warm_s": warm_s, "warm_cpu_s": warm_cpu_s, "warm_runs_s": warm_runs_s,
@@ -134,17 +142,18 @@ def main(argv: list[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--count", type=int, default=40, help="generated 8x8 mazes (default %(default)s)")
     parser.add_argument("--no-draw", dest="draw", action="store_false", help="warm robots draw nothing")
+    parser.add_argument("--block", type=int, default=5, help="mazes launched, then run warm, in turn (default %(default)s)")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default runs/bench-api-<time>/)")
     args = parser.parse_args(argv)
-    if args.count < 1:
-        parser.error("--count must be >= 1")
+    if args.count < 1 or args.block < 1:
+        parser.error("--count and --block must be >= 1")
     out = (args.out or ROOT / "runs" / time.strftime("bench-api-%Y%m%d-%H%M%S")).resolve()
     load_before = psutil.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="mp-bench-api-") as tmp:
         mazes = suite_mazes(folder=Path(tmp), shipped=False, sizes=[(8, 8)], seeds=range(1, args.count + 1))
         specs = [RunSpec(maze=path, width=w, height=h, body="pybullet", priority="SWEN") for path, w, h in mazes]
-        print("one launch per run and one warm robot, turn about:", flush=True)
-        pair = interleaved(specs, out=out, draw=args.draw)
+        print(f"one launch per run and one warm robot, {args.block} mazes each in turn:", flush=True)
+        pair = interleaved(specs, out=out, draw=args.draw, block=args.block)
         started = time.monotonic()
         two = run_batch(specs, out=out / "warm2", jobs=2, draw=args.draw, label="two warm robots")
         two_s = time.monotonic() - started
@@ -158,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     rates = gym_steps_per_s()
     n = len(specs)
     results = {
-        "runs": n, "load_before": load_before, "load_after": psutil.getloadavg()[0], "draw": args.draw,
+        "runs": n, "block": args.block, "load_before": load_before, "load_after": psutil.getloadavg()[0], "draw": args.draw,
         "cold": {"wall_s": cold_s, "runs_per_min": 60 * n / cold_s, "solved": sum(bool(r["solved"]) for r in cold)},
         "warm": {"wall_s": warm_s, "runs_per_min": 60 * n / warm_s, "solved": sum(bool(r["solved"]) for r in warm)},
         "warm_two_jobs": {"wall_s": two_s, "runs_per_min": 60 * n / two_s,
