@@ -55,6 +55,10 @@ class Topics:
                                                   carries=(m.Start, m.Configure, m.Abort))
     SEVERITY: Final = Topic(name="severity", suffix="agent/severity", carries=(m.LogSeverity,))
     STOP: Final = Topic(name="stop", suffix="launch/stop", carries=(m.Abort,))
+    RUN: Final = Topic(name="run", suffix="launch/run", carries=(m.NewRun,))
+    DONE: Final = Topic(name="done", suffix="agent/done", carries=(m.RunDone,))
+    RUN_LOGS: Final = Topic(name="run_logs", suffix="launch/run_logs", carries=(m.NewRun,))
+    """The logger's copy of a NewRun, sent (and its folder seen switched) before ``RUN``."""
 
 
 TOPICS: dict[str, Topic[Any]] = {t.name: t for t in vars(Topics).values() if isinstance(t, Topic)}

@@ -28,6 +28,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="store of solved runs, intelligence high learns from it (default %(default)s)")
     parser.add_argument("--command-line", default=None, metavar="TEXT",
                         help="the command line that started the run, for run.json (default: this one)")
+    parser.add_argument("--serve", action="store_true",
+                        help="explore each NewRun of a warm robot (metalphoenix.Robot) until stopped, not the config's maze once")
     add_override_args(parser)  # --severity among them: the agent's own log severity too
     add_zenoh_args(parser, default_connect=(DEFAULT_HUB,), role="agent")
     args = parser.parse_args(argv)
@@ -41,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError, OSError) as exc:
         return prologue.refuse(exc, prog="agent")
     actor = AgentActor(config=cfg, world=world, out=args.out, body=args.body, analysis_file=args.analysis_file,
-                       store=RunStore(path=args.store), overrides=overrides,
+                       store=RunStore(path=args.store), overrides=overrides, serve=args.serve, hot_reload=not args.serve,
                        command_line=args.command_line or shlex.join([sys.executable, "-m", "actors.agent", *sys.argv[1:]]),
                        keys=keys_from_args(args), endpoints=endpoints_from_args(args), severity=cfg.severity)
     return run_actor(actor)

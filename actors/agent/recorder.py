@@ -98,9 +98,9 @@ class RunRecorder:
         )
 
     def write(self, record: RunRecord, *, out: Path, config: AppConfig, writes: ResultWrites,
-              analysis_file: Path | None = None) -> str | None:
-        """run.json, data_analysis.conf (returns its section), cell_map.txt and the drawings; a
-        file that cannot be written is one line (``writes``) and the others are still tried."""
+              analysis_file: Path | None = None, draw: bool = True) -> str | None:
+        """run.json, data_analysis.conf (returns its section), cell_map.txt and (draw) the
+        drawings; a file that cannot be written is one line (``writes``) and the others are still tried."""
         analysis_file = analysis_file or out / "data_analysis.conf"
         writes.write(out, lambda: out.mkdir(parents=True, exist_ok=True))
         writes.write(out / "run.json", lambda: write_run_json(out / "run.json", record))
@@ -114,7 +114,8 @@ class RunRecorder:
         if values is not None:  # the effective configuration, to run it again with --config
             writes.write(out / "config.conf", lambda: (out / "config.conf").write_text(
                 CONFIG_HEADER + config_text(values), encoding="utf-8"), needed=False)
-        self.draw(record, out=out, writes=writes)
+        if draw:
+            self.draw(record, out=out, writes=writes)
         return section
 
     def _write_cell_map(self, data: dict[str, list[list[int | str]]], path: Path) -> None:

@@ -34,11 +34,11 @@ class Stepped(Protocol):
     def drain_events(self) -> list[Any]: ...
 
 
-def frame_of(core: BodyCore, seq: int) -> Frame:
-    """The sensor frame a body core gives now, numbered seq."""
+def frame_of(core: BodyCore, seq: int, *, run: int = 0) -> Frame:
+    """The sensor frame a body core gives now, numbered seq, of a warm robot's run."""
     reading = core.sense()
     return Frame(seq=seq, t_s=core.time_s, front_m=reading.front_m, left_m=reading.left_m, right_m=reading.right_m,
-                 yaw_deg=reading.yaw_deg, gate=reading.gate)
+                 yaw_deg=reading.yaw_deg, gate=reading.gate, run=run)
 
 
 class DelayedWheels:

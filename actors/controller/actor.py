@@ -41,6 +41,8 @@ class ControllerActor(Actor):
         self._unanswered: Frame | None = None
         """The newest frame seen before a run started, if the gate admitted it: Start answers it
         at once."""
+        self._run = 0
+        """The run (Frame.run) whose frames the running controller answers."""
         self._decided: tuple[Any, ...] | None = None
         """What the last published decision said (all but its seq and time)."""
         self._lock = threading.Lock()
@@ -84,8 +86,9 @@ class ControllerActor(Actor):
             self._last = None
             self._decided = None
             self.log.info("run %s started", cmd.run_id)
+            self._run = cmd.run
             waiting, self._unanswered = self._unanswered, None
-            if waiting is not None:  # the body is waiting on it: no need to wait for its re-publication
+            if waiting is not None and waiting.run == cmd.run:  # the body is waiting on it: no need to wait for its re-publication
                 with self.logs_after():
                     self._frame(waiting)
         elif self.controller is None:
@@ -114,7 +117,7 @@ class ControllerActor(Actor):
         """Why a frame must not be handled, or None. The run's controller counts an impossible
         frame; when it was the one that ended the run, the wheels go off and the result out."""
         ctl = self.controller
-        if ctl is None:
+        if ctl is None or frame.run != self._run:  # no run yet, or a frame of another world
             fault = frame_fault(frame)
             if fault is not None:
                 self._unanswered = None  # the body waits on this one: an older frame is no answer
@@ -129,7 +132,7 @@ class ControllerActor(Actor):
         """An admitted frame: kept until a run starts, answered while one runs, a re-published
         one with the same command."""
         ctl = self.controller
-        if ctl is None:
+        if ctl is None or frame.run != self._run:  # no run yet, or a frame of another world
             self._unanswered = frame
             return
         if self._last is not None and frame.seq == self._last.seq:

@@ -34,7 +34,7 @@ from bridge.keys import Topics, actor_of, check_name
 from bridge.publisher import Publisher
 from bridge.log_handler import log_record
 from bridge.logs import OwnRecordsOnly, passes
-from bridge.messages import Abort, LogRecord
+from bridge.messages import Abort, LogRecord, NewRun
 from actors.logger.format import colour_line, format_line
 
 DRAIN_QUIET_S = 0.15
@@ -135,11 +135,27 @@ class LoggerActor(Actor):
         for rec in early:
             self.write_own(rec)
         self.subscribe_keyed(self.keys.logs, LogRecord, self._on_record)
+        self.subscribe_topic(Topics.RUN_LOGS, self._on_new_run)
 
     async def main(self) -> int:
         self._stop_pub = self.topic_publisher(Topics.STOP, block=True)
         await self.stop_requested.wait()
         return 0
+
+    def _on_new_run(self, msg: NewRun) -> None:
+        """A warm robot's next run: its records go to the log folder of its run folder."""
+        self._flush()
+        with self._io:
+            for f in self._files.values():
+                with contextlib.suppress(OSError):
+                    f.close()
+            self._files.clear()
+            self.unwritable.clear()
+            self.folder = Path(msg.log_folder)
+            try:
+                self.folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                self._failed("logger", exc)
 
     def _path(self, component: str) -> Path:
         return self.folder / f"{component}.{self.ext}"
