@@ -20,6 +20,7 @@ from actors.controller.core import Controller
 from actors.controller.strategies import make_controller, strategies, strategy_names, strategy_table
 from actors.controller.strategies.cell import CellStrategy
 from actors.controller.strategies.floodfill import Floodfill
+from actors.controller.strategies.micromouse import Micromouse
 from actors.controller.strategies.registry import Strategy
 from actors.controller.strategies.tremaux import Tremaux
 from bridge.messages import ControllerConfig
@@ -54,10 +55,11 @@ WALL_FOLLOWER_ROW = ("| `wallfollower` | perfect (no loops) | no | `cell_control
 
 def test_the_built_in_strategies_say_what_runs_them() -> None:
     ways = strategies()
-    assert list(ways) == ["tree", "floodfill", "tremaux"]  # the default first
+    assert list(ways) == ["tree", "floodfill", "micromouse", "tremaux"]  # the default first
     assert ways["tree"].controller is Controller and not ways["tree"].loops
     assert ways["tremaux"] is Tremaux and Tremaux.controller is CellController and Tremaux.loops
     assert ways["floodfill"] is Floodfill and Floodfill.knows_goal and not Tremaux.knows_goal
+    assert ways["micromouse"] is Micromouse and Micromouse.knows_goal and Micromouse.controller is CellController
     for cls in ways.values():
         assert cls.description.endswith(".") and "\n" not in cls.description
 
@@ -75,7 +77,7 @@ def test_the_controller_of_a_run_is_the_one_its_strategy_names() -> None:
 def test_an_unknown_strategy_is_refused_in_one_line_naming_the_registered_ones() -> None:
     with pytest.raises(ValueError) as info:
         make_controller(ControllerConfig(strategy="bogus"))
-    assert str(info.value) == "unknown strategy 'bogus' (registered: tree, floodfill, tremaux)"
+    assert str(info.value) == "unknown strategy 'bogus' (registered: tree, floodfill, micromouse, tremaux)"
 
 
 def test_launch_and_the_config_offer_the_registered_strategies() -> None:
