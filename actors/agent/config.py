@@ -67,6 +67,8 @@ class Spec:
     fmt: str = "g"
     """How float bounds are written in messages and in config.conf's comments."""
     choices: tuple[str, ...] = ()
+    blank: bool = False
+    """An empty value is allowed and means none (None)."""
 
     @property
     def expected(self) -> str:
@@ -91,6 +93,8 @@ class Spec:
 
     def parse(self, text: str, *, base: Path) -> object:
         """The value of text, or _Invalid; relative paths are taken from base."""
+        if self.blank and not text:
+            return None
         if self.kind in ("int", "float"):
             return self._number(text)
         if self.kind == "choice":
@@ -152,7 +156,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
     ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
     ("ROBOT", "strategy"): Spec(kind="choice", choices=strategy_names()),
-    ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
+    ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999, blank=True),
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=CORRIDOR_RANGE_M[0], hi=CORRIDOR_RANGE_M[1], fmt=".2f"),
     ("MAZE", "wall_m"): Spec(kind="float", lo=MIN_WALL_M, hi=MAX_WALL_M, fmt=".2f"),
@@ -222,7 +226,8 @@ class AppConfig:
     """A validated configuration: the controller's parameters plus the agent's own."""
 
     robot: ControllerConfig
-    maze_number: int
+    maze_number: int | None
+    """None (an empty value): the results are named after the maze file."""
     maze_file: Path
     """Absolute; in the file it is relative to the config file's folder."""
     corridor_m: float

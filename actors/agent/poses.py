@@ -47,6 +47,10 @@ class PoseLog:
             while self._waiting and self._waiting[0][1] <= truth.seq:
                 self._place(self._waiting.popleft()[0], truth)
 
+    def truth_at(self, seq: int) -> Truth | None:
+        """The truth of frame seq, if it came and is among the recent ones."""
+        return self._recent.get(seq)
+
     def add_decision(self, decision: Decision) -> None:
         """Take a decision; a SENSING one places the node current before it (the tree's update
         in that cycle makes the next one current). None after ``finish``."""

@@ -16,7 +16,8 @@ from actors.agent.config import AppConfig
 from actors.agent.poses import PoseLog
 from actors.agent.results import (ResultWrites, RunRecord, append_data_analysis, build_run_record, data_analysis_values,
                                   write_run_json)
-from bridge.messages import CellMapSnapshot, Decision, Message, RunResult, TreeSnapshot, TruthBatch
+from bridge.messages import CellMapSnapshot, Decision, Message, RunResult, TreeSnapshot, Truth, TruthBatch
+from world.enums import Mode
 from world.geometry import World
 
 log = logging.getLogger("agent")
@@ -33,20 +34,32 @@ class RunRecorder:
         self.truths = PoseLog()
         """The body's ground truth: the run's poses and where each node was sensed."""
         self.last_decision: Decision | None = None
+        self.speed_run_from: tuple[float, float] | None = None
+        """(robot time s, distance m) where the speed run began (contest scoring), once heard."""
+        self._speed_run_seq: int | None = None
 
     def take(self, msg: Message) -> None:
         """Keep one message of the run (the first result only)."""
         if isinstance(msg, TruthBatch):
             self.truths.add_truths(msg.truths)
+            if self._speed_run_seq is not None and self.speed_run_from is None:
+                self._mark_speed_run(self.truths.truth_at(self._speed_run_seq))
         elif isinstance(msg, Decision):
             self.last_decision = msg
             self.truths.add_decision(msg)
+            if msg.mode == Mode.SPEED_RUN and self._speed_run_seq is None:
+                self._speed_run_seq = msg.seq
+                self._mark_speed_run(self.truths.truth_at(msg.seq))
         elif isinstance(msg, TreeSnapshot):
             self.tree = msg
         elif isinstance(msg, CellMapSnapshot):
             self.cell_map = msg
         elif isinstance(msg, RunResult) and self.result is None:
             self.result = msg
+
+    def _mark_speed_run(self, truth: Truth | None) -> None:
+        if truth is not None:
+            self.speed_run_from = (truth.t_s, truth.distance_m)
 
     @property
     def robot_time_s(self) -> float:
@@ -92,6 +105,7 @@ class RunRecorder:
             shortest_path_m=self.world.shortest_path_m(),
             collisions=truth.contacts if truth else 0,
             failure_override=failure,
+            speed_run_from=self.speed_run_from,
         )
 
     def write(self, record: RunRecord, *, out: Path, config: AppConfig, writes: ResultWrites,
@@ -105,7 +119,7 @@ class RunRecorder:
         if cell_map is not None:
             writes.write(out / "cell_map.txt", lambda: self._write_cell_map(cell_map, out / "cell_map.txt"))
         section = writes.write(analysis_file, lambda: append_data_analysis(
-            analysis_file, maze_number=config.maze_number,
+            analysis_file, maze_number=config.maze_number, maze=record.maze,
             section_values=data_analysis_values(record=record, config=config)))
         self.draw(record, out=out, writes=writes)
         return section

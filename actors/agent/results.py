@@ -58,6 +58,12 @@ class RunRecord(msgspec.Struct, frozen=True, kw_only=True):
     strategy: str
     cell_map: dict[str, list[list[int | str]]] | None
     """The cell-map strategies' sensed map (CellMap.to_dict); null for the tree strategy."""
+    search_time_s: float | None = None
+    search_distance_m: float | None = None
+    """Contest scoring: the search is the run until its speed run began (the whole run without one)."""
+    speed_run_time_s: float | None = None
+    speed_run_distance_m: float | None = None
+    """The speed run, from its first decision to the end; null for a run without one."""
 
 
 RUN_KEYS: tuple[str, ...] = RunRecord.__struct_fields__
@@ -85,15 +91,18 @@ DATA_ANALYSIS_KEYS: tuple[str, ...] = (
 
 
 def section_name(
-    *, maze_number: int, priority_list: list[str], intelligence: str, existing_sections: Iterable[str]
+    *, maze_number: int | None, priority_list: list[str], intelligence: str, existing_sections: Iterable[str],
+    maze: str = "",
 ) -> str:
-    """``Maze_<n>_<initials>_<k>`` (``_RANDOM`` for mid), k the first index not yet used."""
+    """``Maze_<n>_<initials>_<k>`` (``_RANDOM`` for mid), k the first index not yet used; without
+    a maze number, the maze file's name stands for ``Maze_<n>`` (``loops_16x16_k20_s3_NEWS_0``)."""
     tag = "RANDOM" if intelligence == "mid" else "".join(name[0] for name in priority_list)
+    head = f"Maze_{maze_number}" if maze_number is not None else Path(maze).stem
     taken = set(existing_sections)
     k = 0
-    while f"Maze_{maze_number}_{tag}_{k}" in taken:
+    while f"{head}_{tag}_{k}" in taken:
         k += 1
-    return f"Maze_{maze_number}_{tag}_{k}"
+    return f"{head}_{tag}_{k}"
 
 
 def build_run_record(
@@ -107,13 +116,17 @@ def build_run_record(
     shortest_path_m: float,
     collisions: int,
     failure_override: str | None = None,
+    speed_run_from: tuple[float, float] | None = None,
 ) -> RunRecord:
     """run.json's content from the controller's result.
 
     failure_override marks the run failed with that reason whatever the controller said (e.g.
-    the agent aborted it). A non-finite metric (e.g. no path known) is written as null.
+    the agent aborted it). speed_run_from is (robot time s, distance m) where the speed run
+    began, None without one. A non-finite metric (e.g. no path known) is written as null.
     """
     failed = failure_override is not None
+    search = speed_run_from or (result.t_s, distance_m)
+    speed_run = None if speed_run_from is None else (result.t_s - search[0], distance_m - search[1])
     return RunRecord(
         solved=result.solved and not failed,
         failure=failure_override if failed else result.failure,
@@ -137,6 +150,10 @@ def build_run_record(
         collisions=collisions,
         strategy=config.robot.strategy,
         cell_map=result.cell_map,
+        search_time_s=_finite(search[0]),
+        search_distance_m=_finite(search[1]),
+        speed_run_time_s=None if speed_run is None else _finite(speed_run[0]),
+        speed_run_distance_m=None if speed_run is None else _finite(speed_run[1]),
     )
 
 
@@ -223,10 +240,12 @@ def read_run_json(path: Path) -> RunRecord:
         raise ValueError(f"{path}: not a run record: {exc}") from None
 
 
-def append_data_analysis(path: Path, *, maze_number: int, section_values: Mapping[str, str]) -> str:
+def append_data_analysis(path: Path, *, maze_number: int | None, section_values: Mapping[str, str],
+                         maze: str = "") -> str:
     """Append one run's section to data_analysis.conf (created if absent); return its name.
 
-    The section is named from maze_number and the values' priority_list and intelligence.
+    The section is named from maze_number (else the maze file's name) and the values'
+    priority_list and intelligence.
     The existing content is kept byte for byte; the file is replaced atomically.
     """
     path = Path(path)
@@ -241,6 +260,7 @@ def append_data_analysis(path: Path, *, maze_number: int, section_values: Mappin
         priority_list=parse_priority(section_values["priority_list"]),
         intelligence=section_values["intelligence"],
         existing_sections=parser.sections(),
+        maze=maze,
     )
     section = configparser.ConfigParser(interpolation=None)
     section[name] = dict(section_values)

@@ -393,3 +393,8 @@ def test_digest_follows_the_content(tmp_path: Path) -> None:
     assert config_digest(path) != first
     with pytest.raises(ConfigError, match="cannot read"):
         config_digest(tmp_path / "gone.conf")
+
+
+def test_an_empty_maze_number_leaves_the_results_to_the_maze_file_name(tmp_path: Path) -> None:
+    cfg = load_config(write_config(tmp_path, set_={("MAZE", "maze_number"): ""}))
+    assert cfg.maze_number is None and cfg.maze_file.name == "maze_1.txt"

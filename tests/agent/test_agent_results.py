@@ -33,7 +33,8 @@ REFERENCE = json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.exists() el
 EXPECTED_RUN_KEYS = (
     "solved failure maze body priority_list intelligence seed speed number_of_nodes "
     "number_of_dead_end tree_dict trajectory performed_com_actions sim_time_s wall_time_s "
-    "distance_m shortest_path_m rotations balance_events collisions strategy cell_map"
+    "distance_m shortest_path_m rotations balance_events collisions strategy cell_map "
+    "search_time_s search_distance_m speed_run_time_s speed_run_distance_m"
 ).split()
 EXPECTED_DATA_KEYS = (
     "maze_solved execution_time_sec speed rotation_speed safe_distance safe_side_distance "
@@ -112,6 +113,25 @@ def test_section_name_uses_initials_and_the_first_free_index() -> None:
     assert name(["Maze_1_SWEN_0"]) == "Maze_1_SWEN_1"
     assert name(["Maze_1_SWEN_0", "Maze_1_SWEN_2"]) == "Maze_1_SWEN_1"
     assert name(["Maze_2_SWEN_0", "Maze_1_NWES_0"]) == "Maze_1_SWEN_0"
+
+
+def test_without_a_maze_number_the_section_is_named_after_the_maze_file() -> None:
+    news = ["NORTH", "EAST", "WEST", "SOUTH"]
+    first = section_name(maze_number=None, priority_list=news, intelligence="low", existing_sections=[],
+                         maze="loops_16x16_k20_s3.txt")
+    again = section_name(maze_number=None, priority_list=news, intelligence="low", existing_sections=[first],
+                         maze="loops_16x16_k20_s3.txt")
+    assert (first, again) == ("loops_16x16_k20_s3_NEWS_0", "loops_16x16_k20_s3_NEWS_1")
+
+
+def test_the_search_and_the_speed_run_are_scored_apart() -> None:
+    rec = as_json(record(config(), run_result(), distance_m=30.0, speed_run_from=(100.0, 24.0)))
+    assert (rec["search_time_s"], rec["search_distance_m"]) == (100.0, 24.0)
+    assert rec["speed_run_time_s"] == pytest.approx(rec["sim_time_s"] - 100.0)
+    assert rec["speed_run_distance_m"] == pytest.approx(6.0)
+    whole = as_json(record(config(), run_result(), distance_m=30.0))
+    assert (whole["search_time_s"], whole["search_distance_m"]) == (whole["sim_time_s"], 30.0)
+    assert whole["speed_run_time_s"] is None and whole["speed_run_distance_m"] is None
 
 
 def test_section_name_is_random_for_mid_and_initials_for_high() -> None:
