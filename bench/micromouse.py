@@ -1,7 +1,8 @@
 """Contest scoring: micromouse against flood fill on 16x16 mazes with loops, in the same run.
 
 The suite: the 40 generated contest mazes (world.loops.contest_mazes) and every 16x16 maze of
-``mazes/`` with a goal and loops (the shipped generated loop mazes and the classic layouts).
+``mazes/`` with a goal and loops (``mazes/contest/``: generated loop mazes, and classic layouts of
+long corridors from world.loops.generate_corridor_maze).
 Each run is scored as a contest scores it: the search (start, goal, back to the start: until
 the speed run begins) and the speed run, each with its distance (ground truth) and robot time.
 Printed per strategy and body: search distance ÷ shortest path (median, max), the speed runs
@@ -68,7 +69,7 @@ class Score:
 def shipped_mazes(folder: Path = MAZES, *, size: int = 16) -> list[Maze]:
     """The size x size mazes of folder with goal cells and loops, by file name."""
     out = []
-    for path in sorted(folder.glob("*.txt")):
+    for path in sorted(folder.rglob("*.txt")):
         try:
             maze = load_maze(path, allow_loops=True)
         except MazeError:

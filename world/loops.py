@@ -70,6 +70,49 @@ def generate_loop_maze(*, width: int = 16, height: int = 16, loops: int, seed: i
                 name=f"loops_{width}x{height}_k{loops}_s{seed}")
 
 
+def generate_corridor_maze(*, width: int = 16, height: int = 16, loops: int, seed: int) -> Maze:
+    """A classic-contest layout: long winding corridors (a depth-first backtracker instead of
+    Kruskal), the centre room with a single entrance, then ``loops`` walls removed away from the
+    start and the room; the same per seed."""
+    for label, side in (("width", width), ("height", height)):
+        if not MIN_SIDE <= side <= MAX_SIDE:
+            raise ValueError(f"corridor maze {label}={side} is out of range {MIN_SIDE}..{MAX_SIDE}")
+    rng = np.random.default_rng(seed)
+    goal = centre_goal(width, height)
+    h = np.ones((height + 1, width), dtype=bool)
+    v = np.ones((height, width + 1), dtype=bool)
+    edges = _interior_edges(width, height)
+    for a, b in edges:
+        if a in goal and b in goal:
+            _open(h, v, a, b)
+    north = (START[0], START[1] + 1)
+    _open(h, v, START, north)
+    seen, stack = {START, north}, [north]
+    while stack:
+        c, r = stack[-1]
+        ahead = [(c + dc, r + dr) for dc, dr in ((1, 0), (-1, 0), (0, 1), (0, -1))]
+        ahead = [n for n in ahead if 0 <= n[0] < width and 0 <= n[1] < height and n not in seen]
+        if not ahead:
+            stack.pop()
+            continue
+        nxt = ahead[int(rng.integers(len(ahead)))]
+        a, b = min((c, r), nxt), max((c, r), nxt)
+        _open(h, v, a, b)
+        if nxt in goal:
+            seen |= goal  # one way into the room; the search goes on from beyond the far corridors
+            continue
+        seen.add(nxt)
+        stack.append(nxt)
+    closed = [(a, b) for a, b in edges if _closed(h, v, a, b) and START not in (a, b) and not {a, b} & goal]
+    if not 0 <= loops <= len(closed):
+        raise ValueError(f"loops={loops} is out of range 0..{len(closed)} for a {width}x{height} maze")
+    for k in sorted(rng.choice(len(closed), size=loops, replace=False)):
+        _open(h, v, *closed[k])
+    return Maze(width=width, height=height, h_walls=h, v_walls=v, start=START,
+                start_heading_deg=HEADING_DEG["N"], goal_cells=goal,
+                name=f"corridors_{width}x{height}_k{loops}_s{seed}")
+
+
 def _interior_edges(width: int, height: int) -> list[tuple[Cell, Cell]]:
     """Every pair of neighbouring cells, west/south cell first, in a fixed order."""
     east = [((c, r), (c + 1, r)) for r in range(height) for c in range(width - 1)]

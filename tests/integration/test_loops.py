@@ -225,6 +225,24 @@ def test_launch_floodfill_saves_the_cell_map_and_draws_it(tmp_path: Path) -> Non
     assert "floodfill" in done.stdout and "SOLVED" in done.stdout
 
 
+def test_launch_micromouse_scores_search_and_speed_run_and_names_results_after_the_maze(tmp_path: Path) -> None:
+    maze = generate_loop_maze(width=8, height=8, loops=6, seed=3)
+    config = tmp_path / "config.conf"
+    config.write_text((ROOT / "config.conf").read_text(encoding="utf-8").replace(
+        "maze_number = 1", "maze_number =").replace("file = mazes/", f"file = {ROOT / 'mazes'}/"), encoding="utf-8")
+    done, out = _launch(tmp_path, maze, "--strategy", "micromouse", "--config", str(config), "--priority", "NEWS")
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "run.json").read_text())
+    assert (record["solved"], record["strategy"], record["collisions"]) == (True, "micromouse", 0)
+    assert CellMap.from_dict(record["cell_map"]).mismatches(maze) == []
+    assert record["search_time_s"] + record["speed_run_time_s"] == pytest.approx(record["sim_time_s"])
+    assert record["search_distance_m"] + record["speed_run_distance_m"] == pytest.approx(record["distance_m"])
+    # the speed run drives the shortest path (its length to the gate, seen with the nose, is a little less)
+    assert 0.9 * record["shortest_path_m"] < record["speed_run_distance_m"] <= record["shortest_path_m"]
+    sections = [line for line in (out / "data_analysis.conf").read_text().splitlines() if line.startswith("[")]
+    assert sections == [f"[{maze.name}_NEWS_0]"]
+
+
 def test_launch_tree_on_a_maze_with_loops_ends_with_the_loop_message(tmp_path: Path) -> None:
     maze = generate_loop_maze(width=8, height=8, loops=6, seed=2)  # the tree search comes round a loop
     done, out = _launch(tmp_path, maze)
