@@ -6,7 +6,7 @@ import networkx as nx
 import pytest
 
 from world.geometry import build_world
-from world.loops import centre_goal, contest_mazes, generate_loop_maze
+from world.loops import centre_goal, contest_mazes, generate_corridor_maze, generate_loop_maze
 from world.maze_file import HEADING_DEG, format_maze, parse_maze
 
 
@@ -72,3 +72,21 @@ def test_refused_sizes_and_loop_counts_say_why_in_one_line(kwargs, message) -> N
     with pytest.raises(ValueError, match=message) as info:
         generate_loop_maze(**kwargs)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("loops,seed", [(0, 1), (6, 1), (30, 4)])
+def test_corridor_maze_has_k_loops_one_way_into_the_goal_room_and_long_corridors(loops, seed) -> None:
+    maze = generate_corridor_maze(loops=loops, seed=seed)
+    assert maze == generate_corridor_maze(loops=loops, seed=seed) and maze.name == f"corridors_16x16_k{loops}_s{seed}"
+    g = maze.graph()
+    assert nx.is_connected(g)
+    assert g.number_of_edges() - g.number_of_nodes() + 1 == loops + 1  # k loops + the goal room
+    assert maze.boundary_gaps() == [] and maze.start == (0, 0) and maze.open_sides((0, 0)) == ["N"]
+    goal = maze.goal_cells
+    assert goal == centre_goal(16, 16)
+    assert sum(1 for a, b in g.edges if (a in goal) != (b in goal)) == 1  # the room is entered once
+    # a backtracker's corridors: fewer junctions than Kruskal's maze of the same loops
+    junctions = sum(1 for cell in g if g.degree(cell) >= 3)
+    kruskal = generate_loop_maze(loops=loops, seed=seed).graph()
+    assert junctions < sum(1 for cell in kruskal if kruskal.degree(cell) >= 3)
+    assert parse_maze(format_maze(maze), allow_loops=True) == maze
