@@ -6,8 +6,9 @@ route over sides known to be open, is proven shortest when the flood through unk
 finds nothing shorter from the start. Until then the robot drives to the nearest cell (by the
 optimistic flood from where it is, plus that cell's distance to the start: the way home explores
 it) that is not visited yet and lies on a route shorter than K. Proven, it returns to the start
-and speed-runs that route: straight runs are driven through without stopping, the robot stops
-only to turn. Decisions say EXPLORING during the search, RETURNING on the way back, SPEED_RUN.
+over sides known to be open (no unknown side can help any more) and speed-runs the route:
+straight runs are driven through without stopping, the robot stops only to turn. Decisions say
+EXPLORING during the search, RETURNING on the way back, SPEED_RUN.
 
 The maze's extent is taken as what was sensed, and at least as far beyond the goal cells as the
 start lies before them (the goal of a contest maze is its centre).
@@ -73,20 +74,16 @@ class Micromouse(Floodfill):
             log.info("SPEED RUN: %d cells along the proven shortest path", len(path) - 1)
         if self.mode == SPEED_RUN:
             return self._follow(cell, cmap)
-        if not self.reached_goal:
-            targets = self.goals
-        elif self.proven:
-            targets = frozenset({self.start})
-        else:
-            targets = frozenset({self._explore_target(cell, cmap)})
-        return self._toward(cell, cmap, heading, targets)
+        if self.proven:
+            return self._side(cell, cmap, heading, known_flood(cmap, self.start))
+        targets = self.goals if not self.reached_goal else frozenset({self._explore_target(cell, cmap)})
+        return self._side(cell, cmap, heading, self._distances(cmap, targets, cell))
 
-    def _toward(self, cell: Cell, cmap: CellMap, heading: Compass, targets: frozenset[Cell]) -> Compass:
-        """The open side whose neighbour is nearest targets (ties: straight on, then priority)."""
-        dist = self._distances(cmap, targets, cell)
+    def _side(self, cell: Cell, cmap: CellMap, heading: Compass, dist: dict[Cell, int]) -> Compass:
+        """The open side whose neighbour is nearest by dist (ties: straight on, then priority)."""
         sides = [s for s in cmap.open_sides(cell) if neighbour(cell, s) in dist]
         if not sides:
-            raise ControllerFailure(f"no way from cell {cell} to {sorted(targets)} on the map sensed so far")
+            raise ControllerFailure(f"no way on from cell {cell} on the map sensed so far")
         order = [heading] + [s for s in self.priority if s is not heading]
         return min(sides, key=lambda s: (dist[neighbour(cell, s)], order.index(s)))
 
