@@ -9,7 +9,7 @@ Printed per strategy and body: search distance ÷ shortest path (median, max), t
 whose planned route is a shortest path, speed-run distance ÷ shortest path and time, contacts
 and map errors (every side of a visited cell against the real maze). Kinematic body by default;
 ``--pybullet N`` also runs micromouse on the first N mazes of the suite with the PyBullet body.
-Asserts nothing.
+One line per run as it ends, then the table; asserts nothing.
 
     python -m bench.micromouse [--mazes 40] [--pybullet 10] [--jobs 2]
 """
@@ -173,12 +173,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default %(default)s)")
     args = parser.parse_args(argv)
     suite = shipped_mazes() + contest_mazes(args.mazes)
-    jobs: list[Job] = [(m, "micromouse", "pybullet") for m in suite[:args.pybullet]]
-    jobs += [(m, s, "kinematic") for m in suite for s in STRATEGIES]
-    print(f"{len(suite)} mazes ({len(suite) - args.mazes} from {MAZES.name}/), {len(jobs)} runs")
+    jobs: list[Job] = [(m, s, "kinematic") for m in suite for s in STRATEGIES]
+    jobs += [(m, "micromouse", "pybullet") for m in suite[:args.pybullet]]
+    print(f"{len(suite)} mazes ({len(suite) - args.mazes} from {MAZES.name}/), {len(jobs)} runs", flush=True)
     t0 = time.perf_counter()
+    scores = []
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-        scores = list(pool.imap_unordered(run, jobs))
+        for s in pool.imap_unordered(run, jobs):
+            scores.append(s)
+            print(f"{s.body:<9} {s.strategy:<10} {s.maze:<24} solved {s.solved!s:<5} search "
+                  f"{s.search_m / s.shortest_m:5.2f} speed run {s.speed_run_cells:3d}/{s.shortest_cells:<3d} cells "
+                  f"{s.speed_run_s:6.1f} s, {s.contacts} contacts, {s.map_errors} map errors", flush=True)
     report(scores)
     print(f"\n{len(jobs)} runs in {time.perf_counter() - t0:.0f} s wall")
     return 0
