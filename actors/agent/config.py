@@ -67,6 +67,8 @@ class Spec:
     fmt: str = "g"
     """How float bounds are written in messages and in config.conf's comments."""
     choices: tuple[str, ...] = ()
+    blank: bool = False
+    """An empty value is allowed and means none (None)."""
 
     @property
     def expected(self) -> str:
@@ -94,6 +96,8 @@ class Spec:
     def parse(self, text: str, *, base: Path) -> object:
         """The value of text, or _Invalid; a relative path is looked for in base, then in the
         current folder, then in the project's folder (``path_candidates``)."""
+        if self.blank and not text:
+            return None
         if self.kind in ("int", "float"):
             return self._number(text)
         if self.kind == "choice":
@@ -162,7 +166,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("ROBOT", "auto_balancing"): Spec(kind="onoff"),
     ("ROBOT", "seed"): Spec(kind="int", lo=0, hi=2**32 - 1),
     ("ROBOT", "strategy"): Spec(kind="strategy"),
-    ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999),
+    ("MAZE", "maze_number"): Spec(kind="int", lo=0, hi=9999, blank=True),
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=CORRIDOR_RANGE_M[0], hi=CORRIDOR_RANGE_M[1], fmt=".2f"),
     ("MAZE", "wall_m"): Spec(kind="float", lo=MIN_WALL_M, hi=MAX_WALL_M, fmt=".2f"),
@@ -234,7 +238,8 @@ class AppConfig:
     """A validated configuration: the controller's parameters plus the agent's own."""
 
     robot: ControllerConfig
-    maze_number: int
+    maze_number: int | None
+    """None (an empty value): the results are named after the maze file."""
     maze_file: Path
     """Absolute; in the file, relative to the config file's folder, else the current folder, else
     the project's (``path_candidates``)."""
