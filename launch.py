@@ -115,11 +115,22 @@ def report(message: str) -> None:
     print(f"launch: {message}", file=sys.stderr, flush=True)
 
 
+def _exit_on_sigterm(signum: int, _frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     from metalphoenix.result import BadInput, NoResults
 
+    import atexit
     import dataclasses
     import shlex
+    import signal
+
+    # A SIGTERM ends launch through its exit handlers (its registry entry and credentials are
+    # removed); while the actors run the supervisor handles it, and stops them first.
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    atexit.register(signal.signal, signal.SIGTERM, signal.SIG_IGN)  # the last exit handler: no death after
 
     options = dataclasses.replace(launching.options_from_args(build_parser().parse_args(argv)),
                                   command_line=shlex.join(["python", "launch.py", *(sys.argv[1:] if argv is None else argv)]))

@@ -335,7 +335,35 @@ class Supervisor:
         return await self._watch()
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def run_supervisor(supervisor: Supervisor) -> Outcome:
-    """Run a supervisor in a fresh event loop."""
-    return asyncio.run(supervisor.run())
+    """Run a supervisor in a fresh event loop. Once it is over, a stop request is held (noted,
+    not acted on) until ``release_stop_signals``: the run's results are being written, and a
+    Ctrl-C or SIGTERM then would lose them (asyncio would leave the default handlers behind,
+    which end the process before its exit handlers run)."""
+    held = supervisor.handle_signals and threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS} if held else {}
+    try:
+        return asyncio.run(supervisor.run())
+    finally:
+        for sig in previous:
+            signal.signal(sig, _held)
+        _released.clear()
+        _released.update(previous)
+
+
+_released: dict[signal.Signals, Any] = {}
+
+
+def _held(signum: int, _frame: object) -> None:
+    """A stop request after the run: its results are being written, launch exits just after."""
+
+
+def release_stop_signals() -> None:
+    """Give SIGINT and SIGTERM back the handlers they had before run_supervisor."""
+    for sig, handler in _released.items():
+        signal.signal(sig, handler)
+    _released.clear()
 

@@ -35,7 +35,7 @@ from bridge.launches import RegistryError, register_launch, registry_dir
 from bridge.prologue import one_line
 from bridge.security import Security
 from bridge.session import DEFAULT_HUB, Endpoints, hub_line, open_hub
-from bridge.supervisor import ActorSpec, Supervisor, run_supervisor
+from bridge.supervisor import ActorSpec, Outcome, Supervisor, release_stop_signals, run_supervisor
 from bridge.tap import Tap
 from bridge.watchdog import HANG_TIMEOUT_S, REMOTE_TIMEOUT_S
 from metalphoenix.result import BadInput, ExploreResult, NoResults
@@ -424,9 +424,17 @@ def run(plan: Plan, *, report: Report, live: bool = False, report_hub: Report | 
                     maze=cfg.maze_file, corridor_m=cfg.corridor_m, wall_m=cfg.wall_m)
     started = time.time()
     try:
-        outcome = run_supervisor(supervisor)
+        return _after(plan, outcome=run_supervisor(supervisor), out=out, tap=tap, started=started)
     except ConnectionError as exc:
         raise BadInput(str(exc)) from None
+    finally:
+        release_stop_signals()
+
+
+def _after(plan: Plan, *, outcome: Outcome, out: Path, tap: Tap, started: float) -> ExploreResult:
+    """The run's result once its actors are gone: run.json, written from the hub's record if the
+    agent wrote none."""
+    options, cfg = plan.options, plan.cfg
     interrupted = outcome.status == 130
     run_json = out / "run.json"
     if not run_json.exists() or run_json.stat().st_mtime < started:

@@ -121,3 +121,25 @@ def test_an_explicit_listen_on_a_taken_port_is_an_error_and_leaves_no_run_folder
     assert len(lines) == 1 and lines[0].startswith(f"launch: cannot open a Zenoh session listening on tcp/127.0.0.1:{port}")
     assert "Address already in use" in lines[0] and ".rs:" not in lines[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_a_launch_stopped_by_sigterm_again_and_again_leaves_no_registry_entry_nor_credentials(tmp_path: Path) -> None:
+    # SIGTERM every 50 ms from the moment the launch registered, through its actors' stop, the
+    # writing of its results and its exit: at no point may it die before its exit handlers ran.
+    proc = start_launch(tmp_path, "--body", "remote", "--timeout", "60", "--out", str(tmp_path / "out"))
+    try:
+        assert wait_for(lambda: len(entries(tmp_path)) == 1, timeout_s=30)
+        [entry] = entries(tmp_path)
+        secrets = Path(str(entry["secrets"]))
+        assert secrets.is_dir()
+        while proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            time.sleep(0.05)
+        _, stderr = proc.communicate(timeout=30)
+        assert proc.returncode in (130, 143), stderr  # never killed by the signal itself
+        assert "Traceback" not in stderr, stderr
+        assert entries(tmp_path) == [] and not secrets.exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
