@@ -189,6 +189,8 @@ def actor_specs(args: argparse.Namespace, *, cfg: AppConfig, out: Path, hub: str
             body.append("--realtime")
         for fault in args.fault:
             body += ["--fault", fault]
+        if cfg.realism != "ideal":
+            body += ["--realism", cfg.realism]
         if kind.hardware:
             body += ["--hardware", args.hardware]
         specs.append(ActorSpec(name="body", argv=body))
@@ -283,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--fault needs a simulated body ({simulated}), not --body {args.body}")
         for fault in args.fault:
             parse_fault(fault)
+        if cfg.realism != "ideal" and not get_body(args.body).simulated:
+            raise ValueError(f"--realism {cfg.realism} needs a simulated body, not --body {args.body}")
         keys = Keys(robot=args.robot, namespace=args.namespace)
         hub = (args.listen or [DEFAULT_HUB])[0]
         if hub.endswith(":0"):

@@ -54,7 +54,7 @@ class _Invalid(Exception):
     """Why a value was refused (the caller adds where it came from)."""
 
 
-Kind = Literal["int", "float", "choice", "onoff", "priority", "file", "text", "name", "endpoints"]
+Kind = Literal["int", "float", "choice", "onoff", "priority", "file", "text", "name", "endpoints", "realism"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -81,6 +81,7 @@ class Spec:
             "text": "a non-empty text",
             "name": "letters, digits, '_' or '-'",
             "endpoints": "comma-separated <protocol>/<address>, or nothing",
+            "realism": "a realism profile NAME[,-EFFECT...] (docs/realism.md)",
         }[self.kind]
 
     @property
@@ -110,6 +111,13 @@ class Spec:
             if not path.is_file():
                 raise _Invalid(f"no such file ({path})")
             return path
+        if self.kind == "realism":
+            from actors.body.realism import parse_realism
+
+            try:
+                return parse_realism(text).name
+            except ValueError as exc:
+                raise _Invalid(str(exc)) from None
         if self.kind == "text":
             if not text:
                 raise _Invalid("empty")
@@ -156,6 +164,7 @@ SPECS: dict[tuple[str, str], Spec] = {
     ("MAZE", "file"): Spec(kind="file"),
     ("MAZE", "corridor_m"): Spec(kind="float", lo=CORRIDOR_RANGE_M[0], hi=CORRIDOR_RANGE_M[1], fmt=".2f"),
     ("MAZE", "wall_m"): Spec(kind="float", lo=MIN_WALL_M, hi=MAX_WALL_M, fmt=".2f"),
+    ("MAZE", "realism"): Spec(kind="realism"),
     ("UTILITY", "log_folder"): Spec(kind="text"),
     ("UTILITY", "ext"): Spec(kind="name"),
     ("UTILITY", "severity"): Spec(kind="choice", choices=SEVERITIES),
@@ -176,6 +185,7 @@ FIELDS: dict[tuple[str, str], str] = {
     ("MAZE", "file"): "maze_file",
     ("MAZE", "corridor_m"): "corridor_m",
     ("MAZE", "wall_m"): "wall_m",
+    ("MAZE", "realism"): "realism",
     ("UTILITY", "log_folder"): "log_folder",
     ("UTILITY", "ext"): "log_ext",
     ("UTILITY", "severity"): "severity",
@@ -211,6 +221,8 @@ OVERRIDES: dict[str, Override] = {
     "strategy": Override(section="ROBOT", key="strategy", help="exploration strategy (docs/strategies.md)",
                          described=lambda: {name: way.description for name, way in strategies().items()}),
     "maze": Override(section="MAZE", key="file", help="maze file in the micromouse text format", metavar="FILE"),
+    "realism": Override(section="MAZE", key="realism", metavar="PROFILE",
+                        help="the simulated car's imperfections: ideal, car, or car,-EFFECT... (docs/realism.md)"),
     "severity": Override(section="UTILITY", key="severity", help="log severity"),
 }
 """Command-line option (without ``--``) -> the key it overrides: the one list of the options that
@@ -227,6 +239,8 @@ class AppConfig:
     """Absolute; in the file it is relative to the config file's folder."""
     corridor_m: float
     wall_m: float
+    realism: str = "ideal"
+    """The simulated body's realism profile (actors.body.realism), as written."""
     log_folder: str
     """Relative to the run folder."""
     log_ext: str

@@ -58,6 +58,8 @@ class RunRecord(msgspec.Struct, frozen=True, kw_only=True):
     strategy: str
     cell_map: dict[str, list[list[int | str]]] | None
     """The cell-map strategies' sensed map (CellMap.to_dict); null for the tree strategy."""
+    realism: str = "ideal"
+    """The simulated body's realism profile (its draws come from ``seed``)."""
 
 
 RUN_KEYS: tuple[str, ...] = RunRecord.__struct_fields__
@@ -137,6 +139,7 @@ def build_run_record(
         collisions=collisions,
         strategy=config.robot.strategy,
         cell_map=result.cell_map,
+        realism=config.realism,
     )
 
 

@@ -19,6 +19,7 @@ from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.body.actor import BodyActor
 from actors.body.faults import FaultyBody, parse_fault
+from actors.body.realism import make_realistic, parse_realism
 from actors.body.registry import DEFAULT_BODY, BodyCore, bodies, get_body
 from world.cli import add_world_args, world_from_args
 
@@ -34,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a sensor fault (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
                         "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:left,right=0.01")
+    parser.add_argument("--realism", default="ideal", metavar="PROFILE",
+                        help="the car's imperfections: ideal (default), car, car,-EFFECT... (docs/realism.md)")
     parser.add_argument("--gui", action="store_true", help="PyBullet window")
     parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
     cars = " or ".join(name for name, kind in local.items() if kind.hardware)
@@ -47,12 +50,19 @@ def main(argv: list[str] | None = None) -> int:
     try:
         world = world_from_args(args)
         faults = [parse_fault(text) for text in args.fault]
+        realism = parse_realism(args.realism)
+        if not realism.ideal and not kind.simulated:
+            raise ValueError(f"--realism {args.realism} needs a simulated body, not --kind {args.kind}")
     except ValueError as exc:
         return prologue.refuse(exc, prog="body")
 
     def make_core() -> BodyCore:
-        core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
-                         hardware=args.hardware, car_file=args.car)
+        if realism.ideal:
+            core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
+                             hardware=args.hardware, car_file=args.car)
+        else:
+            core = make_realistic(args.kind, world=world, realism=realism, seed=args.seed,
+                                  noise_sigma_m=args.noise, gui=args.gui)
         return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core
 
     keys = keys_from_args(args)

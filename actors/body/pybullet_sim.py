@@ -90,11 +90,21 @@ class PyBulletSim(ControlClock):
         seed: int = 0,
         rays_per_sensor: int = 1,
         wall_height_m: float = 0.2,
+        wheel_gains: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0),
+        tyre_mu_long: float = TYRE_MU_LONG,
+        tyre_mu_lat: float = TYRE_MU_LAT,
     ) -> None:
         if not noise_sigma_m >= 0.0:
             raise ValueError(f"noise_sigma_m={noise_sigma_m} must be >= 0")
         if not (rays_per_sensor >= 1 and int(rays_per_sensor) == rays_per_sensor):
             raise ValueError(f"rays_per_sensor={rays_per_sensor} must be an integer >= 1")
+        if not (len(wheel_gains) == 4 and all(0.0 < g < 2.0 for g in wheel_gains)):
+            raise ValueError(f"wheel_gains={wheel_gains} must be four factors in (0, 2)")
+        if not (tyre_mu_long > 0.0 and tyre_mu_lat > 0.0):
+            raise ValueError(f"tyre_mu_long={tyre_mu_long}, tyre_mu_lat={tyre_mu_lat} must be > 0")
+        self._gains = tuple(float(g) for g in wheel_gains)
+        """Speed gain of each wheel: front left, rear left, front right, rear right."""
+        self._mu_long, self._mu_lat = float(tyre_mu_long), float(tyre_mu_lat)
         if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
             # p.connect(p.GUI) would end the whole process ("cannot connect to X server")
             raise RuntimeError("gui=True needs a display, but DISPLAY is not set (run headless or under Xvfb)")
@@ -391,7 +401,8 @@ class PyBulletSim(ControlClock):
         """Set the wheel targets and step ``steps`` times, the tyre forces before each step."""
         p.setJointMotorControlArray(
             self._robot, self._wheels, p.VELOCITY_CONTROL,
-            targetVelocities=[left_rad_s] * len(self._left) + [right_rad_s] * len(self._right),
+            targetVelocities=[speed * gain for speed, gain in zip(
+                [left_rad_s] * len(self._left) + [right_rad_s] * len(self._right), self._gains)],
             forces=[MOTOR_TORQUE_NM] * len(self._wheels), physicsClientId=self._cid,
         )
         for _ in range(steps):
@@ -427,7 +438,7 @@ class PyBulletSim(ControlClock):
             s_long = sx * fx + sy * fy
             s_lat = -sx * fy + sy * fx
             k = n / max(math.hypot(s_long, s_lat), TYRE_SLIP_EPS_M_S)
-            f_long, f_lat = -TYRE_MU_LONG * s_long * k, -TYRE_MU_LAT * s_lat * k
+            f_long, f_lat = -self._mu_long * s_long * k, -self._mu_lat * s_lat * k
             force = (f_long * fx - f_lat * fy, f_long * fy + f_lat * fx, 0.0)
             p.applyExternalForce(self._robot, link, force, (px, py, pz - r), p.WORLD_FRAME, physicsClientId=cid)
 
