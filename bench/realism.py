@@ -23,7 +23,7 @@ from bridge import prologue
 from bridge.messages import ControllerConfig
 from actors.agent.config import for_maze
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.realism import PROFILES, make_realistic, parse_realism
+from actors.body.realism import PROFILES, Realism, make_realistic, parse_realism
 from actors.controller.core import Controller
 from world.generator import generate_maze
 from world.geometry import World, build_world
@@ -54,8 +54,9 @@ class Case:
             return load_maze(MAZE_1)
         return generate_maze(width=self.width, height=self.height, seed=self.maze_seed)
 
-    def config(self, world: World) -> ControllerConfig:
-        return for_maze(ControllerConfig(priority_list=list(self.priority), speed=self.speed), world)
+    def config(self, world: World, realism: Realism) -> ControllerConfig:
+        return for_maze(ControllerConfig(priority_list=list(self.priority), speed=self.speed,
+                                         beam_half_angle_deg=realism.beam_half_angle_deg), world)
 
 
 _ORDERS = (("NORTH", "WEST", "EAST", "SOUTH"), ("SOUTH", "WEST", "EAST", "NORTH"), ("EAST", "NORTH", "SOUTH", "WEST"),
@@ -91,8 +92,9 @@ def run_case(case: Case, realism_text: str, seed: int, limit_s: float = float("i
     """One run of case under the profile with this seed, to its end or the time limit."""
     maze = case.maze()
     world = build_world(maze)
-    core = make_realistic("pybullet", world=world, realism=parse_realism(realism_text), seed=seed)
-    ctl = Controller(config=case.config(world))
+    realism = parse_realism(realism_text)
+    core = make_realistic("pybullet", world=world, realism=realism, seed=seed)
+    ctl = Controller(config=case.config(world, realism))
     wheels = DelayedWheels(core=core)
     longest = touching = seq = 0
     t0 = time.perf_counter()

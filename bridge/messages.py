@@ -199,6 +199,8 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     maze_cells: tuple[int, int] = (0, 0)
     """The maze's (width, height) in cells, which bounds how far the robot can drive straight;
     (0, 0): unknown (the largest maze a file may hold is assumed)."""
+    beam_half_angle_deg: float = 0.0
+    """Half-angle of the side rangers' beam (0: a ray): a side opening is seen that much late."""
 
 
 class Start(Message, frozen=True):

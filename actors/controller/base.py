@@ -25,6 +25,7 @@ from world.robot_model import RobotModel, Wheels
 from actors.controller.enums import ControllerFailure, Pair, pair_names
 from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.guard import SensorGuard, frame_fault
+from actors.controller.echoes import CONFIRM_FRAMES, EchoFilter
 from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion
 from actors.controller.tree import Tree
@@ -93,6 +94,7 @@ class ControllerBase:
         self.result: RunResult | None = None
         self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m, side_cells=max(config.maze_cells) or MAX_SIDE)
         self.latency = LatencyPredictor(model=model)
+        self.echoes = EchoFilter()
         self.performed = Performed()
         self.cycles = 0
         self.rotations = 0
@@ -174,7 +176,7 @@ class ControllerBase:
             checked = self.guard.check(frame)  # the sensors against the motion acting on them
         except ControllerFailure as exc:
             return self._fail(str(exc), frame)
-        wheels = self._run(self.latency.predict(checked))
+        wheels = self._run(self.latency.predict(self.echoes.confirm(checked)))
         self.guard.commanded(self.latency.acting)
         return wheels
 
@@ -194,7 +196,8 @@ class ControllerBase:
             return ended
         try:
             if self._algorithm_gen is None:
-                self._motion = Motion(model=self.model, config=self.config, frame=frame)
+                self._motion = Motion(model=self.model, config=self.config, frame=frame,
+                                      confirm_frames=CONFIRM_FRAMES)
                 self._algorithm_gen = self.algorithm()
                 wheels = next(self._algorithm_gen)
             else:

@@ -49,9 +49,12 @@ the attempt ends there, so that a contact never lasts more than a touch."""
 class Motion:
     """RUN, STOP, ROTATE, GO_TO_JUNCTION and BALANCE for one robot model and configuration."""
 
-    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame) -> None:
+    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame,
+                 confirm_frames: int = 1) -> None:
         self.model = model
         self.config = config
+        self.confirm_frames = confirm_frames
+        """Frames a sensor reads open before the frames say so (actors.controller.echoes)."""
         self.frame = frame
         self.previous = frame
         """The frame before ``frame`` (where a side that just opened was still a wall)."""
@@ -99,18 +102,23 @@ class Motion:
 
     def detection_lead_m(self) -> float:
         """How far past the wall's end the robot already is when a side opening is first seen:
-        half a period of travel on average, plus (or minus) where a ray slanted by the heading
-        error met the wall line, from the last reading of the side that opened."""
+        half a period of travel on average, plus the frames that confirmed the opening
+        (actors.controller.echoes), plus (or minus) where a ray slanted by the heading error met
+        the wall line, from the last reading of the side that opened, plus how far the back edge
+        of a wide beam still heard the wall."""
         prev, frame = self.previous, self.frame
         rel = math.radians(angle_diff_deg(frame.yaw_deg, Compass.nearest(frame.yaw_deg).value))
+        beam = math.tan(math.radians(self.config.beam_half_angle_deg))
         leads = []
         if frame.left_m is None and prev.left_m is not None:
-            leads.append(prev.left_m * math.sin(rel))
+            leads.append(prev.left_m * (math.sin(rel) + beam))
         if frame.right_m is None and prev.right_m is not None:
-            leads.append(-prev.right_m * math.sin(rel))
+            leads.append(prev.right_m * (beam - math.sin(rel)))
         slant_m = sum(leads) / len(leads) if leads else 0.0
-        half_period_m = self.model.linear_speed_m_s(self.config.speed) * self.model.control_period_s / 2
-        return slant_m + half_period_m
+        speed_m_s = self.model.linear_speed_m_s(self.config.speed)
+        half_period_m = speed_m_s * self.model.control_period_s / 2
+        confirming_m = speed_m_s * self.model.control_period_s * (self.confirm_frames - 1)
+        return slant_m + half_period_m + confirming_m
 
     # --- primitives --------------------------------------------------------------------
 

@@ -1,0 +1,44 @@
+"""Openings confirmed over a few frames: an ultrasonic ranger that misses one echo is not a door.
+
+A real HC-SR04 now and then hears no echo, and a wide beam catches far corners of a side
+corridor; either way one frame may call a wall open. ``EchoFilter`` passes a reading on as
+open (None) only once the sensor has read open for ``CONFIRM_FRAMES`` frames in a row; until
+then it passes on the last wall it read. A side reading beyond ``SIDE_OPEN_M`` counts as open:
+no side wall of a corridor is that far from a sensor at the corridor centre (the sides of a
+0.45-0.50 m corridor add up to at most 0.42 m).
+"""
+
+from __future__ import annotations
+
+import msgspec
+
+from bridge.messages import Frame
+
+CONFIRM_FRAMES = 3
+"""Frames in a row a sensor must read open before the controller believes it (one lost echo,
+held by the ranger until its next firing, spans one or two frames)."""
+SIDE_OPEN_M = 0.30
+"""A side reading beyond this is an opening (a far corner of the side corridor), not a wall."""
+
+
+class EchoFilter:
+    """Frames whose open readings have held for ``CONFIRM_FRAMES`` frames."""
+
+    def __init__(self) -> None:
+        self._open_for = {"front_m": CONFIRM_FRAMES, "left_m": CONFIRM_FRAMES, "right_m": CONFIRM_FRAMES}
+        self._last: dict[str, float | None] = {"front_m": None, "left_m": None, "right_m": None}
+
+    def confirm(self, frame: Frame) -> Frame:
+        """The frame with each unconfirmed opening replaced by that sensor's last wall."""
+        out: dict[str, float | None] = {}
+        for name in ("front_m", "left_m", "right_m"):
+            value: float | None = getattr(frame, name)
+            if value is not None and name != "front_m" and value > SIDE_OPEN_M:
+                value = None
+            if value is None:
+                self._open_for[name] += 1
+                out[name] = None if self._open_for[name] >= CONFIRM_FRAMES else self._last[name]
+            else:
+                self._open_for[name] = 0
+                self._last[name] = out[name] = value
+        return msgspec.structs.replace(frame, **out)
