@@ -14,9 +14,9 @@ import msgspec
 
 from bridge.messages import Frame
 
-CONFIRM_FRAMES = 3
-"""Frames in a row a sensor must read open before the controller believes it (one lost echo,
-held by the ranger until its next firing, spans one or two frames)."""
+CONFIRM_FRAMES = 5
+"""Frames in a row a sensor must read open before the controller believes it: a ranger holds a
+lost echo until its next firing, so up to three lost in a row (60 ms cycles) span four frames."""
 SIDE_OPEN_M = 0.30
 """A side reading beyond this is an opening (a far corner of the side corridor), not a wall."""
 

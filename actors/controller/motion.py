@@ -127,8 +127,8 @@ class Motion:
         yield from self.tick(self.drive_wheels(heading, self.config.speed))
 
     def stop(self) -> Generator[Wheels, Frame, None]:
-        """STOP: wheels off and the short settle pause."""
-        yield from self.pause(STOP_PAUSE_S)
+        """STOP: wheels off and the short settle pause, long enough to confirm an opening."""
+        yield from self.pause(max(STOP_PAUSE_S, self.confirm_frames * self.model.control_period_s))
 
     def go_to_junction(self, heading: Compass) -> Generator[Wheels, Frame, None]:
         """GO_TO_JUNCTION: drive on for the junction time or until the front is under safe_dist,

@@ -102,6 +102,11 @@ def control_policy(status: Status, frame: Frame, tree: Tree,
     # 5. stopped or sensing: decide where to go
     if status.state in (State.STOPPED, State.SENSING):
         status.state = State.SENSING
+        if left_open or right_open:
+            # standing at an open side is standing in a junction, however the robot got here
+            # (a front wall may stop it before a late-seen opening does): running on from here
+            # the open side behind is no new junction
+            status.position = Position.JUNCTION
         if status.mode is Mode.EXPLORING:
             return _exploring(status, frame, tree, config, heading)
         return _escaping(tree, heading)
