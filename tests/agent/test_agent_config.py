@@ -34,6 +34,7 @@ MALFORMED = {
     "text": "",
     "name": "a b",
     "endpoints": "127.0.0.1:7447",
+    "realism": "moon",
 }
 """A malformed value for each kind, and the words its message must hold (besides the value)."""
 
@@ -56,6 +57,7 @@ def allowed_text(section: str, key: str) -> str:
         "text": "empty",
         "name": "letters, digits",
         "endpoints": "<protocol>/<address>",
+        "realism": "is not one of ideal, car",
     }[spec.kind]
 
 

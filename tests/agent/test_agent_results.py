@@ -33,7 +33,7 @@ REFERENCE = json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.exists() el
 EXPECTED_RUN_KEYS = (
     "solved failure maze body priority_list intelligence seed speed number_of_nodes "
     "number_of_dead_end tree_dict trajectory performed_com_actions sim_time_s wall_time_s "
-    "distance_m shortest_path_m rotations balance_events collisions strategy cell_map"
+    "distance_m shortest_path_m rotations balance_events collisions strategy cell_map realism"
 ).split()
 EXPECTED_DATA_KEYS = (
     "maze_solved execution_time_sec speed rotation_speed safe_distance safe_side_distance "
@@ -304,3 +304,10 @@ def test_no_enum_reprs_in_written_files(tmp_path: Path) -> None:
         for repr_start in ("<Compass.", "<Command.", "Compass.", "Command.", "<NodeType."):
             assert repr_start not in text, name
         assert "NORTH" in text and "ROTATE" in text
+
+
+def test_run_json_records_the_realism_profile_beside_the_seed() -> None:
+    cfg = apply_overrides(config(), realism="car,-latency", seed="7")
+    fields = as_json(record(cfg, run_result()))
+    assert (fields["realism"], fields["seed"]) == ("car,-latency", 7)
+    assert as_json(record(config(), run_result()))["realism"] == "ideal"
