@@ -40,6 +40,8 @@ CENTRING_MAX_DEG = 10.0
 """The largest heading offset the centring asks for."""
 MAX_YAW_RATE_RAD_S = 1.0
 """The largest yaw rate the heading controller commands while driving."""
+STALL_BOOST = 0.5
+"""After each stalled spin attempt the slowest spin rate rises by this share of the full rate."""
 SPIN_STALL_S = 0.5
 SPIN_STALL_DEG = 0.05
 """A spin whose yaw moved less than this over SPIN_STALL_S is blocked (a wall, slipping wheels):
@@ -151,7 +153,12 @@ class Motion:
         cfg = self.config
         full_rate = abs(self.model.body_twist(-cfg.rot_speed, cfg.rot_speed)[1])
         period_s = self.model.control_period_s
+        stalls = 0
         for attempt in range(1, cfg.max_rot_attempts + 1):
+            # after a stall the slow spin is too slow for the motors (their dead band): spin harder,
+            # and stop within half a period's turn
+            floor_rate = min(1.0, STALL_BOOST * stalls) * full_rate
+            stop_deg = max(ROT_STOP_DEG, math.degrees(floor_rate * period_s) / 2.0)
             err = angle_diff_deg(target.value, self.frame.yaw_deg)
             if abs(err) <= ROT_ACCEPT_DEG:
                 return True
@@ -161,12 +168,12 @@ class Motion:
                     "counter-clockwise" if err > 0 else "clockwise")
             deadline_s = self.frame.t_s + 2.0 * math.radians(abs(err)) / full_rate + 2.0
             moved = (self.frame.t_s, self.frame.yaw_deg)
-            while abs(err) > ROT_STOP_DEG and self.frame.t_s < deadline_s:
+            while abs(err) > stop_deg and self.frame.t_s < deadline_s:
                 if abs(err) > ROT_SLOW_DEG:
                     rate = direction * full_rate
                 else:
-                    rate = math.copysign(min(ROT_SLOW_FRACTION * full_rate,
-                                             math.radians(abs(err)) / period_s), err)
+                    rate = math.copysign(max(floor_rate, min(ROT_SLOW_FRACTION * full_rate,
+                                                             math.radians(abs(err)) / period_s)), err)
                 yield from self.tick(self.model.wheels_for_twist(0.0, rate))
                 err = angle_diff_deg(target.value, self.frame.yaw_deg)
                 if abs(angle_diff_deg(self.frame.yaw_deg, moved[1])) >= SPIN_STALL_DEG:
@@ -174,6 +181,7 @@ class Motion:
                 elif self.frame.t_s - moved[0] >= SPIN_STALL_S - 1e-6:
                     log.debug("rotation to %s blocked at %.2f deg (attempt %d)", target.name,
                               self.frame.yaw_deg, attempt)
+                    stalls += 1
                     break
             yield from self.pause(SETTLE_PAUSE_S)
             err = angle_diff_deg(target.value, self.frame.yaw_deg)
