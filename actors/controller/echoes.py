@@ -14,9 +14,9 @@ import msgspec
 
 from bridge.messages import Frame
 
-CONFIRM_FRAMES = 5
+CONFIRM_FRAMES = 4
 """Frames in a row a sensor must read open before the controller believes it: a ranger holds a
-lost echo until its next firing, so up to three lost in a row (60 ms cycles) span four frames."""
+lost echo until its next firing, so two lost in a row (60 ms cycles) span at most three frames."""
 SIDE_OPEN_M = 0.30
 """A side reading beyond this is an opening (a far corner of the side corridor), not a wall."""
 
