@@ -23,7 +23,7 @@ from bridge import prologue
 from bridge.messages import ControllerConfig
 from actors.agent.config import for_maze
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.realism import PROFILES, Realism, make_realistic, parse_realism
+from actors.body.realism import PROFILES, Realism, make_realistic, with_rangers, parse_realism
 from actors.controller.core import Controller
 from world.generator import generate_maze
 from world.geometry import World, build_world
@@ -55,8 +55,8 @@ class Case:
         return generate_maze(width=self.width, height=self.height, seed=self.maze_seed)
 
     def config(self, world: World, realism: Realism) -> ControllerConfig:
-        return for_maze(ControllerConfig(priority_list=list(self.priority), speed=self.speed,
-                                         beam_half_angle_deg=realism.beam_half_angle_deg), world)
+        return for_maze(with_rangers(ControllerConfig(priority_list=list(self.priority), speed=self.speed),
+                                     realism), world)
 
 
 _ORDERS = (("NORTH", "WEST", "EAST", "SOUTH"), ("SOUTH", "WEST", "EAST", "NORTH"), ("EAST", "NORTH", "SOUTH", "WEST"),

@@ -201,6 +201,8 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     (0, 0): unknown (the largest maze a file may hold is assumed)."""
     beam_half_angle_deg: float = 0.0
     """Half-angle of the side rangers' beam (0: a ray): a side opening is seen that much late."""
+    confirm_frames: int = 1
+    """Frames in a row a ranger must read open before the controller believes it (1: at once)."""
 
 
 class Start(Message, frozen=True):

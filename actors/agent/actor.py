@@ -30,7 +30,7 @@ from actors.agent.config import FIELDS, OVERRIDES, AppConfig, ConfigError, apply
 from actors.agent.recorder import RunRecorder
 from actors.agent.results import ResultWrites, RunRecord
 from actors.agent.store import RunStore, StoredRun, StoreError, maze_hash
-from actors.body.realism import parse_realism
+from actors.body.realism import parse_realism, with_rangers
 from world.geometry import World
 
 START_REPEAT_S = 0.5
@@ -191,8 +191,8 @@ class AgentActor(Actor):
     def _with_maze(self, cfg: AppConfig) -> AppConfig:
         """The start, goal cells and pitch of this run's maze in the controller's configuration,
         and the beam of the simulated rangers (the realism profile's)."""
-        beam_deg = parse_realism(cfg.realism).beam_half_angle_deg
-        robot = msgspec.structs.replace(for_maze(cfg.robot, self.world), beam_half_angle_deg=beam_deg)
+        realism = parse_realism(cfg.realism)
+        robot = with_rangers(for_maze(cfg.robot, self.world), realism)
         return dataclasses.replace(cfg, robot=robot)
 
     def _with_learned(self, cfg: AppConfig) -> AppConfig:

@@ -21,10 +21,13 @@ import math
 from collections import deque
 from dataclasses import dataclass, fields, replace
 
+import msgspec
 import numpy as np
 
 from actors.body.readings import GroundTruth, SensorReading
+from bridge.messages import ControllerConfig
 from actors.body.registry import BodyCore, get_body
+from actors.controller.echoes import CONFIRM_FRAMES
 from world.enums import wrap_deg
 from world.geometry import World
 from world.robot_model import FREENOVE_4WD, RobotModel
@@ -145,6 +148,13 @@ def parse_realism(text: str) -> Realism:
         raise ValueError(f"realism {text!r}: {bad[0]!r} must be -EFFECT, one of {', '.join(EFFECTS)}")
     profile = PROFILES[name]
     return profile.without(*(part[1:] for part in off)) if off else profile
+
+
+def with_rangers(config: ControllerConfig, realism: Realism) -> ControllerConfig:
+    """config with what it says of these rangers: the beam's half-angle, and the frames that
+    confirm an opening (actors.controller.echoes) where echoes are lost or held."""
+    confirm = CONFIRM_FRAMES if realism.echo_loss > 0.0 or realism.echo_cycle_s > 0.0 else 1
+    return msgspec.structs.replace(config, beam_half_angle_deg=realism.beam_half_angle_deg, confirm_frames=confirm)
 
 
 def make_realistic(kind: str, *, world: World, realism: Realism, seed: int = 0, noise_sigma_m: float = 0.0,

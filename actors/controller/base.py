@@ -25,7 +25,7 @@ from world.robot_model import RobotModel, Wheels
 from actors.controller.enums import ControllerFailure, Pair, pair_names
 from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.guard import SensorGuard, frame_fault
-from actors.controller.echoes import CONFIRM_FRAMES, EchoFilter
+from actors.controller.echoes import EchoFilter
 from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion
 from actors.controller.tree import Tree
@@ -94,7 +94,7 @@ class ControllerBase:
         self.result: RunResult | None = None
         self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m, side_cells=max(config.maze_cells) or MAX_SIDE)
         self.latency = LatencyPredictor(model=model)
-        self.echoes = EchoFilter()
+        self.echoes = EchoFilter(frames=config.confirm_frames)
         self.performed = Performed()
         self.cycles = 0
         self.rotations = 0
@@ -197,7 +197,7 @@ class ControllerBase:
         try:
             if self._algorithm_gen is None:
                 self._motion = Motion(model=self.model, config=self.config, frame=frame,
-                                      confirm_frames=CONFIRM_FRAMES)
+                                      confirm_frames=self.config.confirm_frames)
                 self._algorithm_gen = self.algorithm()
                 wheels = next(self._algorithm_gen)
             else:

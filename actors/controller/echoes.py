@@ -2,7 +2,8 @@
 
 A real HC-SR04 now and then hears no echo, and a wide beam catches far corners of a side
 corridor; either way one frame may call a wall open. ``EchoFilter`` passes a reading on as
-open (None) only once the sensor has read open for ``CONFIRM_FRAMES`` frames in a row; until
+open (None) only once the sensor has read open for ``frames`` frames in a row (the configuration's
+``confirm_frames``: 1 for exact rays, ``CONFIRM_FRAMES`` for ultrasonic rangers); until
 then it passes on the last wall it read. A side reading beyond ``SIDE_OPEN_M`` counts as open:
 no side wall of a corridor is that far from a sensor at the corridor centre (the sides of a
 0.45-0.50 m corridor add up to at most 0.42 m).
@@ -22,10 +23,11 @@ SIDE_OPEN_M = 0.30
 
 
 class EchoFilter:
-    """Frames whose open readings have held for ``CONFIRM_FRAMES`` frames."""
+    """Frames whose open readings have held for ``frames`` frames."""
 
-    def __init__(self) -> None:
-        self._open_for = {"front_m": CONFIRM_FRAMES, "left_m": CONFIRM_FRAMES, "right_m": CONFIRM_FRAMES}
+    def __init__(self, *, frames: int = CONFIRM_FRAMES) -> None:
+        self.frames = frames
+        self._open_for = {"front_m": frames, "left_m": frames, "right_m": frames}
         self._last: dict[str, float | None] = {"front_m": None, "left_m": None, "right_m": None}
 
     def confirm(self, frame: Frame) -> Frame:
@@ -37,7 +39,7 @@ class EchoFilter:
                 value = None
             if value is None:
                 self._open_for[name] += 1
-                out[name] = None if self._open_for[name] >= CONFIRM_FRAMES else self._last[name]
+                out[name] = None if self._open_for[name] >= self.frames else self._last[name]
             else:
                 self._open_for[name] = 0
                 self._last[name] = out[name] = value
