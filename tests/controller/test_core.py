@@ -65,7 +65,7 @@ def test_a_decision_every_cycle_and_a_snapshot_whenever_the_tree_changes() -> No
 
 def test_the_gate_seen_during_a_primitive_ends_the_run_at_the_next_cycle() -> None:
     body = FakeBody(readings=lambda b: (None, None if b.travelled_m > 0.5 else 0.195, 0.195),
-                    gate=lambda b: 0.60 < b.travelled_m < 0.62)  # past the confirmed opening
+                    gate=lambda b: 0.55 < b.travelled_m < 0.57)
     ctl = Controller(config=SWEN)
     sent = drive(ctl, body)
     result = ctl.result
