@@ -204,6 +204,10 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     maze_cells: tuple[int, int] = (0, 0)
     """The maze's (width, height) in cells, which bounds how far the robot can drive straight;
     (0, 0): unknown (the largest maze a file may hold is assumed)."""
+    beam_half_angle_deg: float = 0.0
+    """Half-angle of the side rangers' beam (0: a ray): a side opening is seen that much late."""
+    confirm_frames: int = 1
+    """Frames in a row a ranger must read open before the controller believes it (1: at once)."""
 
 
 class Start(Message, frozen=True):
@@ -255,6 +259,8 @@ class NewRun(Message, frozen=True):
     """The body's noise seed."""
     faults: list[str] = []
     """launch.py --fault specs for a simulated body."""
+    realism: str = "ideal"
+    """The simulated body's realism profile (actors.body.realism), as written."""
     draw: bool = True
     """Draw tree.png and trajectory.png (after RunDone, while the next run goes on)."""
 

@@ -166,8 +166,9 @@ def run_config(options: Options) -> tuple[AppConfig, World]:
     return cfg, world
 
 
-def check_body(options: Options) -> None:
-    """Refuse the body options no actor could use; BadInput naming the option and what is allowed."""
+def check_body(options: Options, cfg: AppConfig | None) -> None:
+    """Refuse the body options no actor could use (with cfg: its realism too); BadInput naming the
+    option and what is allowed."""
     from actors.body.faults import parse_fault
 
     kinds = bodies()
@@ -181,6 +182,8 @@ def check_body(options: Options) -> None:
             parse_fault(fault)
     except ValueError as exc:
         raise BadInput(str(exc)) from None
+    if cfg is not None and cfg.realism != "ideal" and not get_body(options.body).simulated:
+        raise BadInput(f"--realism {cfg.realism} needs a simulated body, not --body {options.body}")
 
 
 def check_numbers(options: Options) -> None:
@@ -207,7 +210,7 @@ def plan(options: Options) -> Plan:
     cfg, world = run_config(options)
     listen_where = "--listen" if options.listen else f"{cfg.source}: [ZENOH] listen ="
     options = with_config_network(options, cfg)
-    check_body(options)
+    check_body(options, cfg)
     try:
         assert options.namespace is not None
         keys = Keys(robot=options.robot, namespace=options.namespace)
@@ -331,6 +334,8 @@ def actor_specs(options: Options, *, cfg: AppConfig, out: Path, hub: str, secret
             body.append("--realtime")
         for fault in options.fault:
             body += ["--fault", fault]
+        if cfg.realism != "ideal":
+            body += ["--realism", cfg.realism]
         if kind.hardware:
             body += ["--hardware", options.hardware]
         specs.append(ActorSpec(name="body", argv=body))

@@ -58,7 +58,7 @@ class Robot:
         if unknown:
             raise BadInput(f"{unknown[0]!r} is not an option of Robot() (a run's option goes to explore())")
         self.options = options_of(body=body, **options)
-        check_body(self.options)
+        check_body(self.options, None)
         if not get_body(self.options.body).simulated:
             simulated = ", ".join(name for name, kind in bodies().items() if kind.simulated)
             raise BadInput(f"body {self.options.body!r}: a Robot needs a simulated body ({simulated})")
@@ -187,7 +187,7 @@ class Robot:
         robot = {name: getattr(self.options, name) for name in ROBOT_OPTIONS if name not in OVERRIDES}
         options = options_of(**robot, **{**self.options.overrides, **run})
         cfg, _ = run_config(options)  # the agent and the body build the world themselves
-        check_body(options)
+        check_body(options, cfg)
         out = make_run_folder(options, cfg, check_run_folder(options, cfg))
         self.runs += 1
         number = self.runs
@@ -195,7 +195,8 @@ class Robot:
             run=number, out=str(out), config=str(cfg.source), maze_file=str(cfg.maze_file), corridor_m=cfg.corridor_m,
             wall_m=cfg.wall_m, store=str(options.store.resolve()), log_folder=str(out / cfg.log_folder),
             overrides={name: text for name, text in options.overrides.items() if name != "maze"},
-            noise_sigma_m=options.noise, seed=cfg.robot.seed, faults=list(options.fault), draw=draw)
+            noise_sigma_m=options.noise, seed=cfg.robot.seed, faults=list(options.fault), realism=cfg.realism,
+            draw=draw)
         payload, encoding = m.encode(message), zenoh.Encoding(m.encoding_of(m.NewRun))
         # The logger first: every record of the run, from its first, goes to the run's logs/.
         self._run_logs.put(payload, encoding=encoding)

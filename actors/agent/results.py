@@ -58,6 +58,8 @@ class RunRecord(msgspec.Struct, frozen=True, kw_only=True):
     strategy: str
     cell_map: dict[str, list[list[int | str]]] | None
     """The cell-map strategies' sensed map (CellMap.to_dict); null for the tree strategy."""
+    realism: str = "ideal"
+    """The simulated body's realism profile (its draws come from ``seed``)."""
     search_time_s: float | None = None
     search_distance_m: float | None = None
     """Contest scoring: the search is the run until its speed run began (the whole run without one)."""
@@ -216,6 +218,7 @@ def build_run_record(
         search_distance_m=_finite(search[1]),
         speed_run_time_s=None if speed_run is None else _finite(speed_run[0]),
         speed_run_distance_m=None if speed_run is None else _finite(speed_run[1]),
+        realism=config.realism,
     )
 
 

@@ -18,11 +18,12 @@ from bridge import prologue
 from bridge.cli import add_actor_args, endpoints_from_args, keys_from_args
 from bridge.session import DEFAULT_HUB
 from actors.body.actor import BodyActor
-from actors.body.faults import FaultyBody, parse_fault
+from actors.body.faults import Fault, FaultyBody, parse_fault
+from actors.body.realism import Realism, make_realistic, parse_realism
 from actors.body.registry import DEFAULT_BODY, BodyCore, bodies, get_body
 from bridge.messages import NewRun
 from world.cli import add_world_args, world_from_args
-from world.geometry import build_world
+from world.geometry import World, build_world
 from world.maze_file import load_maze
 
 
@@ -37,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a sensor fault (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
                         "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:left,right=0.01")
+    parser.add_argument("--realism", default="ideal", metavar="PROFILE",
+                        help="the car's imperfections: ideal (default), car, car,-EFFECT... (docs/realism.md)")
     parser.add_argument("--gui", action="store_true", help="PyBullet window")
     parser.add_argument("--realtime", action="store_true", help="run at wall-clock rate instead of lockstep")
     cars = " or ".join(name for name, kind in local.items() if kind.hardware)
@@ -50,21 +53,29 @@ def main(argv: list[str] | None = None) -> int:
     try:
         world = world_from_args(args)
         faults = [parse_fault(text) for text in args.fault]
+        realism = parse_realism(args.realism)
+        if not realism.ideal and not kind.simulated:
+            raise ValueError(f"--realism {args.realism} needs a simulated body, not --kind {args.kind}")
     except ValueError as exc:
         return prologue.refuse(exc, prog="body")
 
+    def core_of(world: World, *, noise_sigma_m: float, seed: int, realism: Realism, faults: list[Fault]) -> BodyCore:
+        if realism.ideal:
+            core = kind.make(world=world, noise_sigma_m=noise_sigma_m, seed=seed, gui=args.gui,
+                             hardware=args.hardware, car_file=args.car)
+        else:
+            core = make_realistic(args.kind, world=world, realism=realism, seed=seed, noise_sigma_m=noise_sigma_m,
+                                  gui=args.gui)
+        return FaultyBody(core=core, faults=faults, seed=seed) if faults else core
+
     def make_core() -> BodyCore:
-        core = kind.make(world=world, noise_sigma_m=args.noise, seed=args.seed, gui=args.gui,
-                         hardware=args.hardware, car_file=args.car)
-        return FaultyBody(core=core, faults=faults, seed=args.seed) if faults else core
+        return core_of(world, noise_sigma_m=args.noise, seed=args.seed, realism=realism, faults=faults)
 
     def remake(msg: NewRun) -> BodyCore:
         """The core of a warm robot's next run (bridge.messages.NewRun)."""
         new_world = build_world(load_maze(msg.maze_file, allow_loops=True), corridor_m=msg.corridor_m, wall_m=msg.wall_m)
-        core = kind.make(world=new_world, noise_sigma_m=msg.noise_sigma_m, seed=msg.seed, gui=args.gui,
-                         hardware=args.hardware, car_file=args.car)
-        new_faults = [parse_fault(text) for text in msg.faults]
-        return FaultyBody(core=core, faults=new_faults, seed=msg.seed) if new_faults else core
+        return core_of(new_world, noise_sigma_m=msg.noise_sigma_m, seed=msg.seed, realism=parse_realism(msg.realism),
+                       faults=[parse_fault(text) for text in msg.faults])
 
     keys = keys_from_args(args)
     endpoints = endpoints_from_args(args)

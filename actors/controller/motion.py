@@ -40,6 +40,8 @@ CENTRING_MAX_DEG = 10.0
 """The largest heading offset the centring asks for."""
 MAX_YAW_RATE_RAD_S = 1.0
 """The largest yaw rate the heading controller commands while driving."""
+STALL_BOOST = 0.5
+"""After each stalled spin attempt the slowest spin rate rises by this share of the full rate."""
 SPIN_STALL_S = 0.5
 SPIN_STALL_DEG = 0.05
 """A spin whose yaw moved less than this over SPIN_STALL_S is blocked (a wall, slipping wheels):
@@ -49,9 +51,12 @@ the attempt ends there, so that a contact never lasts more than a touch."""
 class Motion:
     """RUN, STOP, ROTATE, GO_TO_JUNCTION and BALANCE for one robot model and configuration."""
 
-    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame) -> None:
+    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame,
+                 confirm_frames: int = 1) -> None:
         self.model = model
         self.config = config
+        self.confirm_frames = confirm_frames
+        """Frames a sensor reads open before the frames say so (actors.controller.echoes)."""
         self.frame = frame
         self.previous = frame
         """The frame before ``frame`` (where a side that just opened was still a wall)."""
@@ -99,18 +104,23 @@ class Motion:
 
     def detection_lead_m(self) -> float:
         """How far past the wall's end the robot already is when a side opening is first seen:
-        half a period of travel on average, plus (or minus) where a ray slanted by the heading
-        error met the wall line, from the last reading of the side that opened."""
+        half a period of travel on average, plus the frames that confirmed the opening
+        (actors.controller.echoes), plus (or minus) where a ray slanted by the heading error met
+        the wall line, from the last reading of the side that opened, plus how far the back edge
+        of a wide beam still heard the wall."""
         prev, frame = self.previous, self.frame
         rel = math.radians(angle_diff_deg(frame.yaw_deg, Compass.nearest(frame.yaw_deg).value))
+        beam = math.tan(math.radians(self.config.beam_half_angle_deg))
         leads = []
         if frame.left_m is None and prev.left_m is not None:
-            leads.append(prev.left_m * math.sin(rel))
+            leads.append(prev.left_m * (math.sin(rel) + beam))
         if frame.right_m is None and prev.right_m is not None:
-            leads.append(-prev.right_m * math.sin(rel))
+            leads.append(prev.right_m * (beam - math.sin(rel)))
         slant_m = sum(leads) / len(leads) if leads else 0.0
-        half_period_m = self.model.linear_speed_m_s(self.config.speed) * self.model.control_period_s / 2
-        return slant_m + half_period_m
+        speed_m_s = self.model.linear_speed_m_s(self.config.speed)
+        half_period_m = speed_m_s * self.model.control_period_s / 2
+        confirming_m = speed_m_s * self.model.control_period_s * (self.confirm_frames - 1)
+        return slant_m + half_period_m + confirming_m
 
     # --- primitives --------------------------------------------------------------------
 
@@ -119,8 +129,8 @@ class Motion:
         yield from self.tick(self.drive_wheels(heading, self.config.speed))
 
     def stop(self) -> Generator[Wheels, Frame, None]:
-        """STOP: wheels off and the short settle pause."""
-        yield from self.pause(STOP_PAUSE_S)
+        """STOP: wheels off and the short settle pause, long enough to confirm an opening."""
+        yield from self.pause(max(STOP_PAUSE_S, self.confirm_frames * self.model.control_period_s))
 
     def go_to_junction(self, heading: Compass) -> Generator[Wheels, Frame, None]:
         """GO_TO_JUNCTION: drive on for the junction time or until the front is under safe_dist,
@@ -143,7 +153,12 @@ class Motion:
         cfg = self.config
         full_rate = abs(self.model.body_twist(-cfg.rot_speed, cfg.rot_speed)[1])
         period_s = self.model.control_period_s
+        stalls = 0
         for attempt in range(1, cfg.max_rot_attempts + 1):
+            # after a stall the slow spin is too slow for the motors (their dead band): spin harder,
+            # and stop within half a period's turn
+            floor_rate = min(1.0, STALL_BOOST * stalls) * full_rate
+            stop_deg = max(ROT_STOP_DEG, math.degrees(floor_rate * period_s) / 2.0)
             err = angle_diff_deg(target.value, self.frame.yaw_deg)
             if abs(err) <= ROT_ACCEPT_DEG:
                 return True
@@ -153,12 +168,12 @@ class Motion:
                     "counter-clockwise" if err > 0 else "clockwise")
             deadline_s = self.frame.t_s + 2.0 * math.radians(abs(err)) / full_rate + 2.0
             moved = (self.frame.t_s, self.frame.yaw_deg)
-            while abs(err) > ROT_STOP_DEG and self.frame.t_s < deadline_s:
+            while abs(err) > stop_deg and self.frame.t_s < deadline_s:
                 if abs(err) > ROT_SLOW_DEG:
                     rate = direction * full_rate
                 else:
-                    rate = math.copysign(min(ROT_SLOW_FRACTION * full_rate,
-                                             math.radians(abs(err)) / period_s), err)
+                    rate = math.copysign(max(floor_rate, min(ROT_SLOW_FRACTION * full_rate,
+                                                             math.radians(abs(err)) / period_s)), err)
                 yield from self.tick(self.model.wheels_for_twist(0.0, rate))
                 err = angle_diff_deg(target.value, self.frame.yaw_deg)
                 if abs(angle_diff_deg(self.frame.yaw_deg, moved[1])) >= SPIN_STALL_DEG:
@@ -166,6 +181,7 @@ class Motion:
                 elif self.frame.t_s - moved[0] >= SPIN_STALL_S - 1e-6:
                     log.debug("rotation to %s blocked at %.2f deg (attempt %d)", target.name,
                               self.frame.yaw_deg, attempt)
+                    stalls += 1
                     break
             yield from self.pause(SETTLE_PAUSE_S)
             err = angle_diff_deg(target.value, self.frame.yaw_deg)

@@ -37,6 +37,7 @@ MALFORMED = {
     "name": "a b",
     "endpoints": "127.0.0.1:7447",
     "strategy": "bogus",
+    "realism": "moon",
 }
 """A malformed value for each kind, and the words its message must hold (besides the value)."""
 
@@ -60,6 +61,7 @@ def allowed_text(section: str, key: str) -> str:
         "name": "letters, digits",
         "endpoints": "<protocol>/<address>",
         "strategy": ", ".join(strategy_names()),
+        "realism": "is not one of ideal, car",
     }[spec.kind]
 
 
