@@ -367,7 +367,8 @@ def apply_overrides(cfg: AppConfig, /, **options: object) -> AppConfig:
     """cfg with the command-line options that were given (option name of OVERRIDES -> its value,
     None: not given); same parsing and ranges as the file.
 
-    A relative ``maze`` path is taken from the current directory. Pass the option text as typed
+    A relative ``maze`` path is taken from the current directory; another maze than the file's
+    leaves the maze number empty (results named after the maze file). Pass the option text as typed
     so that an error quotes it, e.g. ``--speed 12: out of range 5–10``.
     """
     unknown = sorted(set(options) - set(OVERRIDES))
@@ -383,6 +384,8 @@ def apply_overrides(cfg: AppConfig, /, **options: object) -> AppConfig:
             changes[override.section, override.key] = override.spec.parse(text, base=Path.cwd())
         except _Invalid as exc:
             raise ConfigError(f"--{option} {text}: {exc}") from None
+    if changes.get(("MAZE", "file"), cfg.maze_file) != cfg.maze_file:
+        changes["MAZE", "maze_number"] = None  # the file's number is its own maze's: name the results after the new one
     return _replace(cfg, changes)
 
 

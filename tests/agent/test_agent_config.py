@@ -448,3 +448,11 @@ def test_digest_follows_the_content(tmp_path: Path) -> None:
 def test_an_empty_maze_number_leaves_the_results_to_the_maze_file_name(tmp_path: Path) -> None:
     cfg = load_config(write_config(tmp_path, set_={("MAZE", "maze_number"): ""}))
     assert cfg.maze_number is None and cfg.maze_file.name == "maze_1.txt"
+
+
+def test_another_maze_on_the_command_line_names_the_results_after_its_file(tmp_path: Path) -> None:
+    cfg = load_config(write_config(tmp_path))
+    assert cfg.maze_number == 1
+    assert apply_overrides(cfg, maze=str(MAZE)).maze_number == 1  # the file's own maze keeps its number
+    other = apply_overrides(cfg, maze=str(ROOT / "mazes" / "gen_8x8_s3.txt"))
+    assert other.maze_number is None and other.maze_file.name == "gen_8x8_s3.txt"
