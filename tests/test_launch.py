@@ -256,4 +256,4 @@ def test_every_override_reaches_the_agent_at_launchs_value(tmp_path: Path) -> No
         proc.communicate(timeout=60)
     given = {option: argv[argv.index(f"--{option}") + 1] for option in OVERRIDES}
     assert given == {"priority": "SOUTH, WEST, EAST, NORTH", "speed": "8.0", "intelligence": "low", "seed": "5",
-                     "strategy": "tree", "maze": str(MAZE_1), "severity": "low"}
+                     "strategy": "tree", "maze": str(MAZE_1), "realism": "ideal", "severity": "low"}
