@@ -87,7 +87,7 @@ class Realism:
                 raise ValueError(f"realism effect {effect!r} is not one of {', '.join(EFFECTS)}")
             for name in EFFECTS[effect]:
                 changes[name] = getattr(ideal, name)
-        return replace(self, name=",".join([self.name, *(f"-{e}" for e in effects)]), **changes)  # type: ignore[arg-type]
+        return replace(self, name=",".join([self.name, *(f"-{e}" for e in effects)]), **changes)  # type: ignore[arg-type]  # field names from EFFECTS, values of their own fields
 
     @property
     def ideal(self) -> bool:

@@ -63,7 +63,7 @@ class VisitTree:
             self.tree.current = node
             actions = [s for s in (heading.right, heading.left, heading) if self.cmap.is_open(cell, s)]
             for child in self.tree.update_exploring(actions, None, heading):
-                self._child[(cell, child.action)] = child  # type: ignore[index]
+                self._child[(cell, child.action)] = child  # type: ignore[index]  # action is Optional on Node; a child made here always has one
             if not node.children and node is not self.tree.root:
                 self._dead_end(node)
         elif standing_for is not None and standing_for.type is NodeType.OBSERVED:
