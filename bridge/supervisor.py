@@ -281,8 +281,10 @@ class Supervisor:
         """Start, supervise and stop every actor; never leaves a child process behind."""
         self.loop = loop = asyncio.get_running_loop()
         if self.handle_signals:
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in STOP_SIGNALS:
                 loop.add_signal_handler(sig, self._on_signal)
+            if _noted:  # asked to stop while the loop was being made
+                self._on_signal()
         session = self.hub if isinstance(self.hub, zenoh.Session) else open_session(self.hub)  # an open one is closed here
         subs = []
         try:
@@ -339,26 +341,32 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def run_supervisor(supervisor: Supervisor) -> Outcome:
-    """Run a supervisor in a fresh event loop. Once it is over, a stop request is held (noted,
-    not acted on) until ``release_stop_signals``: the run's results are being written, and a
-    Ctrl-C or SIGTERM then would lose them (asyncio would leave the default handlers behind,
-    which end the process before its exit handlers run)."""
+    """Run a supervisor in a fresh event loop. A stop request is held (noted) while the loop is
+    made, and acted on once the supervisor handles signals; once the run is over it is held until
+    ``release_stop_signals``: the run's results are being written, and a Ctrl-C or SIGTERM then
+    would lose them (asyncio leaves the default handlers behind, which end the process before
+    its exit handlers run)."""
     held = supervisor.handle_signals and threading.current_thread() is threading.main_thread()
     previous = {sig: signal.getsignal(sig) for sig in STOP_SIGNALS} if held else {}
+    _noted.clear()
+    for sig in previous:
+        signal.signal(sig, _note)
     try:
         return asyncio.run(supervisor.run())
     finally:
         for sig in previous:
-            signal.signal(sig, _held)
+            signal.signal(sig, _note)
         _released.clear()
         _released.update(previous)
 
 
 _released: dict[signal.Signals, Any] = {}
+_noted: list[int] = []
+"""Stop requests held while no supervisor loop handles them."""
 
 
-def _held(signum: int, _frame: object) -> None:
-    """A stop request after the run: its results are being written, launch exits just after."""
+def _note(signum: int, _frame: object) -> None:
+    _noted.append(signum)
 
 
 def release_stop_signals() -> None:
