@@ -21,8 +21,8 @@ from typing import Literal, cast
 
 import numpy as np
 
-from actors.body.readings import GroundTruth, SensorReading
-from actors.body.registry import BodyCore
+from actors.body.readings import SensorReading
+from actors.body.registry import BodyCore, WrappedCore
 from world.robot_model import FREENOVE_4WD, RobotModel
 
 SENSORS: tuple[str, ...] = ("front", "left", "right")
@@ -97,29 +97,16 @@ def parse_fault(text: str) -> Fault:
         raise ValueError(f"fault {text!r}: {exc}") from None
 
 
-class FaultyBody:
+class FaultyBody(WrappedCore):
     """A body core whose proximity readings suffer the given faults (in their order)."""
 
     def __init__(self, *, core: BodyCore, faults: Sequence[Fault], seed: int = 0,
                  model: RobotModel = FREENOVE_4WD) -> None:
-        self._core = core
+        super().__init__(core=core)
         self._faults = tuple(faults)
         self._rng = np.random.default_rng(seed)
         self._window = (model.sensor_min_m, model.sensor_max_m)
         self._stuck: dict[tuple[int, str], float | None] = {}
-
-    @property
-    def core(self) -> BodyCore:
-        """The wrapped body."""
-        return self._core
-
-    @property
-    def dt_s(self) -> float:
-        return self._core.dt_s
-
-    @property
-    def time_s(self) -> float:
-        return self._core.time_s
 
     def sense(self) -> SensorReading:
         """The wrapped core's reading with the active faults applied to front, left and right."""
@@ -146,12 +133,3 @@ class FaultyBody:
         noisy = reading + float(self._rng.normal(0.0, fault.value_m))
         lo, hi = self._window
         return noisy if lo <= noisy <= hi else None
-
-    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
-        self._core.apply(left_rad_s, right_rad_s)
-
-    def truth(self) -> GroundTruth | None:
-        return self._core.truth()
-
-    def close(self) -> None:
-        self._core.close()

@@ -26,7 +26,7 @@ import numpy as np
 
 from actors.body.readings import GroundTruth, SensorReading
 from bridge.messages import ControllerConfig
-from actors.body.registry import BodyCore, get_body
+from actors.body.registry import BodyCore, WrappedCore, get_body
 from actors.controller.echoes import CONFIRM_FRAMES
 from world.enums import wrap_deg
 from world.geometry import World
@@ -182,13 +182,13 @@ def make_realistic(kind: str, *, world: World, realism: Realism, seed: int = 0, 
                          spin_efficiency=1.0 if kind == "pybullet" else realism.spin_efficiency)
 
 
-class RealisticBody:
+class RealisticBody(WrappedCore):
     """A simulated body core seen through the car's rangers, gyro, motors and command link."""
 
     def __init__(self, *, core: BodyCore, world: World, realism: Realism, seed: int = 0,
                  model: RobotModel = FREENOVE_4WD, side_gains: tuple[float, float] = (1.0, 1.0),
                  spin_efficiency: float = 1.0) -> None:
-        self._core = core
+        super().__init__(core=core)
         self._r = realism
         self._model = model
         self._boxes = np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4)
@@ -209,19 +209,6 @@ class RealisticBody:
         self._queue: deque[tuple[float, tuple[float, float]]] = deque()
         self._acting: tuple[float, float] = (0.0, 0.0)
         self._last_arrival_s = 0.0
-
-    @property
-    def core(self) -> BodyCore:
-        """The wrapped simulation."""
-        return self._core
-
-    @property
-    def dt_s(self) -> float:
-        return self._core.dt_s
-
-    @property
-    def time_s(self) -> float:
-        return self._core.time_s
 
     # --- sensing ------------------------------------------------------------------------
 
@@ -336,12 +323,6 @@ class RealisticBody:
         if truth is None:
             raise ValueError("a realism profile needs a simulated body (one with a ground truth)")
         return truth
-
-    def truth(self) -> GroundTruth | None:
-        return self._core.truth()
-
-    def close(self) -> None:
-        self._core.close()
 
 
 def _between(a: tuple[float, float, float, float], b: tuple[float, float, float, float],

@@ -47,6 +47,39 @@ class BodyCore(Protocol):
     def close(self) -> None: ...
 
 
+class WrappedCore:
+    """A body core in front of another (faults, realism): everything passes through to the
+    wrapped core but what a subclass overrides."""
+
+    def __init__(self, *, core: BodyCore) -> None:
+        self._core = core
+
+    @property
+    def core(self) -> BodyCore:
+        """The wrapped core."""
+        return self._core
+
+    @property
+    def dt_s(self) -> float:
+        return self._core.dt_s
+
+    @property
+    def time_s(self) -> float:
+        return self._core.time_s
+
+    def sense(self) -> SensorReading:
+        return self._core.sense()
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        self._core.apply(left_rad_s, right_rad_s)
+
+    def truth(self) -> GroundTruth | None:
+        return self._core.truth()
+
+    def close(self) -> None:
+        self._core.close()
+
+
 class BodyKind:
     """A kind of body; a subclass with a ``name`` is registered under it."""
 
