@@ -61,10 +61,7 @@ def generate_loop_maze(*, width: int = 16, height: int = 16, loops: int, seed: i
         if (a, b) != start_east and join(a, b):
             _open(h, v, a, b)
     closed = [(a, b) for a, b in edges if _closed(h, v, a, b) and START not in (a, b)]
-    if not 0 <= loops <= len(closed):
-        raise ValueError(f"loops={loops} is out of range 0..{len(closed)} for a {width}x{height} maze")
-    for k in sorted(rng.choice(len(closed), size=loops, replace=False)):
-        _open(h, v, *closed[k])
+    _open_some(h, v, closed, loops=loops, rng=rng, size=f"{width}x{height}")
     return Maze(width=width, height=height, h_walls=h, v_walls=v, start=START,
                 start_heading_deg=HEADING_DEG["N"], goal_cells=goal,
                 name=f"loops_{width}x{height}_k{loops}_s{seed}")
@@ -104,13 +101,19 @@ def generate_corridor_maze(*, width: int = 16, height: int = 16, loops: int, see
         seen.add(nxt)
         stack.append(nxt)
     closed = [(a, b) for a, b in edges if _closed(h, v, a, b) and START not in (a, b) and not {a, b} & goal]
-    if not 0 <= loops <= len(closed):
-        raise ValueError(f"loops={loops} is out of range 0..{len(closed)} for a {width}x{height} maze")
-    for k in sorted(rng.choice(len(closed), size=loops, replace=False)):
-        _open(h, v, *closed[k])
+    _open_some(h, v, closed, loops=loops, rng=rng, size=f"{width}x{height}")
     return Maze(width=width, height=height, h_walls=h, v_walls=v, start=START,
                 start_heading_deg=HEADING_DEG["N"], goal_cells=goal,
                 name=f"corridors_{width}x{height}_k{loops}_s{seed}")
+
+
+def _open_some(h: np.ndarray, v: np.ndarray, closed: list[tuple[Cell, Cell]], *, loops: int,
+               rng: np.random.Generator, size: str) -> None:
+    """Open ``loops`` of the closed walls, drawn by rng: each one closes a loop."""
+    if not 0 <= loops <= len(closed):
+        raise ValueError(f"loops={loops} is out of range 0..{len(closed)} for a {size} maze")
+    for k in sorted(rng.choice(len(closed), size=loops, replace=False)):
+        _open(h, v, *closed[k])
 
 
 def _interior_edges(width: int, height: int) -> list[tuple[Cell, Cell]]:
