@@ -196,8 +196,7 @@ class ControllerBase:
             return ended
         try:
             if self._algorithm_gen is None:
-                self._motion = Motion(model=self.model, config=self.config, frame=frame,
-                                      confirm_frames=self.config.confirm_frames)
+                self._motion = Motion(model=self.model, config=self.config, frame=frame)
                 self._algorithm_gen = self.algorithm()
                 wheels = next(self._algorithm_gen)
             else:
@@ -240,6 +239,7 @@ class ControllerBase:
         config, self._pending = self._pending, None
         self._reconfigure(config)
         self.config = config
+        self.echoes.frames = config.confirm_frames
         if self._motion is not None:
             self._motion.config = config
         log.info("configuration reloaded: %s", self._settings())

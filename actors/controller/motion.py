@@ -51,12 +51,9 @@ the attempt ends there, so that a contact never lasts more than a touch."""
 class Motion:
     """RUN, STOP, ROTATE, GO_TO_JUNCTION and BALANCE for one robot model and configuration."""
 
-    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame,
-                 confirm_frames: int = 1) -> None:
+    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame) -> None:
         self.model = model
         self.config = config
-        self.confirm_frames = confirm_frames
-        """Frames a sensor reads open before the frames say so (actors.controller.echoes)."""
         self.frame = frame
         self.previous = frame
         """The frame before ``frame`` (where a side that just opened was still a wall)."""
@@ -119,7 +116,7 @@ class Motion:
         slant_m = sum(leads) / len(leads) if leads else 0.0
         speed_m_s = self.model.linear_speed_m_s(self.config.speed)
         half_period_m = speed_m_s * self.model.control_period_s / 2
-        confirming_m = speed_m_s * self.model.control_period_s * (self.confirm_frames - 1)
+        confirming_m = speed_m_s * self.model.control_period_s * (self.config.confirm_frames - 1)
         return slant_m + half_period_m + confirming_m
 
     # --- primitives --------------------------------------------------------------------
@@ -130,7 +127,7 @@ class Motion:
 
     def stop(self) -> Generator[Wheels, Frame, None]:
         """STOP: wheels off and the short settle pause, long enough to confirm an opening."""
-        yield from self.pause(max(STOP_PAUSE_S, self.confirm_frames * self.model.control_period_s))
+        yield from self.pause(max(STOP_PAUSE_S, self.config.confirm_frames * self.model.control_period_s))
 
     def go_to_junction(self, heading: Compass) -> Generator[Wheels, Frame, None]:
         """GO_TO_JUNCTION: drive on for the junction time or until the front is under safe_dist,
