@@ -26,6 +26,7 @@ if TYPE_CHECKING:
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_CONFIG = HERE / "config.conf"
+"""Beside launch.py, whichever copy of the project it is run from."""
 RESULT_FILES = ("run.json", "config.conf", "data_analysis.conf", "tree.png", "trajectory.png", "cell_map.txt", "logs/")
 
 
@@ -47,27 +48,28 @@ def build_parser() -> argparse.ArgumentParser:
         "actors over Zenoh. Results (run.json, data_analysis.conf, tree.png, logs/) go to --out.",
         epilog="Exit status: 0 solved, 1 run failed or an actor died, 2 bad input, 130 interrupted.",
     )
-    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="config file (default: config.conf beside launch.py)")
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG,
+                        help="config file (default: config.conf beside launch.py)")
     parser.add_argument(
         "--body", default=DEFAULT_BODY, choices=tuple(kinds),
         help="body kind: " + choices_help({name: kind.description for name, kind in kinds.items()}, default=DEFAULT_BODY),
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default: a new folder under runs/)")
     add_override_args(parser)
-    parser.add_argument("--noise", type=float, default=0.0, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
+    parser.add_argument("--noise", type=float, default=launching.Options.noise, metavar="SIGMA_M", help="simulated sensor noise sigma in metres (default 0)")
     parser.add_argument("--fault", action="append", default=[], metavar="SPEC",
                         help="inject a sensor fault into a simulated body (repeatable): KIND:SENSORS[=VALUE][@START_S[+DURATION_S]], "
                         "e.g. stuck:front=0.3@20, dropout:all@30+1, noise:all=0.01")
     parser.add_argument("--gui", action="store_true", help="open the PyBullet window (pybullet body)")
     parser.add_argument("--realtime", action="store_true", help="simulate at wall-clock rate instead of lockstep")
-    parser.add_argument("--hardware", default="real", choices=("real", "fake"),
+    parser.add_argument("--hardware", default=launching.Options.hardware, choices=("real", "fake"),
                         help=f"{' or '.join(n for n, k in kinds.items() if k.hardware)} body: the car's hardware "
                         "(default) or its hardware-free double")
     parser.add_argument("--foxglove", action="store_true", help="stream the run live to the Foxglove app on ws://127.0.0.1:8765 "
                         "(a free port when 8765 is taken; the URL is printed)")
     parser.add_argument("--store", type=Path, default=HERE / "runs" / "store.jsonl",
                         help="store of solved runs that intelligence high learns from (default: runs/store.jsonl)")
-    parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for every actor to come alive (default %(default)s)")
+    parser.add_argument("--timeout", type=float, default=launching.Options.timeout, help="seconds to wait for every actor to come alive (default %(default)s)")
     parser.add_argument("--hang-timeout", type=float, default=HANG_TIMEOUT_S, metavar="S",
                         help="an actor on this machine whose event loop makes no progress for S seconds while it "
                         "could run is hung (one waiting for a CPU never is; default %(default)s)")
