@@ -72,7 +72,7 @@ def add_zenoh_args(parser: argparse.ArgumentParser, *, default_connect: tuple[st
 
 
 def key_tool_parser(prog: str, description: str, *, duration_help: str = "exit after this many seconds",
-                    default_key: str | None = "mp/**") -> argparse.ArgumentParser:
+                    default_key: str | None = f"{DEFAULT_NAMESPACE}/**") -> argparse.ArgumentParser:
     """The parser of a tool on a key expression (mp-echo, mp-hz, mp-record): KEYEXPR, --duration
     and the Zenoh options, joining the newest running launch by default. default_key None: every
     key of --robot, and a key that does not start with the namespace is the robot's (bridge.tools)."""

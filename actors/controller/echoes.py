@@ -43,4 +43,6 @@ class EchoFilter:
             else:
                 self._open_for[name] = 0
                 self._last[name] = out[name] = value
+        if all(out[name] == getattr(frame, name) for name in out):
+            return frame  # the common case: nothing to confirm, no copy
         return msgspec.structs.replace(frame, **out)
