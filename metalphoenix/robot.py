@@ -26,6 +26,8 @@ from actors.body.registry import bodies, get_body
 from bridge import messages as m
 from bridge.keys import Topics
 from bridge.launches import register_launch
+from bridge.publisher import Publisher
+from bridge.subscriber import Subscription
 from bridge.supervisor import Outcome, Supervisor, run_supervisor
 from metalphoenix.launching import (ROOT, Plan, Report, check_body, check_run_folder, log, make_run_folder,
                                     make_supervisor, open_hub_for, options_of, plan, run_config, take_secrets)
@@ -113,10 +115,10 @@ class Robot:
         except BadInput:
             session.close()
             raise
-        session.declare_subscriber(checked.keys.topic(Topics.DONE), self._on_done)
-        self._runs = session.declare_publisher(checked.keys.topic(Topics.RUN), congestion_control=zenoh.CongestionControl.BLOCK)
-        self._run_logs = session.declare_publisher(checked.keys.topic(Topics.RUN_LOGS),
-                                                   congestion_control=zenoh.CongestionControl.BLOCK)
+        self._done_sub = Subscription(session=session, key=checked.keys.topic(Topics.DONE), kinds=Topics.DONE.carries,
+                                      handler=self._on_done)
+        self._runs = _publisher(session, checked.keys.topic(Topics.RUN), Topics.RUN.carries)
+        self._run_logs = _publisher(session, checked.keys.topic(Topics.RUN_LOGS), Topics.RUN_LOGS.carries)
         supervisor = self._supervisor = make_supervisor(checked, session=session, hub=hub, out=out, watchers=(),
                                                         report=self.report, serve=True)
         self._registered = register_launch(prog="robot", hub=hub, robot=checked.options.robot,
@@ -134,11 +136,7 @@ class Robot:
         with self._done_changed:
             self._done_changed.notify_all()
 
-    def _on_done(self, sample: zenoh.Sample) -> None:
-        try:
-            msg = Topics.DONE.decode(sample.payload.to_bytes())
-        except m.SchemaError:
-            return
+    def _on_done(self, msg: m.RunDone) -> None:
         with self._done_changed:
             self._done[msg.run] = msg
             self._done_changed.notify_all()
@@ -197,11 +195,10 @@ class Robot:
             overrides={name: text for name, text in options.overrides.items() if name != "maze"},
             noise_sigma_m=options.noise, seed=cfg.robot.seed, faults=list(options.fault), realism=cfg.realism,
             draw=draw)
-        payload, encoding = m.encode(message), zenoh.Encoding(m.encoding_of(m.NewRun))
         # The logger first: every record of the run, from its first, goes to the run's logs/.
-        self._run_logs.put(payload, encoding=encoding)
+        self._run_logs.put(message)
         self._wait_for_log_folder(message)
-        self._runs.put(payload, encoding=encoding)
+        self._runs.put(message)
         with self._done_changed:
             while number not in self._done:
                 if not self.running:
@@ -209,3 +206,9 @@ class Robot:
                 self._done_changed.wait(POLL_S * 10)
             done = self._done.pop(number)
         return ExploreResult.from_folder(Path(done.out), exit_status=0 if done.solved else 1)
+
+
+def _publisher(session: zenoh.Session, key: str, carries: tuple[type[m.NewRun], ...]) -> Publisher[m.NewRun]:
+    """A NewRun publisher that waits for room rather than drop a run."""
+    pub = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+    return Publisher(pub=pub, key=key, carries=carries)
