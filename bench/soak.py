@@ -94,15 +94,16 @@ def segments_left(runs: list[RunFigures]) -> list[str]:
     return sorted(path for r in runs for path in r.segments if os.path.exists(path))
 
 
-def one_run(*, maze: Path, body: str, out: Path, period_s: float = 0.02) -> RunFigures:
-    """Run launch once to its end, sampling its processes; the peaks."""
+def one_run(*, maze: Path, body: str, out: Path, store: Path, period_s: float = 0.02) -> RunFigures:
+    """Run launch once to its end, sampling its processes; the peaks. store is the run store the
+    launches share (each appends its run and reads the store back)."""
     from bridge.session import free_loopback_endpoint
 
     start = time.monotonic()
     before = {str(path) for path in Path("/dev/shm").glob("*.zenoh")}
     err = (out.parent / f"{out.name}.stderr").open("w+")
     proc = subprocess.Popen([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", body,
-                             "--maze", str(maze), "--out", str(out)],
+                             "--maze", str(maze), "--out", str(out), "--store", str(store)],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
     figures = RunFigures(status=0, wall_s=0.0)
     launch = psutil.Process(proc.pid)
@@ -159,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     runs: list[RunFigures] = []
     with tempfile.TemporaryDirectory(prefix="mp-soak-") as tmp:
         for k in range(args.runs):
-            fig = one_run(maze=args.maze, body=args.body, out=Path(tmp) / f"run{k}")
+            fig = one_run(maze=args.maze, body=args.body, out=Path(tmp) / f"run{k}", store=Path(tmp) / "store.jsonl")
             runs.append(fig)
             cells = "  ".join(f"{n} {fig.rss_mb.get(n, 0):5.1f} MB/{fig.fds.get(n, 0):2d} fd/{fig.sockets.get(n, 0):2d} so"
                               for n in NAMES)

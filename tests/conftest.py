@@ -6,6 +6,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -20,6 +21,10 @@ ROOT = Path(__file__).resolve().parents[1]
 MAZE_1 = ROOT / "mazes" / "maze_1.txt"
 REFERENCE = ROOT / "tests" / "data" / "maze_1_published_runs.json"
 """A copy of shared/reference/maze_1_published_runs.json: the report's two published runs."""
+_STORE_DIR = tempfile.TemporaryDirectory(prefix="mp-store-")
+STORE = Path(_STORE_DIR.name) / "store.jsonl"
+"""The run store of the launches this test process starts (removed when the process exits), so
+that tests never add runs to a developer's store."""
 
 
 @pytest.fixture(autouse=True, scope="session")

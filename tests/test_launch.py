@@ -6,7 +6,6 @@ import json
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -21,13 +20,9 @@ from world.robot_model import FREENOVE_4WD
 from actors.controller.core import Controller
 from actors.controller.strategies import strategy_names
 from bridge.session import free_loopback_endpoint
-from tests.conftest import MAZE_1, REFERENCE, ROOT, wait_for
+from tests.conftest import MAZE_1, REFERENCE, ROOT, STORE, wait_for
 from world.geometry import build_world
 from world.maze_file import load_maze
-
-
-STORE = Path(tempfile.mkdtemp(prefix="mp-store-")) / "store.jsonl"
-"""The tests' run store, so that they never add to the project's runs/store.jsonl."""
 
 
 def launch(*args: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:

@@ -8,15 +8,12 @@ import json
 import re
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 from actors.agent.config import config_text, config_values, load_config
 from actors.agent.results import git_revision
 from bridge.session import free_loopback_endpoint
-from tests.conftest import MAZE_1, ROOT
-
-STORE = Path(tempfile.mkdtemp(prefix="mp-store-")) / "store.jsonl"
+from tests.conftest import MAZE_1, ROOT, STORE
 
 
 def launch(*args: str) -> subprocess.CompletedProcess[str]:

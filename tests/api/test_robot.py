@@ -6,7 +6,6 @@ the same options: the same tree, node counts, trajectory, commands and distance.
 from __future__ import annotations
 
 import json
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -18,11 +17,10 @@ from bridge import messages as m
 from bridge.security import Security
 from bridge.session import Endpoints, open_session
 from metalphoenix.robot import Robot, RobotStopped
-from tests.conftest import MAZE_1, REFERENCE
+from tests.conftest import MAZE_1, REFERENCE, STORE
 from world.generator import generate_maze
 from world.maze_file import format_maze
 
-STORE = Path(tempfile.mkdtemp(prefix="mp-store-")) / "store.jsonl"
 SAME = ("solved", "failure", "tree_dict", "number_of_nodes", "number_of_dead_end", "trajectory",
         "performed_com_actions", "distance_m", "sim_time_s", "collisions", "rotations", "priority_list")
 """What a run on a warm robot shares with the same run launched alone (not its wall time)."""
@@ -91,8 +89,9 @@ def test_pybullet_runs_on_one_robot_equal_their_launches(tmp_path: Path) -> None
     files = mazes(tmp_path, [(4, 4, 5), (4, 4, 6)])
     alone = [metalphoenix.explore(maze=path, body="pybullet", store=STORE, out=tmp_path / f"a{k}")
              for k, path in enumerate(files)]
-    with Robot(body="pybullet") as robot:
-        warm = [robot.explore(maze=path, store=STORE, draw=False) for path in files]
+    with Robot(body="pybullet", out=tmp_path / "robot") as robot:
+        warm = [robot.explore(maze=path, store=STORE, draw=False, out=tmp_path / f"w{k}")
+                for k, path in enumerate(files)]
         with pytest.raises(BadInput, match="not an option of a run"):
             robot.explore(maze=files[0], gui=True)
     for a, w in zip(alone, warm):

@@ -8,6 +8,7 @@ import os
 import socket
 import struct
 import subprocess
+import threading
 from collections.abc import Callable, Iterator
 
 import msgspec
@@ -150,15 +151,28 @@ def test_truth_and_frames_become_the_pose_and_the_robot_rays(
         truths = hub.declare_publisher(keys.topic("truth"), encoding=zenoh.Encoding(m.encoding_of(m.TruthBatch)))
         frames = hub.declare_publisher(keys.topic("frame"), encoding=zenoh.Encoding(m.encoding_of(m.Frame)))
         assert wait_for(lambda: truths.matching_status.matching and frames.matching_status.matching, timeout_s=5)
-        truths.put(m.encode(m.TruthBatch(truths=[truth])))
-        frames.put(m.encode(frame))
-        # Protobuf stores doubles as 8 little-endian bytes: the pose and the ray ends are in the payloads.
-        pose = client.recv_message(1)
-        assert struct.pack("<d", 1.25) in pose and struct.pack("<d", 2.5) in pose
-        front = next(r for r in sensor_rays(frame, FREENOVE_4WD) if r.name == "front")
-        front_end = struct.pack("<d", front.end_xy[0])
-        while front_end not in client.recv_message(2):  # a redraw may come between truth and frame
-            pass
+        # Sent as a stream is, again and again: the server drops what comes before it has taken the
+        # client's subscription, and nothing tells the client when that is.
+        received = threading.Event()
+
+        def stream() -> None:
+            while not received.wait(0.1):
+                truths.put(m.encode(m.TruthBatch(truths=[truth])))
+                frames.put(m.encode(frame))
+
+        streamer = threading.Thread(target=stream, daemon=True)
+        streamer.start()
+        try:
+            # Protobuf stores doubles as 8 little-endian bytes: the pose and the ray ends are in the payloads.
+            pose = client.recv_message(1)
+            assert struct.pack("<d", 1.25) in pose and struct.pack("<d", 2.5) in pose
+            front = next(r for r in sensor_rays(frame, FREENOVE_4WD) if r.name == "front")
+            front_end = struct.pack("<d", front.end_xy[0])
+            while front_end not in client.recv_message(2):  # a redraw may come between truth and frame
+                pass
+        finally:
+            received.set()
+            streamer.join()
         truths.undeclare()
         frames.undeclare()
     finally:

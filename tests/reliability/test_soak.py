@@ -19,7 +19,8 @@ LIMIT = 0.10
 
 
 def test_thirty_consecutive_maze_1_runs_grow_neither_memory_nor_descriptors(tmp_path: Path) -> None:
-    runs = [one_run(maze=MAZE_1, body="kinematic", out=tmp_path / f"run{k}") for k in range(RUNS)]
+    runs = [one_run(maze=MAZE_1, body="kinematic", out=tmp_path / f"run{k}", store=tmp_path / "store.jsonl")
+            for k in range(RUNS)]
     assert [(r.status, r.error) for r in runs] == [(0, "")] * RUNS
     assert sum(r.left_behind for r in runs) == 0
     # Shared memory is off in our sessions: no run's process maps a segment, none is left.
