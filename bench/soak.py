@@ -58,6 +58,27 @@ def _name(proc: psutil.Process) -> str | None:
     return None
 
 
+def _children(pid: int) -> list[int]:
+    """The child processes of pid, from /proc (psutil's children() reads every process's stat)."""
+    found: list[int] = []
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                found += [int(child) for child in f.read().split()]
+    except OSError:
+        pass
+    return found
+
+
+_PAGE_MB = os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _rss_mb(pid: int) -> float:
+    """Resident memory of pid in MB (/proc/PID/statm: size, resident, ... in pages)."""
+    with open(f"/proc/{pid}/statm") as f:
+        return int(f.read().split()[1]) * _PAGE_MB
+
+
 def _descriptors(pid: int, segments: set[str]) -> tuple[int, int, int]:
     """(sockets, Zenoh link segments, other descriptors) open in process pid (Linux /proc); adds
     the segments' paths to ``segments``.
@@ -106,24 +127,28 @@ def one_run(*, maze: Path, body: str, out: Path, store: Path, period_s: float = 
                              "--maze", str(maze), "--out", str(out), "--store", str(store)],
                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
     figures = RunFigures(status=0, wall_s=0.0)
-    launch = psutil.Process(proc.pid)
     children: dict[int, psutil.Process] = {}
+    names: dict[int, str | None] = {proc.pid: "launch"}
     while proc.poll() is None:
-        try:
-            procs = {"launch": launch}
-            for child in launch.children():
-                children.setdefault(child.pid, child)
-                name = _name(child)
-                if name is not None:
-                    procs[name] = child
-            for name, p in procs.items():
-                rss = p.memory_info().rss / 2**20
-                sockets, links, fds = _descriptors(p.pid, figures.segments)
-                figures.rss_mb[name] = max(figures.rss_mb.get(name, 0.0), rss)
-                figures.fds[name] = max(figures.fds.get(name, 0), fds)
-                figures.sockets[name] = max(figures.sockets.get(name, 0), sockets + links)
-        except (psutil.NoSuchProcess, psutil.ZombieProcess, FileNotFoundError):
-            pass
+        for pid in [proc.pid, *_children(proc.pid)]:
+            if pid not in children and pid != proc.pid:
+                try:
+                    children[pid] = psutil.Process(pid)
+                except psutil.Error:
+                    continue
+            if names.get(pid) is None:  # a child's command line is its parent's until it execs
+                names[pid] = _name(children[pid])
+            name = names[pid]
+            if name is None:
+                continue
+            try:
+                rss = _rss_mb(pid)
+                sockets, links, fds = _descriptors(pid, figures.segments)
+            except (OSError, ValueError):
+                continue  # gone meanwhile
+            figures.rss_mb[name] = max(figures.rss_mb.get(name, 0.0), rss)
+            figures.fds[name] = max(figures.fds.get(name, 0), fds)
+            figures.sockets[name] = max(figures.sockets.get(name, 0), sockets + links)
         time.sleep(period_s)
     figures.status = proc.returncode
     err.seek(0)

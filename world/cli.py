@@ -13,13 +13,9 @@ import argparse
 import sys
 from pathlib import Path
 
-import networkx as nx
-
 from bridge.prologue import refuse
 from world.dimensions import add_dimension_args
 from world.enums import Compass
-from world.generator import generate_maze
-from world.loops import generate_loop_maze
 from world.geometry import World, build_world
 from world.maze_file import Maze, MazeError, format_maze, load_maze
 
@@ -39,6 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "generate":
+            from world.generator import generate_maze  # networkx: only the generators need it
+            from world.loops import generate_loop_maze
+
             width, height = args.size
             if args.loops is None:
                 maze = generate_maze(width=width, height=height, seed=args.seed)
@@ -78,9 +77,13 @@ def describe(maze: Maze) -> str:
         row = lines[2 * (maze.height - 1 - r) + 1]
         if row[4 * c + 2] == " ":
             row[4 * c + 2] = "E" if cell in maze.exit_cells else "."
-    graph = maze.graph()
-    dead_ends = sum(1 for _, degree in graph.degree if degree == 1)
-    loops = graph.number_of_edges() - graph.number_of_nodes() + nx.number_connected_components(graph)
+    adjacent = maze.neighbours()
+    dead_ends = sum(1 for passages in adjacent.values() if len(passages) == 1)
+    components, unseen = 0, set(adjacent)
+    while unseen:
+        components += 1
+        unseen -= maze.reachable(next(iter(unseen)))
+    loops = len(maze.passages()) - len(adjacent) + components
     if maze.exit:
         exit_text = f"{maze.exit[0]} side {maze.exit[1]}"
     else:

@@ -10,11 +10,10 @@ so the box count stays linear in the cells and far below the number of unit wall
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass
-from typing import cast
 
-import networkx as nx
 import numpy as np
 
 from world.dimensions import CORRIDOR_M, CORRIDOR_RANGE_M, MIN_WALL_M, WALL_M, cell_pitch_m, junction_distance_m
@@ -57,12 +56,27 @@ class World:
 
     def shortest_path_cells(self) -> list[Cell]:
         """Cells from the start to the nearest exit cell along the maze's corridors."""
-        # Without a target, networkx answers (lengths, paths) by node; its stubs also allow a float.
-        lengths, paths = cast(tuple[dict[Cell, float], dict[Cell, list[Cell]]],
-                              nx.single_source_dijkstra(self.maze.graph(), self.maze.start))
+        # Breadth first, neighbours in the maze's order: of equally short paths, the one a
+        # unit-weight Dijkstra over maze.graph() finds.
+        adjacent = self.maze.neighbours()
+        start = self.maze.start
+        came_from: dict[Cell, Cell | None] = {start: None}
+        lengths = {start: 0}
+        queue = collections.deque([start])
+        while queue:
+            cell = queue.popleft()
+            for nxt in adjacent[cell]:
+                if nxt not in came_from:
+                    came_from[nxt] = cell
+                    lengths[nxt] = lengths[cell] + 1
+                    queue.append(nxt)
         reachable = [cell for cell in self.maze.exit_cells if cell in lengths]
-        path: list[tuple[int, int]] = paths[min(reachable, key=lambda cell: (lengths[cell], cell))]
-        return path
+        step: Cell | None = min(reachable, key=lambda cell: (lengths[cell], cell))
+        path: list[Cell] = []
+        while step is not None:
+            path.append(step)
+            step = came_from[step]
+        return path[::-1]
 
     def shortest_path_m(self) -> float:
         """Centre-to-centre length of the shortest path, plus half a pitch out through a gap exit."""

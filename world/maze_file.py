@@ -13,12 +13,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypeAlias
+from typing import TYPE_CHECKING, TypeAlias
 
-import networkx as nx
 import numpy as np
 
 from world.enums import CLOCKWISE
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 Cell: TypeAlias = tuple[int, int]
 """(column, row); column 0 = west, row 0 = south (the bottom line of the file)."""
@@ -144,16 +146,44 @@ class Maze:
         ]
         return sorted(gaps, key=lambda gap: _side_pos(self.height, *gap))
 
-    def graph(self) -> nx.Graph[Cell]:
-        """The cells as nodes, joined where no wall separates them (a fresh graph each call)."""
-        g: nx.Graph[Cell] = nx.Graph()
-        g.add_nodes_from(self.cells())
+    def passages(self) -> list[tuple[Cell, Cell]]:
+        """Every pair of neighbouring cells with no wall between them, the south-west one first,
+        in row order from the south-west corner."""
+        edges: list[tuple[Cell, Cell]] = []
         for c, r in self.cells():
             if c + 1 < self.width and not self.v_walls[r, c + 1]:
-                g.add_edge((c, r), (c + 1, r))
+                edges.append(((c, r), (c + 1, r)))
             if r + 1 < self.height and not self.h_walls[r + 1, c]:
-                g.add_edge((c, r), (c, r + 1))
+                edges.append(((c, r), (c, r + 1)))
+        return edges
+
+    def neighbours(self) -> dict[Cell, list[Cell]]:
+        """Each cell's open neighbours, in the order graph() joins them (a fresh dict each call)."""
+        adjacent: dict[Cell, list[Cell]] = {cell: [] for cell in self.cells()}
+        for a, b in self.passages():
+            adjacent[a].append(b)
+            adjacent[b].append(a)
+        return adjacent
+
+    def graph(self) -> nx.Graph[Cell]:
+        """The cells as nodes, joined where no wall separates them (a fresh graph each call)."""
+        import networkx as nx  # for analyses only: parsing and the actors do without it
+
+        g: nx.Graph[Cell] = nx.Graph()
+        g.add_nodes_from(self.cells())
+        g.add_edges_from(self.passages())
         return g
+
+    def reachable(self, start: Cell) -> set[Cell]:
+        """The cells joined to start by open passages (start included)."""
+        adjacent = self.neighbours()
+        seen, todo = {start}, [start]
+        while todo:
+            for nxt in adjacent[todo.pop()]:
+                if nxt not in seen:
+                    seen.add(nxt)
+                    todo.append(nxt)
+        return seen
 
 
 def heading_for_start(maze: Maze, cell: Cell) -> float:
@@ -301,8 +331,7 @@ def _check_line(line: str, posts: bool, fail: _Fail, *, row: int) -> None:
 
 def _check_topology(maze: Maze, allow_loops: bool, fail: _Fail) -> None:
     """Exit reachable from the start; when a tree is required, no loop and every cell reachable."""
-    g = maze.graph()
-    reach = nx.node_connected_component(g, maze.start)
+    reach = maze.reachable(maze.start)
     if not reach & maze.exit_cells:
         if maze.exit:
             where = _side_pos(maze.height, *maze.exit)
@@ -311,13 +340,20 @@ def _check_topology(maze: Maze, allow_loops: bool, fail: _Fail) -> None:
         raise fail(*where, "exit unreachable from the start")
     if allow_loops:
         return
-    joined = nx.utils.UnionFind(g.nodes)
-    for a, b in sorted(g.edges, key=lambda e: _between_pos(maze.height, *e)):
-        if joined[a] == joined[b]:
+    root: dict[Cell, Cell] = {cell: cell for cell in maze.cells()}
+
+    def find(cell: Cell) -> Cell:
+        while root[cell] != cell:
+            root[cell] = root[root[cell]]
+            cell = root[cell]
+        return cell
+
+    for a, b in sorted(maze.passages(), key=lambda e: _between_pos(maze.height, *e)):
+        if find(a) == find(b):
             what = f"loop: cells {a} and {b} are already connected; a tree is required"
             raise fail(*_between_pos(maze.height, a, b), what)
-        joined.union(a, b)
-    for cell in sorted(g.nodes, key=lambda c: _cell_pos(maze.height, c)):
+        root[find(a)] = find(b)
+    for cell in sorted(maze.cells(), key=lambda c: _cell_pos(maze.height, c)):
         if cell not in reach:
             raise fail(*_cell_pos(maze.height, cell), f"cell {cell} unreachable from the start")
 
