@@ -118,7 +118,21 @@ def report(message: str) -> None:
 
 
 def _exit_on_sigterm(signum: int, _frame: object) -> None:
-    raise SystemExit(128 + signum)
+    """Exit now, through the exit handlers (the registry entry, the credentials). Not by raising
+    SystemExit: a signal that lands in a finaliser or a weakref callback would have it printed
+    and swallowed, and launch would go on."""
+    import atexit
+    import os
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(128 + signum)
 
 
 def main(argv: list[str] | None = None) -> int:

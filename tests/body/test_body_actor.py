@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 import zenoh
 
+from actors.body.actor import TRUTH_BATCH_S
 from actors.body.registry import body_kinds, get_body
 from bridge import messages as m
 from bridge.keys import Keys
@@ -23,6 +25,8 @@ class Driver:
 
     def __init__(self, *, session: zenoh.Session, keys: Keys, script, limit: int) -> None:  # type: ignore[no-untyped-def]
         self.frames: list[m.Frame] = []
+        self.frame_times: list[float] = []
+        """When each frame came (time.monotonic())."""
         self.truths: list[m.Truth] = []
         self.done = threading.Event()
         self._script = script
@@ -38,6 +42,7 @@ class Driver:
         if self.frames and frame.seq == self.frames[-1].seq:
             return  # a re-published frame: the answer is on its way
         self.frames.append(frame)
+        self.frame_times.append(time.monotonic())
         if len(self.frames) >= self._limit:
             self.done.set()
             return
@@ -85,14 +90,17 @@ def test_front_wall_appears_where_the_geometry_says(spawn, hub, keys, kind: str)
 
 @pytest.mark.parametrize("kind", LOCKSTEP_KINDS)
 def test_truths_come_in_batches_and_all_of_them_once_the_answers_stop(spawn, hub, keys, kind: str) -> None:
-    # Every frame's truth once and in order, in far fewer messages than frames; when the answers
-    # stop (the run is over), the truth of the frame left waiting follows at once, not a batch later.
+    # Every frame's truth once and in order, one message per TRUTH_BATCH_S of the run's wall time
+    # (far fewer than frames, however fast or slow the machine makes the frames); when the
+    # answers stop (the run is over), the truth of the frame left waiting follows at once, not a
+    # batch later.
     batches: list[m.TruthBatch] = []
     sub = hub.declare_subscriber(keys.topic("truth"), lambda s: batches.append(m.decode(s.payload.to_bytes(), m.TruthBatch)))
     driver = Driver(session=hub, keys=keys, script=lambda f: (5.0, 5.0), limit=300)
     body = spawn("actors.body", "--kind", kind, "--maze", str(MAZE_1))
     try:
         assert driver.done.wait(90), f"{kind}: only {len(driver.frames)} frames"
+        run_s = driver.frame_times[-1] - driver.frame_times[0]
         waiting = driver.frames[-1].seq  # never answered
         assert wait_for(lambda: bool(driver.truths) and driver.truths[-1].seq >= waiting, timeout_s=0.5), \
             f"the newest truth is of frame {driver.truths[-1].seq if driver.truths else None}, not {waiting}"
@@ -102,7 +110,8 @@ def test_truths_come_in_batches_and_all_of_them_once_the_answers_stop(spawn, hub
         driver.close()
         sub.undeclare()
     assert [t.seq for t in driver.truths] == list(range(waiting + 1))
-    assert 1 <= len(batches) <= len(driver.truths) // 10
+    # + 3: the batch under way at either end and the one sent when the answers stopped
+    assert 1 <= len(batches) <= run_s / TRUTH_BATCH_S + 3, (len(batches), run_s)
 
 
 @pytest.mark.parametrize("kind", LOCKSTEP_KINDS)

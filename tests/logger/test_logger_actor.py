@@ -77,11 +77,13 @@ def test_a_record_goes_to_the_file_of_its_key_and_a_huge_one_is_cut(spawn, hub, 
         return m.encode(m.LogRecord(component=component, level=40, levelname="ERROR", time_s=time.time(),
                                     message=message, seq=seq))
 
-    hub.put(keys.log("controller"), record("agent", "claims to be the agent", 1))
-    hub.put(keys.log("controller"), record("controller", "y" * (3 * MAX_MESSAGE_CHARS), 2))
-    hub.put(keys.log("controller"), record("controller", "the last one", 3))
+    block = zenoh.CongestionControl.BLOCK  # as an actor's log publisher puts: never dropped
+    hub.put(keys.log("controller"), record("agent", "claims to be the agent", 1), congestion_control=block)
+    hub.put(keys.log("controller"), record("controller", "y" * (3 * MAX_MESSAGE_CHARS), 2), congestion_control=block)
+    hub.put(keys.log("controller"), record("controller", "the last one", 3), congestion_control=block)
+    # The logger is an observer (nice +10): on a busy machine it writes late, never not at all.
     assert wait_for(lambda: "the last one" in ((tmp_path / "controller.log").read_text()
-                                              if (tmp_path / "controller.log").exists() else ""), timeout_s=10)
+                                              if (tmp_path / "controller.log").exists() else ""), timeout_s=30)
     logger.send_signal(signal.SIGTERM)
     logger.wait(5)
     assert not (tmp_path / "agent.log").exists()

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -31,8 +33,15 @@ def stub_core(bus: FakeSMBus, chip: FakePCA9685, mock_factory: Any,
     core.close()
 
 
+def _queued_s(*threads: int) -> float:
+    """Seconds these threads of this process have waited in the run queue so far (schedstat)."""
+    return sum(int(Path(f"/proc/self/task/{tid}/schedstat").read_text().split()[1]) for tid in threads) / 1e9
+
+
 def test_the_watchdog_brakes_every_motor_within_0_35_s(fake_core: Any) -> None:
     core, car = fake_core()
+    threads = (core._watchdog.native_id, threading.get_native_id())
+    queued_before_s = _queued_s(*threads)
     core.apply(6.0, 6.0)
     last_command = time.monotonic()
     assert all(d > 0 for d in car.pca.duties())
@@ -40,7 +49,10 @@ def test_the_watchdog_brakes_every_motor_within_0_35_s(fake_core: Any) -> None:
         time.sleep(0.001)
     stopped_after_s = time.monotonic() - last_command
     assert car.pca.duties() == (0, 0, 0, 0)
-    assert 0.30 <= stopped_after_s <= 0.35
+    # 0.35 s of the threads' own time: on a busy machine the watchdog (and this test's polling)
+    # may wait for a CPU, which no code can shorten.
+    waited_s = _queued_s(*threads) - queued_before_s
+    assert 0.30 <= stopped_after_s <= 0.35 + waited_s, (stopped_after_s, waited_s)
     assert core.watchdog_stops == 1
     stopped = core.truth()
     time.sleep(0.1)
