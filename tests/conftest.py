@@ -104,9 +104,10 @@ def alive_tokens(session: zenoh.Session, keys: Keys) -> set[str]:
     return {str(r.ok.key_expr).rsplit("/", 1)[-1] for r in replies if r.ok is not None}
 
 
-SLOWEST_FIRST = ("test_soak.py", "test_pybullet_acceptance.py", "test_loops.py", "test_gui.py", "test_end_to_end.py",
+SLOWEST_FIRST = ("test_soak.py", "test_pybullet_acceptance.py", "test_loops.py", "test_gui.py", "test_robot.py",
+                 "test_end_to_end.py",
                  "test_malformed_traffic.py", "test_fleet.py", "test_bench_suite.py")
-"""Test files that take the longest, run first: with two workers (pytest-xdist) the soak's three
+"""Test files that take the longest, run first: with the workers of pytest-xdist the soak's
 minutes overlap the rest of the suite instead of ending it alone."""
 
 
