@@ -251,8 +251,8 @@ class Pki:
     """A second, unrelated CA (a peer trusting it must refuse the server)."""
 
 
-def make_pki(folder: Path) -> Pki:
-    """Write a test CA, a server certificate it signed (SAN localhost, 127.0.0.1) and its key."""
+def make_pki(folder: Path, *, addresses: tuple[str, ...] = ("127.0.0.1",)) -> Pki:
+    """Write a test CA, a server certificate it signed (SAN localhost and addresses) and its key."""
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
     from cryptography.hazmat.primitives.asymmetric import ec
@@ -285,7 +285,8 @@ def make_pki(folder: Path) -> Pki:
     key = ec.generate_private_key(ec.SECP256R1())
     cert = (builder("localhost", "MetalPhoenix test CA", key)
             .add_extension(x509.SubjectAlternativeName(
-                [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False)
+                [x509.DNSName("localhost"), *(x509.IPAddress(ipaddress.ip_address(a)) for a in addresses)]),
+                critical=False)
             .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
             .add_extension(x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]),
                            critical=False)
