@@ -53,6 +53,14 @@ class Frame(Message, frozen=True):
     gate: bool = False
     run: int = 0
     """The run of a warm robot this frame belongs to (NewRun.run; 0: the body's first world)."""
+    acting_seq: int | None = None
+    """A real-time body: the frame whose answer the wheels follow from this frame on (its
+    ``WheelCommand.seq``), ``NO_COMMAND`` when they are stopped for want of a fresh command.
+    None (lockstep): the answer to the previous frame, always."""
+
+
+NO_COMMAND = -1
+"""Frame.acting_seq of a body that stopped its wheels: no fresh command came."""
 
 
 class WheelCommand(Message, frozen=True):

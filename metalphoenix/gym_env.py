@@ -194,7 +194,7 @@ class MazeEnv(gymnasium.Env[Observation, Any]):
         """The answer to the current frame acts from the next period; the next frame, screened."""
         assert self._core is not None
         self._guard.commanded(self._latency.acting)
-        self._latency.answered(wheels)
+        self._latency.answered(self._seq, wheels)
         self._delayed.step(wheels)
         self._seq += 1
         raw = frame_of(self._core, self._seq)

@@ -29,7 +29,7 @@ from bridge.dispatch import Rejected
 from bridge.keys import Topics
 from bridge.poll import Poll
 from bridge.publisher import Publisher
-from bridge.messages import Frame, Message, NewRun, Truth, TruthBatch, WheelCommand
+from bridge.messages import NO_COMMAND, Frame, Message, NewRun, Truth, TruthBatch, WheelCommand
 from actors.body.lockstep import DelayedWheels, frame_of
 from actors.body.registry import BodyCore
 
@@ -134,9 +134,9 @@ class BodyActor(Actor):
         cmd = self._command
         return cmd if cmd is not None and cmd.seq == seq else None
 
-    def _frame(self, seq: int) -> Frame:
+    def _frame(self, seq: int, *, acting_seq: int | None = None) -> Frame:
         assert self.core is not None
-        frame = frame_of(self.core, seq, run=self.run_number)
+        frame = frame_of(self.core, seq, run=self.run_number, acting_seq=acting_seq)
         self.robot_time_s = frame.t_s
         return frame
 
@@ -264,14 +264,14 @@ class BodyActor(Actor):
         seq = 0
         next_tick = time.monotonic()
         while not self.stop_requested.is_set():
-            frames.put(self._frame(seq))
-            truths.add(self._truth(seq))
+            # The command is chosen first: the frame says which one the wheels follow from it on.
             cmd = self._command
-            fresh = cmd is not None and time.monotonic() - self._command_at <= COMMAND_TIMEOUT_S
-            if cmd is not None and not fresh:
+            if cmd is not None and time.monotonic() - self._command_at > COMMAND_TIMEOUT_S:
                 self.log.warning("no wheel command for %.1f s: wheels stopped", COMMAND_TIMEOUT_S)
-                self._command = None
-            self.core.apply(cmd.left_rad_s if fresh and cmd else 0.0, cmd.right_rad_s if fresh and cmd else 0.0)
+                self._command = cmd = None
+            frames.put(self._frame(seq, acting_seq=NO_COMMAND if cmd is None else cmd.seq))
+            truths.add(self._truth(seq))
+            self.core.apply(cmd.left_rad_s if cmd else 0.0, cmd.right_rad_s if cmd else 0.0)
             seq += 1
             next_tick += period
             await asyncio.sleep(max(0.0, next_tick - time.monotonic()))

@@ -34,11 +34,12 @@ class Stepped(Protocol):
     def drain_events(self) -> list[Any]: ...
 
 
-def frame_of(core: BodyCore, seq: int, *, run: int = 0) -> Frame:
-    """The sensor frame a body core gives now, numbered seq, of a warm robot's run."""
+def frame_of(core: BodyCore, seq: int, *, run: int = 0, acting_seq: int | None = None) -> Frame:
+    """The sensor frame a body core gives now, numbered seq, of a warm robot's run (acting_seq:
+    Frame.acting_seq, a real-time body's)."""
     reading = core.sense()
     return Frame(seq=seq, t_s=core.time_s, front_m=reading.front_m, left_m=reading.left_m, right_m=reading.right_m,
-                 yaw_deg=reading.yaw_deg, gate=reading.gate, run=run)
+                 yaw_deg=reading.yaw_deg, gate=reading.gate, run=run, acting_seq=acting_seq)
 
 
 class DelayedWheels:

@@ -155,17 +155,18 @@ class ControllerBase:
         frame (as they act from the next period on, the prediction knows it)."""
         if self.refuse(frame) is None:
             return self.tick(frame)
-        self.latency.answered(STOP)
+        self.latency.answered(frame.seq, STOP)
         return STOP
 
     def tick(self, frame: Frame) -> Wheels:
         """The wheel speeds (left, right rad/s) answering a frame the gate admitted.
 
         The algorithm sees the frame predicted for when the answer starts to act (one period of
-        actuation latency, actors.controller.latency).
+        actuation latency, and the answers still on their way to a body over a slow link:
+        actors.controller.latency).
         """
         wheels = self._answer(frame)
-        self.latency.answered(wheels)
+        self.latency.answered(frame.seq, wheels)
         return wheels
 
     def _answer(self, frame: Frame) -> Wheels:
@@ -196,7 +197,7 @@ class ControllerBase:
             return ended
         try:
             if self._algorithm_gen is None:
-                self._motion = Motion(model=self.model, config=self.config, frame=frame)
+                self._motion = Motion(model=self.model, config=self.config, frame=frame, latency=self.latency)
                 self._algorithm_gen = self.algorithm()
                 wheels = next(self._algorithm_gen)
             else:

@@ -13,7 +13,8 @@ from collections.abc import Generator
 
 from world.robot_model import RobotModel, Wheels
 from bridge.logs import TRACE
-from bridge.messages import ControllerConfig, Frame
+from bridge.messages import NO_COMMAND, ControllerConfig, Frame
+from actors.controller.latency import LatencyPredictor
 from world.enums import Compass, angle_diff_deg
 
 log = logging.getLogger("controller")
@@ -51,9 +52,12 @@ the attempt ends there, so that a contact never lasts more than a touch."""
 class Motion:
     """RUN, STOP, ROTATE, GO_TO_JUNCTION and BALANCE for one robot model and configuration."""
 
-    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame) -> None:
+    def __init__(self, *, model: RobotModel, config: ControllerConfig, frame: Frame,
+                 latency: LatencyPredictor | None = None) -> None:
         self.model = model
         self.config = config
+        self.latency = latency
+        """The controller's prediction, for the link's lag (None: no lag, as in lockstep)."""
         self.frame = frame
         self.previous = frame
         """The frame before ``frame`` (where a side that just opened was still a wall)."""
@@ -95,6 +99,11 @@ class Motion:
         return (left - right) / 2.0
 
     @property
+    def lag_frames(self) -> int:
+        """The answers on their way to the body when it takes a frame (0 in lockstep)."""
+        return 0 if self.latency is None else self.latency.lag_frames
+
+    @property
     def junction_time_s(self) -> float:
         """Time to cover junction_distance_m at the configured speed (report §4.6)."""
         return self.config.junction_distance_m / self.model.linear_speed_m_s(self.config.speed)
@@ -134,14 +143,20 @@ class Motion:
         then stop and settle at the junction centre. The time is cut by how late the opening was
         seen (``detection_lead_m``), so that the robot's centre ends at the junction centre."""
         speed_m_s = self.model.linear_speed_m_s(self.config.speed)
+        period_s = self.model.control_period_s
         t0 = self.frame.t_s
         duration_s = self.junction_time_s - self.detection_lead_m() / speed_m_s
-        while self.frame.t_s - t0 < duration_s:
+        stopped_s = 0.0
+        # Driving time only: not the periods the body stood for want of a command, and less the
+        # periods the answers still on their way will drive on for (a slow link).
+        while self.frame.t_s - t0 - stopped_s + self.lag_frames * period_s < duration_s:
             front = self.frame.front_m
             if front is not None and front < self.config.safe_dist:
                 log.log(TRACE, "junction: front %.3f m under safe_dist", front)
                 break
             yield from self.tick(self.drive_wheels(heading, self.config.speed))
+            if self.previous.acting_seq == NO_COMMAND:
+                stopped_s += self.frame.t_s - self.previous.t_s
         yield from self.pause(SETTLE_PAUSE_S)
 
     def rotate_to(self, target: Compass) -> Generator[Wheels, Frame, bool]:
@@ -173,7 +188,8 @@ class Motion:
                                                              math.radians(abs(err)) / period_s)), err)
                 yield from self.tick(self.model.wheels_for_twist(0.0, rate))
                 err = angle_diff_deg(target.value, self.frame.yaw_deg)
-                if abs(angle_diff_deg(self.frame.yaw_deg, moved[1])) >= SPIN_STALL_DEG:
+                if (abs(angle_diff_deg(self.frame.yaw_deg, moved[1])) >= SPIN_STALL_DEG
+                        or self.previous.acting_seq == NO_COMMAND):  # the body stood: not blocked
                     moved = (self.frame.t_s, self.frame.yaw_deg)
                 elif self.frame.t_s - moved[0] >= SPIN_STALL_S - 1e-6:
                     log.debug("rotation to %s blocked at %.2f deg (attempt %d)", target.name,

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import pytest
 
 from world.robot_model import FREENOVE_4WD
 from world.enums import Compass, angle_diff_deg
 from actors.controller.motion import Motion
-from bridge.messages import ControllerConfig, Frame
+from bridge.messages import NO_COMMAND, ControllerConfig, Frame
 from controller_helpers import FakeBody
 
 N, S, E, W = Compass.NORTH, Compass.SOUTH, Compass.EAST, Compass.WEST
@@ -169,3 +170,39 @@ def test_balance_backs_a_bounded_distance_when_the_front_never_reads() -> None:
                     else (None, 0.3, 0.3))
     ok, _ = perform(body, lambda m: m.balance())
     assert ok and -body.travelled_m == pytest.approx(0.235, abs=0.02)
+
+
+class StandingBody(FakeBody):
+    """A real-time body over a link that holds the commands up from ``start_s`` for ``stand_s``:
+    it stands meanwhile, its wheels stopped, and its frames say so (Frame.acting_seq)."""
+
+    def __init__(self, *, start_s: float, stand_s: float, **kw) -> None:
+        super().__init__(**kw)
+        self.start_s, self.stand_s = start_s, stand_s
+
+    def standing(self) -> bool:
+        return self.start_s <= self.t_s < self.start_s + self.stand_s
+
+    def frame(self) -> Frame:
+        # a FakeBody applies the answer to each frame at once: its wheels follow that answer
+        acting = NO_COMMAND if self.standing() else self.seq
+        return msgspec.structs.replace(super().frame(), acting_seq=acting)
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        super().apply(*((0.0, 0.0) if self.standing() else (left_rad_s, right_rad_s)))
+
+
+def test_a_body_standing_for_want_of_a_command_is_not_a_blocked_spin() -> None:
+    body = StandingBody(start_s=0.3, stand_s=0.8, readings=lambda b: CORRIDOR, yaw_deg=90.0)
+    ok, sent = perform(body, lambda m: m.rotate_to(E))
+    spins = [i for i in range(1, len(sent)) if sent[i] != (0.0, 0.0) and sent[i - 1] == (0.0, 0.0)]
+    assert ok and spins == []  # one spin, on through the stand, to the target
+    assert abs(angle_diff_deg(0.0, body.yaw_deg)) <= 0.8
+
+
+def test_go_to_junction_counts_no_time_the_body_stood() -> None:
+    config = ControllerConfig(speed=10.0, junction_distance_m=0.235)
+    body = StandingBody(start_s=0.2, stand_s=0.4, readings=lambda b: (None, None, 0.195))
+    perform(body, lambda m: m.go_to_junction(N), config)
+    step_m = FREENOVE_4WD.linear_speed_m_s(10.0) * FREENOVE_4WD.control_period_s
+    assert 0.235 - step_m / 2 <= body.travelled_m < 0.235 + step_m / 2

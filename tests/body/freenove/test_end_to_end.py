@@ -69,6 +69,7 @@ class Driver:
     def __init__(self, *, session: zenoh.Session, keys: Keys) -> None:
         self.commanding = True
         self.answered: list[int] = []
+        self.frames: list[m.Frame] = []
         self.truths: list[tuple[float, m.Truth]] = []
         self.started = threading.Event()
         self._pub = session.declare_publisher(keys.topic("wheels"))
@@ -77,6 +78,7 @@ class Driver:
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
         frame = m.decode(sample.payload.to_bytes(), m.Frame)
+        self.frames.append(frame)
         self.started.set()
         if self.commanding:
             self._pub.put(m.encode(m.WheelCommand(seq=frame.seq, left_rad_s=SPEED_RAD_S, right_rad_s=SPEED_RAD_S)))
@@ -109,3 +111,11 @@ def test_the_wheels_stop_within_0_35_s_of_the_last_command(spawn, hub, keys) -> 
     drove_s = (final.y_m - by_seq[last].y_m) / (SPEED_RAD_S * WHEEL_RADIUS_M)
     assert 0.29 <= drove_s <= 0.35 + 0.01, drove_s  # 0.01 s: the double's 240 Hz physics steps
     assert all(t.y_m == final.y_m for t in by_seq.values() if t.t_s > by_seq[last].t_s + 0.4)
+    # Each frame names the command the wheels follow from it on: an answer to an earlier frame
+    # while commands come, NO_COMMAND once the wheels stopped for want of one.
+    answered = set(driver.answered)
+    driving = [f for f in driver.frames if f.acting_seq not in (None, m.NO_COMMAND)]
+    assert driving and all(f.acting_seq in answered and f.acting_seq < f.seq for f in driving)
+    assert max(f.seq for f in driving) >= last
+    after = [f for f in driver.frames if f.t_s > by_seq[last].t_s + 0.4]
+    assert after and all(f.acting_seq == m.NO_COMMAND for f in after)
