@@ -39,6 +39,7 @@ import shutil
 import struct
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Sequence
@@ -457,11 +458,81 @@ def relay_main(argv: Sequence[str]) -> int:
     return 0
 
 
+SCENARIOS = ("loopback", "link", "cut")
+
+
+def bench_main(argv: Sequence[str]) -> int:
+    from bridge import prologue
+    from world.generator import generate_maze
+    from world.maze_file import format_maze
+
+    parser = prologue.parser("python -m bench.netlink", __doc__)
+    parser.add_argument("--maze", type=Path, default=None, help="maze file (default: a generated 3x3, seed 9)")
+    parser.add_argument("--runs", type=int, default=1, help="runs of each scenario, interleaved (default 1)")
+    parser.add_argument("--cut-s", type=float, default=0.5, help="how long the link is cut (default 0.5 s)")
+    parser.add_argument("--cut-at-s", type=float, default=7.0,
+                        help="the cut comes once launch's status shows this much robot time (default 7 s)")
+    args = parser.parse_args(argv)
+    reason = unavailable()
+    if reason is not None:
+        print(f"bench.netlink: cannot make the link: {reason}", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory(prefix="mp-netlink-") as tmp:
+        folder = Path(tmp)
+        maze = args.maze
+        if maze is None:
+            maze = folder / "gen_3x3_s9.txt"
+            maze.write_text(format_maze(generate_maze(width=3, height=3, seed=9)))
+        car = make_car(folder / "car")
+        print(f"{maze.name}: the freenove double in one namespace, launch.py --body remote in another; "
+              f"link {WIFI.delay_s * 1e3:.0f} ms +- {WIFI.jitter_s * 1e3:.0f} ms each way, {WIFI.loss:.0%} lost, "
+              f"cut {args.cut_s:g} s at {args.cut_at_s:g} s robot time")
+        rows: dict[str, list[RemoteRun]] = {name: [] for name in SCENARIOS}
+        for k in range(args.runs):
+            for name in SCENARIOS:
+                with Link() as link:
+                    run = run_remote(link=link, car=car, maze=maze, out=folder / f"{name}{k}", over_link=name != "loopback",
+                                     cut_s=args.cut_s if name == "cut" else None, cut_after_robot_s=args.cut_at_s)
+                rows[name].append(run)
+                print(f"  {describe(name, run, rows['loopback'])}", flush=True)
+        print(summary(rows))
+    return 0
+
+
+def describe(name: str, run: RemoteRun, baseline: list[RemoteRun]) -> str:
+    """One run's line: outcome, robot and wall time, the wheels stopped, the link's work."""
+    record = run.record or {}
+    same = ("-" if not baseline or baseline[0].record is None else
+            "same tree" if record.get("tree_dict") == baseline[0].record["tree_dict"] else "OTHER TREE")
+    verdict = "SOLVED" if record.get("solved") else f"FAILED ({record.get('failure')})"
+    link = "" if run.link is None else (f", link: {run.link['forwarded']} packets, {run.link['loss']:.1%} lost, "
+                                        f"{run.link['cut']} cut, delay median {run.link['delay_ms']['median']} ms")
+    return (f"{name:8s} exit {run.status} {verdict}, {same}: robot {record.get('sim_time_s') or 0:.1f} s, "
+            f"wall {record.get('wall_time_s') or 0:.1f} s (launch {run.wall_s:.1f} s); wheels stopped "
+            f"{len(run.stops())}, braked {len(run.stops(WHEELS_BRAKED))}{link}")
+
+
+def summary(rows: dict[str, list[RemoteRun]]) -> str:
+    """Medians per scenario, and each against loopback's."""
+    def median(runs: list[RemoteRun], key: str) -> float:
+        values = sorted(float((r.record or {}).get(key) or 0.0) for r in runs)
+        return values[len(values) // 2] if values else 0.0
+
+    base = median(rows["loopback"], "sim_time_s") or 1.0
+    lines = ["median       robot s  x loopback  wall s  solved  wheels stopped (median)"]
+    for name, runs in rows.items():
+        solved = sum(1 for r in runs if (r.record or {}).get("solved"))
+        stops = sorted(len(r.stops()) for r in runs)
+        lines.append(f"{name:10s} {median(runs, 'sim_time_s'):9.1f} {median(runs, 'sim_time_s') / base:10.2f} "
+                     f"{median(runs, 'wall_time_s'):7.1f} {solved:4d}/{len(runs)}  {stops[len(stops) // 2] if stops else 0}")
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["relay"]:
         return relay_main(argv[1:])
-    raise SystemExit("python -m bench.netlink: the benchmark is not written yet")
+    return bench_main(argv)
 
 
 if __name__ == "__main__":
