@@ -255,6 +255,23 @@ def make_car(folder: Path) -> Car:
                car=folder / "car.txt", laptop=folder / "laptop.txt")
 
 
+def ideal_tree(maze: Path) -> dict[str, dict[str, str]]:
+    """The tree of the maze's run in ideal conditions: config.conf's robot on the kinematic body
+    in lockstep, in process."""
+    from actors.agent.config import for_maze, load_config
+    from actors.body.kinematic_sim import KinematicSim
+    from actors.body.lockstep import run_lockstep
+    from actors.controller.core import Controller
+    from world.geometry import build_world
+    from world.maze_file import load_maze
+
+    world = build_world(load_maze(maze))
+    result = run_lockstep(KinematicSim(world=world), Controller(config=for_maze(load_config(ROOT / "config.conf").robot, world)))
+    if result is None or not result.solved:
+        raise ValueError(f"{maze}: the ideal run does not solve it")
+    return result.tree_dict
+
+
 @dataclass(kw_only=True)
 class RemoteRun:
     """One run of the remote body: what launch said, run.json, the body's stops, the link's work."""
@@ -314,6 +331,7 @@ def run_remote(*, link: Link, car: Car, maze: Path, out: Path, over_link: bool =
                    "--connect", f"tls/{address}:7447", "--listen", "tcp/127.0.0.1:7500", *car.base_argv(), *launch_args]
     body_lines: list[tuple[float, str]] = []
     stderr_lines: list[tuple[float, str]] = []
+    stdout_lines: list[tuple[float, str]] = []
     cut: list[tuple[float, float]] = []
 
     def on_status(line: str) -> None:
@@ -333,18 +351,21 @@ def run_remote(*, link: Link, car: Car, maze: Path, out: Path, over_link: bool =
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         procs.append(launch)
         assert launch.stdout is not None and launch.stderr is not None
-        readers.append(_read_lines(launch.stderr, stderr_lines, on_status))
-        stdout = launch.stdout.read()
-        launch.wait(timeout=max(1.0, timeout_s - (time.monotonic() - started)))
+        readers += [_read_lines(launch.stderr, stderr_lines, on_status), _read_lines(launch.stdout, stdout_lines)]
+        try:
+            launch.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise TimeoutError(f"launch.py did not end within {timeout_s:g} s") from None
         wall_s = time.monotonic() - started
-        readers[1].join(timeout=5)
         _end(body)
-        readers[0].join(timeout=5)
+        for reader in readers:
+            reader.join(timeout=5)
     finally:
         for proc in reversed(procs):
             _end(proc)
     run_json = out / "run.json"
-    return RemoteRun(status=launch.returncode, stdout=stdout, stderr="\n".join(line for _, line in stderr_lines),
+    return RemoteRun(status=launch.returncode, stdout="\n".join(line for _, line in stdout_lines),
+                     stderr="\n".join(line for _, line in stderr_lines),
                      record=json.loads(run_json.read_text()) if run_json.exists() else None, wall_s=wall_s,
                      body_lines=body_lines, cut=cut[0] if cut else None, link=link.stats() if over_link else None)
 
@@ -484,6 +505,7 @@ def bench_main(argv: Sequence[str]) -> int:
             maze = folder / "gen_3x3_s9.txt"
             maze.write_text(format_maze(generate_maze(width=3, height=3, seed=9)))
         car = make_car(folder / "car")
+        ideal = ideal_tree(maze)
         print(f"{maze.name}: the freenove double in one namespace, launch.py --body remote in another; "
               f"link {WIFI.delay_s * 1e3:.0f} ms +- {WIFI.jitter_s * 1e3:.0f} ms each way, {WIFI.loss:.0%} lost, "
               f"cut {args.cut_s:g} s at {args.cut_at_s:g} s robot time")
@@ -494,16 +516,16 @@ def bench_main(argv: Sequence[str]) -> int:
                     run = run_remote(link=link, car=car, maze=maze, out=folder / f"{name}{k}", over_link=name != "loopback",
                                      cut_s=args.cut_s if name == "cut" else None, cut_after_robot_s=args.cut_at_s)
                 rows[name].append(run)
-                print(f"  {describe(name, run, rows['loopback'])}", flush=True)
-        print(summary(rows))
+                print(f"  {describe(name, run, ideal)}", flush=True)
+        print(summary(rows, ideal))
     return 0
 
 
-def describe(name: str, run: RemoteRun, baseline: list[RemoteRun]) -> str:
-    """One run's line: outcome, robot and wall time, the wheels stopped, the link's work."""
+def describe(name: str, run: RemoteRun, ideal: dict[str, dict[str, str]]) -> str:
+    """One run's line: outcome, its tree against the ideal one, robot and wall time, the wheels
+    stopped, the link's work."""
     record = run.record or {}
-    same = ("-" if not baseline or baseline[0].record is None else
-            "same tree" if record.get("tree_dict") == baseline[0].record["tree_dict"] else "OTHER TREE")
+    same = "ideal tree" if record.get("tree_dict") == ideal else "OTHER TREE"
     verdict = "SOLVED" if record.get("solved") else f"FAILED ({record.get('failure')})"
     link = "" if run.link is None else (f", link: {run.link['forwarded']} packets, {run.link['loss']:.1%} lost, "
                                         f"{run.link['cut']} cut, delay median {run.link['delay_ms']['median']} ms")
@@ -512,19 +534,21 @@ def describe(name: str, run: RemoteRun, baseline: list[RemoteRun]) -> str:
             f"{len(run.stops())}, braked {len(run.stops(WHEELS_BRAKED))}{link}")
 
 
-def summary(rows: dict[str, list[RemoteRun]]) -> str:
-    """Medians per scenario, and each against loopback's."""
+def summary(rows: dict[str, list[RemoteRun]], ideal: dict[str, dict[str, str]]) -> str:
+    """Medians per scenario, and each against loopback's; how many solved, with the ideal tree."""
     def median(runs: list[RemoteRun], key: str) -> float:
         values = sorted(float((r.record or {}).get(key) or 0.0) for r in runs)
         return values[len(values) // 2] if values else 0.0
 
     base = median(rows["loopback"], "sim_time_s") or 1.0
-    lines = ["median       robot s  x loopback  wall s  solved  wheels stopped (median)"]
+    lines = ["median       robot s  x loopback  wall s  solved  ideal tree  wheels stopped (median)"]
     for name, runs in rows.items():
         solved = sum(1 for r in runs if (r.record or {}).get("solved"))
+        exact = sum(1 for r in runs if (r.record or {}).get("tree_dict") == ideal)
         stops = sorted(len(r.stops()) for r in runs)
         lines.append(f"{name:10s} {median(runs, 'sim_time_s'):9.1f} {median(runs, 'sim_time_s') / base:10.2f} "
-                     f"{median(runs, 'wall_time_s'):7.1f} {solved:4d}/{len(runs)}  {stops[len(stops) // 2] if stops else 0}")
+                     f"{median(runs, 'wall_time_s'):7.1f} {solved:4d}/{len(runs)} {exact:6d}/{len(runs)}"
+                     f"     {stops[len(stops) // 2] if stops else 0}")
     return "\n".join(lines)
 
 

@@ -16,15 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from actors.agent.config import for_maze, load_config
-from actors.body.kinematic_sim import KinematicSim
-from actors.body.lockstep import run_lockstep
-from actors.controller.core import Controller
-from bench.netlink import Car, Link, make_car, run_remote, unavailable
-from tests.conftest import ROOT
+from bench.netlink import Car, Link, ideal_tree, make_car, run_remote, unavailable
 from world.generator import generate_maze
-from world.geometry import build_world
-from world.maze_file import format_maze, load_maze
+from world.maze_file import format_maze
 
 CUT_S = 0.5
 COMMAND_TIMEOUT_S = 0.3
@@ -39,13 +33,9 @@ def maze(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def ideal_tree(maze: Path) -> dict[str, dict[str, str]]:
+def ideal(maze: Path) -> dict[str, dict[str, str]]:
     """The tree of the same run in ideal conditions: the kinematic body in lockstep, in process."""
-    world = build_world(load_maze(maze))
-    config = for_maze(load_config(ROOT / "config.conf").robot, world)
-    result = run_lockstep(KinematicSim(world=world), Controller(config=config))
-    assert result is not None and result.solved
-    return result.tree_dict
+    return ideal_tree(maze)
 
 
 @pytest.fixture(scope="module")
@@ -64,12 +54,12 @@ def link() -> Iterator[Link]:
 
 
 def test_the_run_holds_over_50_ms_jitter_and_2_percent_loss(link: Link, car: Car, maze: Path, tmp_path: Path,
-                                                            ideal_tree: dict[str, dict[str, str]]) -> None:
+                                                            ideal: dict[str, dict[str, str]]) -> None:
     run = run_remote(link=link, car=car, maze=maze, out=tmp_path / "run")
     assert run.status == 0, run.stderr
     assert "SOLVED" in run.stdout.splitlines()[0]
     assert run.record is not None and run.record["solved"] is True and run.record["failure"] is None
-    assert run.record["tree_dict"] == ideal_tree
+    assert run.record["tree_dict"] == ideal
     assert run.record["collisions"] == 0
     assert run.record["wall_time_s"] >= 0.9 * run.record["sim_time_s"]  # real time
     # The link did what it says: each packet 30-70 ms late (the relay's own lateness aside), 2 % lost.
@@ -80,7 +70,7 @@ def test_the_run_holds_over_50_ms_jitter_and_2_percent_loss(link: Link, car: Car
 
 
 def test_a_half_second_cut_stops_the_wheels_and_the_run_resumes(link: Link, car: Car, maze: Path, tmp_path: Path,
-                                                                ideal_tree: dict[str, dict[str, str]]) -> None:
+                                                                ideal: dict[str, dict[str, str]]) -> None:
     run = run_remote(link=link, car=car, maze=maze, out=tmp_path / "run", cut_s=CUT_S)
     assert run.cut is not None, "the run ended before the link was cut"
     start, end = run.cut
@@ -93,7 +83,7 @@ def test_a_half_second_cut_stops_the_wheels_and_the_run_resumes(link: Link, car:
     # Half a second is far below the remote body's 5 s silence: the run resumed and solved.
     assert run.status == 0, run.stderr
     assert run.record is not None and run.record["solved"] is True and run.record["failure"] is None
-    assert run.record["tree_dict"] == ideal_tree
+    assert run.record["tree_dict"] == ideal
     assert run.record["collisions"] == 0
     body_log = (tmp_path / "run" / "logs" / "body.log").read_text()
     assert "no wheel command for 0.3 s: wheels stopped" in body_log  # what the user reads after the run
