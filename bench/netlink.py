@@ -529,7 +529,8 @@ def describe(name: str, run: RemoteRun, ideal: dict[str, dict[str, str]]) -> str
     verdict = "SOLVED" if record.get("solved") else f"FAILED ({record.get('failure')})"
     link = "" if run.link is None else (f", link: {run.link['forwarded']} packets, {run.link['loss']:.1%} lost, "
                                         f"{run.link['cut']} cut, delay median {run.link['delay_ms']['median']} ms")
-    return (f"{name:8s} exit {run.status} {verdict}, {same}: robot {record.get('sim_time_s') or 0:.1f} s, "
+    return (f"{name:8s} exit {run.status} {verdict}, {same}, {record.get('collisions')} collisions: "
+            f"robot {record.get('sim_time_s') or 0:.1f} s, "
             f"wall {record.get('wall_time_s') or 0:.1f} s (launch {run.wall_s:.1f} s); wheels stopped "
             f"{len(run.stops())}, braked {len(run.stops(WHEELS_BRAKED))}{link}")
 

@@ -6,7 +6,8 @@ answer to frame k, wait for that answer, publish frame k + 1 — deterministic, 
 over Zenoh hides behind the physics. Until the answer comes the body sleeps (woken every
 ``WAKE_S`` to re-publish frame k every ``REPUBLISH_S``, so that a controller that starts later
 still gets it). Real time: advance at the wall-clock rate with the latest command, and stop the
-wheels when no command arrived for ``COMMAND_TIMEOUT_S``.
+wheels when no command arrived for ``COMMAND_TIMEOUT_S``; each frame names the command the wheels
+follow from it on (``Frame.acting_seq``: the controller's measure of the link's lag).
 
 Ground truth goes out in batches (``TruthBatch``): in lockstep every ``TRUTH_BATCH_S`` of wall
 time, and when the answer is ``WAKE_S`` late (the controller has stopped, or is slow), so the
