@@ -16,13 +16,12 @@ from pathlib import Path
 
 import pytest
 
+from actors.body.actor import COMMAND_TIMEOUT_S
 from bench.netlink import Car, Link, ideal_tree, make_car, run_remote, unavailable
 from world.generator import generate_maze
 from world.maze_file import format_maze
 
 CUT_S = 0.5
-COMMAND_TIMEOUT_S = 0.3
-"""The body's: no wheel command for this long stops the wheels (actors.body.actor)."""
 
 
 @pytest.fixture(scope="module")
