@@ -208,6 +208,9 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     """Half-angle of the side rangers' beam (0: a ray): a side opening is seen that much late."""
     confirm_frames: int = 1
     """Frames in a row a ranger must read open before the controller believes it (1: at once)."""
+    wall_heading: bool = False
+    """Correct the yaw from the side walls while driving (actors.controller.heading): for a gyro
+    whose yaw wanders; off, the yaw is taken as read."""
 
 
 class Start(Message, frozen=True):

@@ -151,10 +151,13 @@ def parse_realism(text: str) -> Realism:
 
 
 def with_rangers(config: ControllerConfig, realism: Realism) -> ControllerConfig:
-    """config with what it says of these rangers: the beam's half-angle, and the frames that
-    confirm an opening (actors.controller.echoes) where echoes are lost or held."""
+    """config with what it says of these rangers and this gyro: the beam's half-angle, the
+    frames that confirm an opening (actors.controller.echoes) where echoes are lost or held, and
+    the yaw corrected from the walls (actors.controller.heading) where the gyro wanders."""
     confirm = CONFIRM_FRAMES if realism.echo_loss > 0.0 or realism.echo_cycle_s > 0.0 else 1
-    return msgspec.structs.replace(config, beam_half_angle_deg=realism.beam_half_angle_deg, confirm_frames=confirm)
+    wanders = realism.gyro_bias_deg_s > 0.0 or realism.gyro_drift_deg_s_per_sqrt_s > 0.0
+    return msgspec.structs.replace(config, beam_half_angle_deg=realism.beam_half_angle_deg, confirm_frames=confirm,
+                                   wall_heading=wanders)
 
 
 def make_realistic(kind: str, *, world: World, realism: Realism, seed: int = 0, noise_sigma_m: float = 0.0,

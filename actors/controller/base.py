@@ -26,6 +26,7 @@ from actors.controller.enums import ControllerFailure, Pair, pair_names
 from world.enums import Command, Compass, Mode, Position, State
 from actors.controller.guard import SensorGuard, frame_fault
 from actors.controller.echoes import EchoFilter
+from actors.controller.heading import WallHeading
 from actors.controller.latency import LatencyPredictor
 from actors.controller.motion import STOP, Motion
 from actors.controller.tree import Tree
@@ -95,6 +96,7 @@ class ControllerBase:
         self.guard = SensorGuard(model=model, pitch_m=config.cell_pitch_m, side_cells=max(config.maze_cells) or MAX_SIDE)
         self.latency = LatencyPredictor(model=model)
         self.echoes = EchoFilter(frames=config.confirm_frames)
+        self.heading = WallHeading(model=model) if config.wall_heading else None
         self.performed = Performed()
         self.cycles = 0
         self.rotations = 0
@@ -176,8 +178,13 @@ class ControllerBase:
             checked = self.guard.check(frame)  # the sensors against the motion acting on them
         except ControllerFailure as exc:
             return self._fail(str(exc), frame)
-        wheels = self._run(self.latency.predict(self.echoes.confirm(checked)))
+        confirmed = self.echoes.confirm(checked)
+        if self.heading is not None:
+            confirmed = self.heading.correct(confirmed)
+        wheels = self._run(self.latency.predict(confirmed))
         self.guard.commanded(self.latency.acting)
+        if self.heading is not None:
+            self.heading.commanded(self.latency.acting)
         return wheels
 
     def _run(self, frame: Frame) -> Wheels:

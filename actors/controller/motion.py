@@ -165,6 +165,7 @@ class Motion:
                     "counter-clockwise" if err > 0 else "clockwise")
             deadline_s = self.frame.t_s + 2.0 * math.radians(abs(err)) / full_rate + 2.0
             moved = (self.frame.t_s, self.frame.yaw_deg)
+            start_deg, blocked = self.frame.yaw_deg, False
             while abs(err) > stop_deg and self.frame.t_s < deadline_s:
                 if abs(err) > ROT_SLOW_DEG:
                     rate = direction * full_rate
@@ -178,9 +179,12 @@ class Motion:
                 elif self.frame.t_s - moved[0] >= SPIN_STALL_S - 1e-6:
                     log.debug("rotation to %s blocked at %.2f deg (attempt %d)", target.name,
                               self.frame.yaw_deg, attempt)
-                    stalls += 1
+                    blocked = True
                     break
             yield from self.pause(SETTLE_PAUSE_S)
+            if blocked or abs(angle_diff_deg(self.frame.yaw_deg, start_deg)) < ROT_STOP_DEG:
+                # blocked, or a short spin stopped on its predicted yaw before the wheels broke away
+                stalls += 1
             err = angle_diff_deg(target.value, self.frame.yaw_deg)
             if abs(err) <= ROT_ACCEPT_DEG:
                 log.log(TRACE, "rotation to %s done: yaw %.2f deg", target.name, self.frame.yaw_deg)

@@ -11,7 +11,8 @@ import pytest
 from actors.agent.config import ConfigError, apply_overrides, load_config
 from actors.body.kinematic_sim import KinematicSim
 from actors.body.lockstep import DelayedWheels, frame_of
-from actors.body.realism import CAR, EFFECTS, Realism, RealisticBody, beam_range_m, make_realistic, parse_realism
+from actors.body.realism import (CAR, EFFECTS, Realism, RealisticBody, beam_range_m, make_realistic, parse_realism,
+                                 with_rangers)
 from actors.controller.core import Controller
 from actors.agent.config import for_maze
 from bridge.messages import ControllerConfig
@@ -128,6 +129,13 @@ def test_every_effect_can_be_switched_off() -> None:
     assert everything_off.ideal
     assert everything_off.name.startswith("car,-beam")
     assert parse_realism("car,-gyro").gyro_bias_deg_s == 0.0 and parse_realism("car,-gyro").echo_loss == CAR.echo_loss
+
+
+def test_the_yaw_is_corrected_from_the_walls_only_where_the_gyro_wanders() -> None:
+    assert with_rangers(ControllerConfig(), CAR).wall_heading
+    assert not with_rangers(ControllerConfig(), parse_realism("car,-gyro")).wall_heading
+    assert not with_rangers(ControllerConfig(), Realism()).wall_heading
+    assert Controller(config=ControllerConfig()).heading is None
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import pytest
 
 from world.robot_model import FREENOVE_4WD
@@ -93,6 +94,32 @@ def test_rotate_fails_once_every_attempt_failed() -> None:
     stuck = FakeBody(readings=lambda b: CORRIDOR, spin_gain=0.0)
     ok, sent = perform(stuck, lambda m: m.rotate_to(E), ControllerConfig(max_rot_attempts=2))
     assert ok is False and stuck.t_s < 20.0  # each attempt gives up in bounded robot time
+
+
+class StickyPredictedBody(FakeBody):
+    """A body one period behind its commands (the actuation latency) whose frames show the yaw
+    that period ahead, as the controller's latency prediction does; wheels under 1.9 rad/s do
+    not turn it (the motors' dead band)."""
+
+    def __init__(self, yaw_deg: float) -> None:
+        super().__init__(readings=lambda b: CORRIDOR, yaw_deg=yaw_deg)
+        self._pending = (0.0, 0.0)
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        acting, self._pending = self._pending, (left_rad_s, right_rad_s)
+        if min(abs(acting[0]), abs(acting[1])) < 1.9:
+            acting = (0.0, 0.0)
+        super().apply(*acting)
+
+    def frame(self) -> Frame:
+        ahead_deg = math.degrees(FREENOVE_4WD.body_twist(*self._pending)[1] * FREENOVE_4WD.control_period_s)
+        return msgspec.structs.replace(super().frame(), yaw_deg=self.yaw_deg + ahead_deg)
+
+
+def test_a_short_spin_that_never_broke_away_counts_as_stalled() -> None:
+    body = StickyPredictedBody(yaw_deg=2.09)  # the slow spin's one period is predicted on target
+    ok, _ = perform(body, lambda m: m.rotate_to(E), ControllerConfig(max_rot_attempts=4))
+    assert ok and abs(body.yaw_deg) <= 2.0
 
 
 def test_stop_pauses_two_tenths_of_robot_time() -> None:
