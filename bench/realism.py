@@ -7,7 +7,10 @@ body (its tree is the reference) and then once per seed under the profile, in pr
 the ideal tree, of runs that ended cleanly with a reason, wall contacts (and the longest, in
 control periods), balance events, and the failures by cause. Asserts nothing.
 
-    python -m bench.realism [--realism car] [--seeds 20] [--jobs 2] [--only maze_1_SWEN]
+    python -m bench.realism [--realism car] [--seeds 20] [--jobs 2] [--only maze_1_SWEN] [--seed 3]
+
+Each run is printed as it ends (seed by seed over the cases), and the runs that failed are
+listed again at the end by case and seed; ``--only CASE --seed SEED`` replays one.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import json
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -122,15 +126,32 @@ def _job(args: tuple[Case, str, int, float]) -> Outcome:
     return run_case(*args)
 
 
-def measure(*, realism: str, seeds: int, jobs: int, cases: tuple[Case, ...] = CASES) -> tuple[
-        dict[str, Outcome], list[Outcome]]:
-    """The ideal run of every case, then every case x seed under the profile."""
+def measure(*, realism: str, seeds: int | list[int], jobs: int, cases: tuple[Case, ...] = CASES,
+            on_run: Callable[[Outcome, Outcome], None] | None = None) -> tuple[dict[str, Outcome], list[Outcome]]:
+    """The ideal run of every case, then every case x seed under the profile (seeds: a count
+    from 0, or the seeds themselves), seed by seed over the cases; on_run(run, its ideal run)
+    hears each run as it ends."""
+    seed_list = list(range(seeds)) if isinstance(seeds, int) else seeds
+    by_name = {c.name: c for c in cases}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        ideal = dict(zip((c.name for c in cases), pool.map(_job, [(c, "ideal", 0, float("inf")) for c in cases])))
+        ideal = dict(zip(by_name, pool.map(_job, [(c, "ideal", 0, float("inf")) for c in cases])))
         work = [(c, realism, s, TIME_LIMIT_FACTOR * ideal[c.name].robot_s + TIME_LIMIT_EXTRA_S)
-                for c in cases for s in range(seeds)]
-        runs = list(pool.map(_job, work))
+                for s in seed_list for c in cases]
+        runs = []
+        for run in pool.map(_job, work):
+            runs.append(run)
+            if on_run is not None:
+                on_run(run, ideal[run.case])
+    runs.sort(key=lambda r: (list(by_name).index(r.case), r.seed))
     return ideal, runs
+
+
+def print_run(run: Outcome, ideal: Outcome) -> None:
+    """One line per run as it ends (a long grid shows its progress)."""
+    verdict = "exact" if run.solved and run.tree == ideal.tree else (run.failure or "solved, another tree")
+    print(f"  {run.case} seed {run.seed}: {verdict} ({run.robot_s:.0f} s, {run.balance_events} balance, "
+          f"{run.contacts} contacts, longest {run.longest_contact_periods} periods, {run.wall_s:.0f} s wall)",
+          flush=True)
 
 
 def report(realism: str, ideal: dict[str, Outcome], runs: list[Outcome]) -> None:
@@ -164,6 +185,10 @@ def report(realism: str, ideal: dict[str, Outcome], runs: list[Outcome]) -> None
     causes = Counter(r.failure or "solved, another tree" for r in runs if not r.solved or r.tree != ideal[r.case].tree)
     for cause, count in causes.most_common():
         print(f"  {count:3} x {cause}")
+    for r in runs:
+        if not r.solved or r.tree != ideal[r.case].tree:
+            print(f"  failed: {r.case} seed {r.seed}: {r.failure or 'solved, another tree'} "
+                  f"({r.robot_s:.0f} s, {r.balance_events} balance, {r.contacts} contacts)")
     print(f"wall time per run          : {sum(r.wall_s for r in runs) / n:.1f} s")
 
 
@@ -171,6 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = prologue.parser("python -m bench.realism", __doc__)
     parser.add_argument("--realism", default="car", help=f"profile (default %(default)s; {', '.join(PROFILES)})")
     parser.add_argument("--seeds", type=int, default=20, help="seeds per case (default %(default)s)")
+    parser.add_argument("--seed", type=int, action="append", default=[], metavar="SEED",
+                        help="only this realism seed (repeatable; replaces --seeds)")
     parser.add_argument("--jobs", type=int, default=1, help="runs at once (default %(default)s)")
     parser.add_argument("--only", action="append", default=[], metavar="CASE",
                         help="only this case (repeatable): " + ", ".join(c.name for c in CASES))
@@ -181,11 +208,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(exc))
     if args.seeds < 1 or args.jobs < 1:
         parser.error("--seeds and --jobs must be >= 1")
+    if any(seed < 0 for seed in args.seed):
+        parser.error("--seed must be >= 0")
     unknown = [name for name in args.only if name not in {c.name for c in CASES}]
     if unknown:
         parser.error(f"--only {unknown[0]}: no such case")
     cases = tuple(c for c in CASES if not args.only or c.name in args.only)
-    ideal, runs = measure(realism=args.realism, seeds=args.seeds, jobs=args.jobs, cases=cases)
+    ideal, runs = measure(realism=args.realism, seeds=args.seed or args.seeds, jobs=args.jobs, cases=cases,
+                          on_run=print_run)
     report(args.realism, ideal, runs)
     return 0
 

@@ -211,6 +211,9 @@ class ControllerConfig(msgspec.Struct, frozen=True, kw_only=True):
     wall_heading: bool = False
     """Correct the yaw from the side walls while driving (actors.controller.heading): for a gyro
     whose yaw wanders; off, the yaw is taken as read."""
+    wheel_trim: bool = False
+    """Learn the yaw rate the wheels' unequal gains pull by while driving, and steer it off
+    (actors.controller.motion): for motors of spread gains; off, proportional steering alone."""
 
 
 class Start(Message, frozen=True):

@@ -151,13 +151,14 @@ def parse_realism(text: str) -> Realism:
 
 
 def with_rangers(config: ControllerConfig, realism: Realism) -> ControllerConfig:
-    """config with what it says of these rangers and this gyro: the beam's half-angle, the
-    frames that confirm an opening (actors.controller.echoes) where echoes are lost or held, and
-    the yaw corrected from the walls (actors.controller.heading) where the gyro wanders."""
+    """config with what it says of these rangers, this gyro and these motors: the beam's
+    half-angle, the frames that confirm an opening (actors.controller.echoes) where echoes are
+    lost or held, the yaw corrected from the walls (actors.controller.heading) where the gyro
+    wanders, and the wheel trim learnt (actors.controller.motion) where the wheel gains spread."""
     confirm = CONFIRM_FRAMES if realism.echo_loss > 0.0 or realism.echo_cycle_s > 0.0 else 1
     wanders = realism.gyro_bias_deg_s > 0.0 or realism.gyro_drift_deg_s_per_sqrt_s > 0.0
     return msgspec.structs.replace(config, beam_half_angle_deg=realism.beam_half_angle_deg, confirm_frames=confirm,
-                                   wall_heading=wanders)
+                                   wall_heading=wanders, wheel_trim=realism.wheel_gain_spread > 0.0)
 
 
 def make_realistic(kind: str, *, world: World, realism: Realism, seed: int = 0, noise_sigma_m: float = 0.0,

@@ -77,6 +77,8 @@ class Controller(ControllerBase):
         log.info("controller started: %s, auto_balancing %s", self._settings(),
                  "on" if self.config.auto_balancing else "off")
         self._publish_tree(motion.frame)
+        if self.config.confirm_frames > 1:  # a lost first echo is no opening: confirm before deciding
+            yield from motion.pause(self.config.confirm_frames * self.model.control_period_s)
         while True:
             self._apply_pending()
             frame = motion.frame

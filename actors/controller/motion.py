@@ -40,6 +40,15 @@ CENTRING_MAX_DEG = 10.0
 """The largest heading offset the centring asks for."""
 MAX_YAW_RATE_RAD_S = 1.0
 """The largest yaw rate the heading controller commands while driving."""
+TRIM_GAIN_PER_M2 = 4.0
+"""Wheel trim (rad of yaw per metre driven) learnt per radian of heading error per metre: slow
+beside the proportional steering (about 7 per metre at speed 8), so that it learns the wheels'
+lasting pull and leaves the corridor centring alone."""
+TRIM_MAX_RAD_PER_M = 1.5
+"""The largest trim: two wheels of +8 % against two of -8 % pull by about 1.2 rad per metre."""
+TRIM_LEARN_DEG = 15.0
+"""The trim learns only while the heading error is under this (a pull of 1.2 rad/m leaves 9 deg
+to proportional steering at speed 8; a larger error is a kick, not the wheels)."""
 STALL_BOOST = 0.5
 """After each stalled spin attempt the slowest spin rate rises by this share of the full rate."""
 SPIN_STALL_S = 0.5
@@ -57,6 +66,9 @@ class Motion:
         self.frame = frame
         self.previous = frame
         """The frame before ``frame`` (where a side that just opened was still a wall)."""
+        self.trim_rad_per_m = 0.0
+        """The yaw rate per unit of forward speed that the wheels' unequal gains pull by, learnt
+        while driving (config.wheel_trim) and taken off the steering."""
 
     # --- building blocks -------------------------------------------------------------
 
@@ -82,8 +94,16 @@ class Motion:
         if offset_m is not None:
             target_deg += max(-CENTRING_MAX_DEG, min(CENTRING_MAX_DEG, CENTRING_DEG_PER_M * offset_m))
         err_rad = math.radians(angle_diff_deg(target_deg, frame.yaw_deg))
-        yaw_rate = max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, HEADING_GAIN_PER_S * err_rad))
-        return self.model.wheels_for_twist(self.model.linear_speed_m_s(speed_rad_s), yaw_rate)
+        speed_m_s = self.model.linear_speed_m_s(speed_rad_s)
+        yaw_rate = HEADING_GAIN_PER_S * err_rad
+        if self.config.wheel_trim:
+            if abs(math.degrees(err_rad)) < TRIM_LEARN_DEG:
+                # the pull reverses with the speed: so does what an error says of it
+                learnt = TRIM_GAIN_PER_M2 * err_rad * speed_m_s * self.model.control_period_s
+                self.trim_rad_per_m = max(-TRIM_MAX_RAD_PER_M, min(TRIM_MAX_RAD_PER_M, self.trim_rad_per_m + learnt))
+            yaw_rate += self.trim_rad_per_m * speed_m_s
+        yaw_rate = max(-MAX_YAW_RATE_RAD_S, min(MAX_YAW_RATE_RAD_S, yaw_rate))
+        return self.model.wheels_for_twist(speed_m_s, yaw_rate)
 
     def _offset_right_m(self) -> float | None:
         """How far right of the corridor centre line the robot is, when both side walls are

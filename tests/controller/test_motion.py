@@ -122,6 +122,34 @@ def test_a_short_spin_that_never_broke_away_counts_as_stalled() -> None:
     assert ok and abs(body.yaw_deg) <= 2.0
 
 
+class PullingBody(FakeBody):
+    """Its right wheels run slower than its left: driving, it turns clockwise by pull_rad_per_m
+    of yaw per metre (forward or back), on top of what it is commanded."""
+
+    def __init__(self, pull_rad_per_m: float) -> None:
+        super().__init__(readings=lambda b: (None, None, None), yaw_deg=0.0)
+        self.pull_rad_per_m = pull_rad_per_m
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        before_m = self.travelled_m
+        super().apply(left_rad_s, right_rad_s)
+        self.yaw_deg -= math.degrees(self.pull_rad_per_m * (self.travelled_m - before_m))
+
+
+@pytest.mark.parametrize("speed", [8.0, -8.0])
+def test_the_wheel_trim_learns_the_wheels_pull_and_holds_the_heading(speed) -> None:
+    def heading_error_deg(trim: bool) -> float:
+        body = PullingBody(pull_rad_per_m=1.0)
+        motion = Motion(model=FREENOVE_4WD, config=ControllerConfig(wheel_trim=trim), frame=body.frame())
+        for _ in range(400):  # 20 s, 5.4 m
+            body.apply(*motion.drive_wheels(E, speed, centring=False))
+            motion.frame = body.frame()
+        return abs(angle_diff_deg(E.value, body.yaw_deg))
+
+    assert heading_error_deg(trim=False) > 5.0  # proportional steering alone is pulled off
+    assert heading_error_deg(trim=True) < 0.5
+
+
 def test_stop_pauses_two_tenths_of_robot_time() -> None:
     body = FakeBody(readings=lambda b: CORRIDOR)
     _, sent = perform(body, lambda m: m.stop())
