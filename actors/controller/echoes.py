@@ -18,9 +18,9 @@ from bridge.messages import Frame
 CONFIRM_FRAMES = 6
 """Frames in a row a sensor must read open before the controller believes it: a ranger holds a
 lost echo until its next firing, so n echoes lost in a row (60 ms cycles, 50 ms frames) span
-at most n + 1 frames. At 2 % lost, three in a row happen about once in 125,000 firings, some
-twenty times over the robustness grid, and read as an opening over four frames where the wall
-goes on: six frames stand four in a row (once in six million)."""
+at most n + 1 frames. At 2 % lost, three in a row happen about once in 125,000 firings, several
+times in a long series of runs, and would read as an opening over four frames where the wall
+goes on: six frames stand four in a row (once in six million firings)."""
 SIDE_OPEN_M = 0.30
 """A side reading beyond this is an opening (a far corner of the side corridor), not a wall."""
 
