@@ -96,6 +96,60 @@ def test_rotate_fails_once_every_attempt_failed() -> None:
     assert ok is False and stuck.t_s < 20.0  # each attempt gives up in bounded robot time
 
 
+class StickyPredictedBody(FakeBody):
+    """A body one period behind its commands (the actuation latency) whose frames show the yaw
+    that period ahead, as the controller's latency prediction does; wheels under 1.9 rad/s do
+    not turn it (the motors' dead band)."""
+
+    def __init__(self, yaw_deg: float) -> None:
+        super().__init__(readings=lambda b: CORRIDOR, yaw_deg=yaw_deg)
+        self._pending = (0.0, 0.0)
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        acting, self._pending = self._pending, (left_rad_s, right_rad_s)
+        if min(abs(acting[0]), abs(acting[1])) < 1.9:
+            acting = (0.0, 0.0)
+        super().apply(*acting)
+
+    def frame(self) -> Frame:
+        ahead_deg = math.degrees(FREENOVE_4WD.body_twist(*self._pending)[1] * FREENOVE_4WD.control_period_s)
+        return msgspec.structs.replace(super().frame(), yaw_deg=self.yaw_deg + ahead_deg)
+
+
+def test_a_short_spin_that_never_broke_away_counts_as_stalled() -> None:
+    body = StickyPredictedBody(yaw_deg=2.09)  # the slow spin's one period is predicted on target
+    ok, _ = perform(body, lambda m: m.rotate_to(E), ControllerConfig(max_rot_attempts=4))
+    assert ok and abs(body.yaw_deg) <= 2.0
+
+
+class PullingBody(FakeBody):
+    """Its right wheels run slower than its left: driving, it turns clockwise by pull_rad_per_m
+    of yaw per metre (forward or back), on top of what it is commanded."""
+
+    def __init__(self, pull_rad_per_m: float) -> None:
+        super().__init__(readings=lambda b: (None, None, None), yaw_deg=0.0)
+        self.pull_rad_per_m = pull_rad_per_m
+
+    def apply(self, left_rad_s: float, right_rad_s: float) -> None:
+        before_m = self.travelled_m
+        super().apply(left_rad_s, right_rad_s)
+        self.yaw_deg -= math.degrees(self.pull_rad_per_m * (self.travelled_m - before_m))
+
+
+@pytest.mark.parametrize("speed", [8.0, -8.0])
+def test_the_wheel_trim_learns_the_wheels_pull_and_holds_the_heading(speed) -> None:
+    def heading_error_deg(trim: bool) -> float:
+        body = PullingBody(pull_rad_per_m=1.0)
+        motion = Motion(model=FREENOVE_4WD, config=ControllerConfig(wheel_trim=trim), frame=body.frame())
+        for _ in range(400):  # 20 s, 5.4 m
+            body.apply(*motion.drive_wheels(E, speed, centring=False))
+            motion.frame = body.frame()
+        return abs(angle_diff_deg(E.value, body.yaw_deg))
+
+    assert heading_error_deg(trim=False) > 5.0  # proportional steering alone is pulled off
+    assert heading_error_deg(trim=True) < 0.5
+
+
 def test_stop_pauses_two_tenths_of_robot_time() -> None:
     body = FakeBody(readings=lambda b: CORRIDOR)
     _, sent = perform(body, lambda m: m.stop())
