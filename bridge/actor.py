@@ -36,6 +36,7 @@ from bridge.poll import POLL_CAPACITY, Poll
 from bridge.publisher import Publisher
 from bridge.rejects import RejectCounter
 from bridge.session import Endpoints, open_session
+from bridge.signals import SignalPipe
 from bridge.watchdog import DUMP_SIGNAL, beat_writer, write_beat
 
 M = TypeVar("M", bound=m.Message)
@@ -344,8 +345,7 @@ class Actor:
             results_tid = self._results_pool.submit(threading.get_native_id).result()
             _nice_every_thread(OBSERVER_NICE, keep=results_tid)  # before the session: Zenoh's threads inherit it
         self.loop = self._dispatcher.loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            self.loop.add_signal_handler(sig, self.request_stop)
+        signals = SignalPipe(loop=self.loop, signals=(signal.SIGINT, signal.SIGTERM), callback=self.request_stop)
         # A supervisor that finds the loop hung asks where every thread is before it kills it.
         faulthandler.register(DUMP_SIGNAL, file=sys.stderr, all_threads=True)
         self.session = open_session(self.endpoints)
@@ -374,6 +374,7 @@ class Actor:
             status = await self._run_main()
         finally:
             await self._shutdown()
+            signals.close()
         return status
 
     async def _run_main(self) -> int:

@@ -29,6 +29,7 @@ import zenoh
 from bridge import messages as m
 from bridge.keys import Keys, actor_of
 from bridge.session import Endpoints, open_session
+from bridge.signals import SignalPipe
 from bridge.watchdog import BEAT_FD_ENV, DUMP_SIGNAL, HANG_TIMEOUT_S, REMOTE_TIMEOUT_S, Watch
 
 log = logging.getLogger("launch")
@@ -280,9 +281,8 @@ class Supervisor:
     async def run(self) -> Outcome:
         """Start, supervise and stop every actor; never leaves a child process behind."""
         self.loop = loop = asyncio.get_running_loop()
-        if self.handle_signals:
-            for sig in STOP_SIGNALS:
-                loop.add_signal_handler(sig, self._on_signal)
+        signals = SignalPipe(loop=loop, signals=STOP_SIGNALS, callback=self._on_signal) if self.handle_signals else None
+        if signals is not None:
             if _noted:  # asked to stop while the loop was being made
                 self._on_signal()
         session = self.hub if isinstance(self.hub, zenoh.Session) else open_session(self.hub)  # an open one is closed here
@@ -325,6 +325,8 @@ class Supervisor:
                 sub.undeclare()
             session.close()
             self.watch.close()
+            if signals is not None:
+                signals.close()
 
     async def _start_all(self) -> Outcome:
         # All at once: an actor waits itself for what it needs (the agent for the body and the
