@@ -114,7 +114,9 @@ class Actor:
 
     def info(self) -> dict[str, Any]:
         """What the actor tells about itself on ``<root>/info/<name>`` queries."""
-        return {"actor": self.name, "pid": os.getpid(), **self.rejects.snapshot()}
+        handler = self._log_handler
+        return {"actor": self.name, "pid": os.getpid(), "log_seq": 0 if handler is None else handler.published,
+                **self.rejects.snapshot()}
 
     # --- pub/sub helpers -----------------------------------------------------------------
 

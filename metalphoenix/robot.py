@@ -42,7 +42,8 @@ RUN_OPTIONS = ("config", "maze", "out", "priority", "speed", "intelligence", "se
                "store")
 POLL_S = 0.02
 LOG_FOLDER_TIMEOUT_S = 10.0
-"""How long a run waits for the logger to write into its log folder."""
+"""How long a run waits for the logger to write into its log folder, and to have written the
+run's records there."""
 
 
 class RobotStopped(RuntimeError):
@@ -141,17 +142,40 @@ class Robot:
             self._done[msg.run] = msg
             self._done_changed.notify_all()
 
+    def _info(self, actor: str, *, timeout_s: float = 1.0) -> dict[str, Any]:
+        """What an actor says of itself (its info queryable); {} if it does not answer in time."""
+        assert self._session is not None and self._plan is not None
+        for reply in self._session.get(self._plan.keys.info(actor), timeout=timeout_s):
+            if reply.ok is not None:
+                info = msgspec.json.decode(reply.ok.payload.to_bytes())
+                return info if isinstance(info, dict) else {}
+        return {}
+
     def _wait_for_log_folder(self, message: m.NewRun) -> None:
         """Until the logger says (its info) that it writes into the run's log folder;
         RobotStopped if it does not within LOG_FOLDER_TIMEOUT_S."""
-        assert self._session is not None and self._plan is not None
         deadline = time.monotonic() + LOG_FOLDER_TIMEOUT_S
         while time.monotonic() < deadline and self.running:
-            for reply in self._session.get(self._plan.keys.info("logger"), timeout=POLL_S * 10):
-                if reply.ok is not None and msgspec.json.decode(reply.ok.payload.to_bytes()).get("folder") == message.log_folder:
-                    return
+            if self._info("logger").get("folder") == message.log_folder:
+                return
             time.sleep(POLL_S / 10)
         raise RobotStopped(f"the logger did not take the log folder of run {message.run}: {self._why()}")
+
+    def _wait_for_logs(self, number: int) -> None:
+        """Until every record the actors had logged when run number ended is on disk in its
+        log folder: the run's logs are whole when its result is handed over, and none of its
+        records is written into the next run's. A warning if the logger is not there within
+        LOG_FOLDER_TIMEOUT_S (the result itself is written)."""
+        logged = {name: int(self._info(name, timeout_s=LOG_FOLDER_TIMEOUT_S).get("log_seq", 0))
+                  for name in self.pids if name != "logger"}
+        deadline = time.monotonic() + LOG_FOLDER_TIMEOUT_S
+        while time.monotonic() < deadline and self.running:
+            settled = self._info("logger").get("settled", {})
+            if all(settled.get(name, 0) >= seq for name, seq in logged.items()):
+                return
+            time.sleep(POLL_S / 2)
+        self.report(f"run {number}: the logger had not written every record of the run within "
+                    f"{LOG_FOLDER_TIMEOUT_S:.0f} s")
 
     def _why(self) -> str:
         outcome = self._outcome
@@ -205,6 +229,7 @@ class Robot:
                     raise RobotStopped(f"the robot stopped during run {number}: {self._why()}")
                 self._done_changed.wait(POLL_S * 10)
             done = self._done.pop(number)
+        self._wait_for_logs(number)
         return ExploreResult.from_folder(Path(done.out), exit_status=0 if done.solved else 1)
 
 

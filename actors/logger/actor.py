@@ -69,6 +69,9 @@ class LoggerActor(Actor):
         """component -> the OS error its file failed with; its records are dropped from then on."""
         self._unflushed: dict[str, int] = {}
         self._last_seq: dict[str, int] = {}
+        self.settled: dict[str, int] = {}
+        """component -> the number of its last record on disk (or filtered out, or dropped and
+        counted): what a warm robot waits for before it hands a run's result over."""
         self._files: dict[str, IO[str]] = {}
         self._flush_scheduled = False
         self._last_rx = 0.0
@@ -83,7 +86,7 @@ class LoggerActor(Actor):
 
     def info(self) -> dict[str, Any]:
         return {**super().info(), "folder": str(self.folder), "received": self.received, "written": self.written,
-                "dropped": self.dropped}
+                "dropped": self.dropped, "settled": self.settled}
 
     def _setup_logging(self) -> None:
         super()._setup_logging()
@@ -219,15 +222,14 @@ class LoggerActor(Actor):
         if last is not None and rec.seq > last + 1:
             self._write(comp, f"[logger] records {last + 1}..{rec.seq - 1} of {comp} were not received\n")
         self._last_seq[comp] = max(rec.seq, last or 0)
-        if not passes(self.severity, rec.level):
-            return
-        with self._io:
-            if not self._write(comp, format_line(rec) + "\n"):
-                return
-            self.written[comp] = self.written.get(comp, 0) + 1
-        if self.echo and rec.level >= logging.INFO:
-            print(colour_line(rec), file=sys.stderr)
-        if not self._flush_scheduled:
+        if passes(self.severity, rec.level):
+            with self._io:
+                written = self._write(comp, format_line(rec) + "\n")
+                if written:
+                    self.written[comp] = self.written.get(comp, 0) + 1
+            if written and self.echo and rec.level >= logging.INFO:
+                print(colour_line(rec), file=sys.stderr)
+        if not self._flush_scheduled:  # once a batch: a filtered record is settled by it too
             self._flush_scheduled = True
             self.loop.call_soon(self._flush)
 
@@ -241,6 +243,7 @@ class LoggerActor(Actor):
                     self._failed(component, exc)
                 else:
                     self._unflushed[component] = 0
+            self.settled.update(self._last_seq)
 
     async def on_stop(self) -> None:
         """Drain: keep receiving until the stream has been quiet a moment, then flush."""

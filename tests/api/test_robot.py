@@ -71,7 +71,13 @@ def test_five_mazes_on_one_robot_equal_their_separate_launches(tmp_path: Path) -
     with Robot(body="kinematic", out=tmp_path / "robot") as robot:
         pids = robot.pids
         assert set(pids) == {"logger", "body", "controller", "agent"}
-        warm = [robot.explore(store=STORE, out=tmp_path / f"warm{k}", **run) for k, run in enumerate(runs)]
+        warm = []
+        for k, run in enumerate(runs):
+            warm.append(robot.explore(store=STORE, out=tmp_path / f"warm{k}", **run))
+            # A result is handed over with its logs whole: the agent's last line is on disk, and
+            # no line of the run goes into the next run's logs.
+            agent_log = (warm[-1].out / "logs" / "agent.log").read_text()
+            assert agent_log.count("results written") == 1 and agent_log.count("starting run") == 1, agent_log
         assert robot.pids == pids  # the same processes for every run
     for k, (a, w) in enumerate(zip(alone, warm)):
         assert a.solved and same_run(a, w) == {}, f"run {k} ({runs[k]['maze'].name})"
@@ -79,7 +85,8 @@ def test_five_mazes_on_one_robot_equal_their_separate_launches(tmp_path: Path) -
         assert (w.out / "data_analysis.conf").exists() and (w.out / "tree.png").exists()
         body_log = (w.out / "logs" / "body.log").read_text()
         assert f"run {k + 1}: world {runs[k]['maze'].name} loaded" in body_log
-        assert "results written" in (w.out / "logs" / "agent.log").read_text()
+        agent_log = (w.out / "logs" / "agent.log").read_text()
+        assert agent_log.count("results written") == 1 and f"starting run warm{k}-" in agent_log
     assert not robot.running
     with pytest.raises(RobotStopped):
         robot.explore(maze=MAZE_1)
