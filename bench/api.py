@@ -60,7 +60,7 @@ def interleaved(specs: list[RunSpec], *, out: Path, draw: bool, block: int) -> d
     the last of them is written, so none is made during a launch. The robot's start counts to
     its time, and its CPU (this process and its actors, during its runs) gives the cores one
     run uses."""
-    robots = WarmJobs(jobs=1)
+    robots = WarmJobs(jobs=1, out=out)
     cold_rows: list[dict[str, Any]] = []
     warm_rows: list[dict[str, Any]] = []
     cold_s = warm_s = warm_cpu_s = warm_runs_s = 0.0

@@ -173,11 +173,14 @@ def row_of(spec: RunSpec, *, out: Path, status: int | None, launch_wall_s: float
 class WarmJobs:
     """One warm robot per job and body kind, lent to one run at a time (``lend``)."""
 
-    def __init__(self, *, jobs: int) -> None:
-        self._slots: queue.Queue[dict[str, Robot]] = queue.Queue()
-        for _ in range(jobs):
-            self._slots.put({})
+    def __init__(self, *, jobs: int, out: Path) -> None:
+        """out: the batch's folder; each robot's own logs (before and between its runs) go to
+        ``out/robots/<job>_<body>``."""
+        self._slots: queue.Queue[tuple[int, dict[str, Robot]]] = queue.Queue()
+        for job in range(jobs):
+            self._slots.put((job, {}))
         self._all: list[dict[str, Robot]] = []
+        self._out = out
 
     @contextlib.contextmanager
     def lend(self, body: str) -> Iterator[Robot]:
@@ -185,20 +188,22 @@ class WarmJobs:
         replaced by a new one."""
         from metalphoenix.robot import Robot
 
-        slot = self._slots.get()
+        job, slot = self._slots.get()
         try:
             robot = slot.get(body)
             if robot is None or not robot.running:
                 if robot is not None:
                     robot.close()
-                robot = slot[body] = Robot(body=body, robot=robot_name(), listen=(fresh_endpoint(),),
+                started = robot_name()
+                robot = slot[body] = Robot(body=body, robot=started, listen=(fresh_endpoint(),),
+                                           out=self._out / "robots" / f"{job}_{body}_{started}",
                                            report=lambda _message: None)
                 robot.start()
                 if slot not in self._all:
                     self._all.append(slot)
             yield robot
         finally:
-            self._slots.put(slot)
+            self._slots.put((job, slot))
 
     def close(self) -> None:
         for slot in self._all:
@@ -240,7 +245,7 @@ def run_batch(specs: Sequence[RunSpec], *, out: Path, jobs: int, timeout_s: floa
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[last]}"))
     phases = [[k for k, s in enumerate(specs) if (s.intelligence == "high") == high] for high in (False, True)]
-    robots = WarmJobs(jobs=jobs)
+    robots = WarmJobs(jobs=jobs, out=out)
 
     def one(k: int) -> dict[str, Any]:
         if warm:

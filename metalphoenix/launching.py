@@ -27,6 +27,7 @@ from typing import Any
 import zenoh
 
 from actors.agent.config import OVERRIDES, AppConfig, ConfigError, apply_overrides, load_config, override_argv
+from actors.agent.store import DEFAULT_STORE
 from actors.body.registry import DEFAULT_BODY, bodies, get_body
 from bridge.access import LaunchSecrets, make_secrets
 from bridge.cli import security_argv, security_from_args
@@ -43,7 +44,6 @@ from world.geometry import World
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = ROOT / "config.conf"
-DEFAULT_STORE = ROOT / "runs" / "store.jsonl"
 MAX_TIMEOUT_S = 3600.0
 """The longest start-up timeout: an actor that is not alive after an hour will not come."""
 MAX_NOISE_M = 1.0

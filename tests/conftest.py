@@ -70,6 +70,8 @@ def spawn(hub_endpoint: str, keys: Keys) -> Iterator[Callable[..., subprocess.Po
 
     def start(module: str, *args: str, connect: bool = True) -> subprocess.Popen[str]:
         argv = [sys.executable, "-m", module, *args, "--robot", keys.robot]
+        if module == "actors.agent" and "--store" not in args:  # never the project's own runs/store.jsonl
+            argv += ["--store", str(STORE)]
         if connect:
             argv += ["--connect", hub_endpoint]
         proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

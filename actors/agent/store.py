@@ -21,8 +21,8 @@ import msgspec
 from actors.agent.results import RunRecord
 from actors.controller.tree import parse_edges
 
-DEFAULT_STORE = Path("runs") / "store.jsonl"
-"""The default store, relative to the project folder (launch passes it absolute)."""
+DEFAULT_STORE = Path(__file__).resolve().parents[2] / "runs" / "store.jsonl"
+"""The default store: runs/store.jsonl in the project folder, whatever the working folder."""
 FASTEST_FRACTION = 0.25
 """best_priority votes among this fraction of the eligible runs, the fastest by robot time per
 cell (at least one run)."""

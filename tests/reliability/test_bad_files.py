@@ -222,10 +222,15 @@ def _read_only(path: Path) -> Path:
 def test_bad_options_and_folders_are_refused_before_any_actor_starts(
         tmp_path: Path, args: Callable[[Path], list[str]], says: str) -> None:
     runs = ROOT / "runs"
-    runs_before = sorted(runs.iterdir()) if runs.exists() else None
+    runs_before = set(runs.iterdir()) if runs.exists() else set()
     argv = args(tmp_path)
     if "--out" not in argv:
         argv += ["--out", str(tmp_path / "out")]
+    if "--maze" not in argv:  # a name of its own: a run folder under runs/ would be named after it
+        maze = tmp_path / f"refused_{os.getpid()}_{tmp_path.name}.txt"
+        maze.write_text(MAZE_1.read_text())
+        argv += ["--maze", str(maze)]
+    stem = Path(argv[argv.index("--maze") + 1]).stem
     done = subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--body", "kinematic",
                            "--store", str(tmp_path / "store.jsonl"), *argv],
                           cwd=ROOT, capture_output=True, text=True, timeout=30)
@@ -236,4 +241,6 @@ def test_bad_options_and_folders_are_refused_before_any_actor_starts(
     out = Path(argv[argv.index("--out") + 1])
     assert not (out.exists() and out.is_dir() and any(out.iterdir())) and not (tmp_path / "out").exists()
     assert not (tmp_path / "store.jsonl").exists() and not list(tmp_path.glob("**/*.log"))
-    assert (sorted(runs.iterdir()) if runs.exists() else None) == runs_before, "a run folder appeared under runs/"
+    # Other tests may launch into runs/ meanwhile: only a folder named after this run's maze is this launch's.
+    made = [p.name for p in (set(runs.iterdir()) if runs.exists() else set()) - runs_before if f"_{stem}_" in p.name]
+    assert not made, f"a run folder appeared under runs/: {made}"
