@@ -25,9 +25,16 @@ from world.geometry import build_world
 from world.maze_file import load_maze
 
 
-def launch(*args: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "launch.py", "--listen", free_loopback_endpoint(), "--store", str(STORE),
-                           *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+def launch(*args: str, timeout_s: float = 120, hub: str | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "launch.py", "--listen", hub or free_loopback_endpoint(), "--store",
+                           str(STORE), *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout_s)
+
+
+def outliving(hub: str) -> list[str]:
+    """The command lines of the processes still running that connect to hub: actors of a launch
+    that outlived it (every actor is given ``--connect HUB``)."""
+    return [" ".join(p.info["cmdline"]) for p in psutil.process_iter(["cmdline", "status"])
+            if hub in (p.info["cmdline"] or ()) and p.info["status"] != psutil.STATUS_ZOMBIE]
 
 
 def distance_at_result(priority: str, speed: str | None) -> float:
@@ -51,8 +58,10 @@ def distance_at_result(priority: str, speed: str | None) -> float:
 ])
 def test_kinematic_body_reproduces_the_published_maze_1_runs(tmp_path: Path, run: str, options: list[str]) -> None:
     reference = json.loads(REFERENCE.read_text())[run]
-    done = launch("--maze", str(MAZE_1), "--body", "kinematic", *options, "--out", str(tmp_path))
+    hub = free_loopback_endpoint()
+    done = launch("--maze", str(MAZE_1), "--body", "kinematic", *options, "--out", str(tmp_path), hub=hub)
     assert done.returncode == 0, done.stderr
+    assert outliving(hub) == [], "an actor outlived launch"
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["solved"] is True and record["failure"] is None
     assert record["tree_dict"] == reference["tree_dict"]
