@@ -8,6 +8,7 @@ poses, the distance and the robot time).
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 from pathlib import Path
@@ -163,3 +164,8 @@ class RunRecorder:
                     cell_map=record.cell_map), partial=True)
         except Exception as exc:
             log.warning("drawing failed: %s", exc)
+        finally:
+            # A figure, its canvas and its renderer refer to one another: only the cyclic collector
+            # frees them, and its full pass may come many drawings later, so a robot drawing run
+            # after run would hold the buffers of several at once.
+            gc.collect()

@@ -3,12 +3,11 @@
 The same logger, body, controller and agent processes, and the Robot's hub and supervisor in the
 test's own process, live through all 30 runs (bench.soak, which prints the same figures): a leak
 in any of them, per run, piles up and shows as a drift of each run's peak memory and of the
-descriptors open at its end, from the runs after the warm-up to the last. Every run builds the
-published tree; once the Robot is closed, no actor is left and no Zenoh shared-memory segment is.
-The runs do not draw: with the drawings made beside the next run, the agent's peak moves in
-steps of one drawing's buffers (``python -m bench.soak`` draws, as a user's robot does). That
-no actor outlives a launch is checked where launches end: tests/test_launch.py (solved),
-tests/reliability/test_endings.py (interrupted) and test_actor_death.py (an actor killed).
+descriptors open at its end, from the runs after the warm-up to the last. Every run draws, as a
+user's does, and builds the published tree; once the Robot is closed, no actor is left and no
+Zenoh shared-memory segment is. That no actor outlives a launch is checked where launches end:
+tests/test_launch.py (solved), tests/reliability/test_endings.py (interrupted) and
+test_actor_death.py (an actor killed).
 """
 
 from __future__ import annotations
@@ -26,12 +25,13 @@ warm-up (bench.soak.WARM_UP)."""
 
 
 def test_thirty_consecutive_maze_1_runs_grow_neither_memory_nor_descriptors(tmp_path: Path) -> None:
-    found = soak(runs=RUNS, maze=MAZE_1, body="kinematic", folder=tmp_path, draw=False)
+    found = soak(runs=RUNS, maze=MAZE_1, body="kinematic", folder=tmp_path)
     runs = found.runs
     reference = json.loads(REFERENCE.read_text())["Maze_1_NWES_0"]  # config.conf's priority and speed
     first = runs[0].result
     assert first.solved and first.tree_dict == reference["tree_dict"] and first.trajectory == reference["trajectory"]
     assert [k for k, r in enumerate(runs, 1) if not (r.result.solved and same_route(r.result, first))] == []
+    assert all((r.result.out / "tree.png").exists() and (r.result.out / "trajectory.png").exists() for r in runs)
     assert found.left_behind == []
     # Shared memory is off in our sessions: no process maps a segment, none is left.
     assert found.segments == set() and found.segments_left == []
