@@ -26,7 +26,7 @@ from pathlib import Path
 import psutil
 
 from bridge import prologue
-from metalphoenix import ExploreResult, Robot
+from metalphoenix import BadInput, ExploreResult, Robot
 
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("robot", "logger", "body", "controller", "agent")
@@ -185,8 +185,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-draw", dest="draw", action="store_false", help="no tree.png nor trajectory.png")
     parser.add_argument("--limit", type=float, default=0.10, help="largest growth allowed (default %(default)s)")
     args = parser.parse_args(argv)
+    if args.runs < 1:
+        parser.error(f"--runs {args.runs}: at least one run")
     with tempfile.TemporaryDirectory(prefix="mp-soak-") as tmp:
-        found = soak(runs=args.runs, maze=args.maze, body=args.body, folder=Path(tmp), draw=args.draw, each=_line)
+        try:
+            found = soak(runs=args.runs, maze=args.maze, body=args.body, folder=Path(tmp), draw=args.draw, each=_line)
+        except BadInput as exc:
+            parser.error(str(exc))
     runs = found.runs
     print(f"\n{len(runs)} runs on one robot, wall time median {statistics.median(r.wall_s for r in runs):.1f} s")
     worst = 0.0
@@ -195,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
         for metric, unit in zip(METRICS, ("MB RSS", "other fds", "sockets")):
             trend, largest = growth(runs, metric, name)
             worst = max(worst, trend)
-            cells.append(f"{getattr(runs[0], metric)[name]:6.1f} {unit} run 1, trend {trend:+6.1%} (largest run {largest:+6.1%})")
+            cells.append(f"{getattr(runs[0], metric)[name]:6.4g} {unit} run 1, trend {trend:+6.1%} (largest run {largest:+6.1%})")
         print(f"{name:10s} " + "; ".join(cells))
     failed = [k + 1 for k, r in enumerate(runs) if not r.result.solved or not same_route(r.result, runs[0].result)]
     left = found.segments_left
