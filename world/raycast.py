@@ -1,13 +1,22 @@
-"""Vectorised geometry against axis-aligned boxes: ray casting and footprint overlap.
+"""Geometry against axis-aligned boxes: ray casting and footprint overlap.
 
-The hot path of the kinematic body, so everything is numpy over all boxes at once (linear in
-the number of boxes); :func:`boxes_near` lets a caller keep a small neighbourhood of boxes.
-Boxes are rows [xmin, ymin, xmax, ymax].
+``cast_rays`` and ``rect_overlaps`` are numpy over all boxes at once (linear in the number of
+boxes); :func:`boxes_near` lets a caller keep a small neighbourhood of boxes. For a handful of
+boxes and rays, numpy's per-call cost dwarfs the arithmetic: ``ray_distance`` and
+``overlaps_any`` do the same float operations on Python floats, giving the same results bit
+for bit, for the kinematic body's hot path. Boxes are rows [xmin, ymin, xmax, ymax].
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
+
+Box = tuple[float, float, float, float]
+"""One box as Python floats: (xmin, ymin, xmax, ymax)."""
+Point = tuple[float, float]
 
 
 def cast_rays(
@@ -83,9 +92,57 @@ def footprint_corners(
     x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float
 ) -> np.ndarray:
     """The 4 corners (in order around it) of a length x width rectangle centred at the pose."""
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    return np.array(footprint_points(x_m, y_m, yaw_rad, length_m, width_m))
+
+
+def footprint_points(
+    x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float
+) -> list[Point]:
+    """``footprint_corners`` as Python floats."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
     a, b = length_m / 2.0, width_m / 2.0
-    local = np.array(((a, b), (-a, b), (-a, -b), (a, -b)))
-    return np.column_stack(
-        (x_m + local[:, 0] * c - local[:, 1] * s, y_m + local[:, 0] * s + local[:, 1] * c)
-    )
+    return [(x_m + u * c - v * s, y_m + u * s + v * c) for u, v in ((a, b), (-a, b), (-a, -b), (a, -b))]
+
+
+def box_rows(boxes: np.ndarray) -> list[Box]:
+    """The boxes as Python floats, for ``ray_distance`` and ``overlaps_any``."""
+    return [(x0, y0, x1, y1) for x0, y0, x1, y1 in np.asarray(boxes, dtype=np.float64).reshape(-1, 4).tolist()]
+
+
+def ray_distance(rows: Sequence[Box], x_m: float, y_m: float, angle_rad: float, max_range_m: float) -> float:
+    """``cast_rays`` of one ray from (x_m, y_m), by the same operations on Python floats."""
+    dx, dy = math.cos(angle_rad), math.sin(angle_rad)
+    inv_x = 1.0 / dx if dx != 0.0 else 1.0
+    inv_y = 1.0 / dy if dy != 0.0 else 1.0
+    best = math.inf
+    for x0, y0, x1, y1 in rows:
+        x_near, x_far = _slab_1(x0, x1, x_m, dx, inv_x)
+        y_near, y_far = _slab_1(y0, y1, y_m, dy, inv_y)
+        t_near = x_near if x_near >= y_near else y_near
+        t_far = x_far if x_far <= y_far else y_far
+        if t_near <= t_far and t_far >= 0.0:
+            t = t_near if t_near >= 0.0 else 0.0
+            if t < best:
+                best = t
+    return math.inf if best > max_range_m else best
+
+
+def _slab_1(lo: float, hi: float, o: float, d: float, inv: float) -> tuple[float, float]:
+    """``_slab`` of one ray and one box (inv: 1 / d, or 1 when d is 0)."""
+    if d == 0.0:
+        return (-math.inf, math.inf) if lo <= o <= hi else (math.inf, -math.inf)
+    t1 = (lo - o) * inv
+    t2 = (hi - o) * inv
+    return (t1, t2) if t1 <= t2 else (t2, t1)
+
+
+def overlaps_any(rows: Sequence[Box], boxes: np.ndarray, corners: Sequence[Point]) -> bool:
+    """``rect_overlaps(boxes, corners).any()``: rows are the boxes as Python floats. The
+    bounding-box test runs on floats; the separating axis test, if a box passes it, is numpy's."""
+    xs = [p[0] for p in corners]
+    ys = [p[1] for p in corners]
+    lo_x, hi_x, lo_y, hi_y = min(xs), max(xs), min(ys), max(ys)
+    for x0, y0, x1, y1 in rows:
+        if lo_x < x1 and hi_x > x0 and lo_y < y1 and hi_y > y0:
+            return bool(rect_overlaps(boxes, np.array(corners)).any())
+    return False

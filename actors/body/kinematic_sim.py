@@ -18,7 +18,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
+from world.raycast import Point, box_rows, boxes_near, footprint_points, overlaps_any, ray_distance
 
 _CACHE_MOVE_M = 0.5
 """The neighbourhood of wall boxes is refreshed once the robot has moved this far from where
@@ -50,9 +50,8 @@ class KinematicSim(ControlClock):
         mounts = model.sensors
         names = [m.name for m in mounts]
         self._order = [names.index(n) for n in ("front", "left", "right")]
-        self._mount_x = np.array([m.x_m for m in mounts])
-        self._mount_y = np.array([m.y_m for m in mounts])
-        self._mount_yaw = np.array([m.yaw_rad for m in mounts])
+        self._mounts = [(m.x_m, m.y_m, m.yaw_rad) for m in mounts]
+        self._gate_rows = box_rows(world.gate_box)
         self._cast_range_m = model.sensor_max_m + 6.0 * noise_sigma_m
         reach = max(math.hypot(m.x_m, m.y_m) for m in mounts) + self._cast_range_m
         body_radius_m = math.hypot(model.length_m, model.width_m) / 2.0
@@ -61,20 +60,15 @@ class KinematicSim(ControlClock):
 
     def sense(self) -> SensorReading:
         """The sensors at the current pose."""
-        c, s = math.cos(self._yaw), math.sin(self._yaw)
-        origins = np.column_stack(
-            (
-                self._x + self._mount_x * c - self._mount_y * s,
-                self._y + self._mount_x * s + self._mount_y * c,
-            )
-        )
-        dist = cast_rays(self._near, origins, self._yaw + self._mount_yaw, self._cast_range_m)
+        x, y, yaw = self._x, self._y, self._yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        dist = [ray_distance(self._near_rows, x + mx * c - my * s, y + mx * s + my * c, yaw + myaw, self._cast_range_m)
+                for mx, my, myaw in self._mounts]
         if self._sigma > 0.0:
-            dist = dist + self._rng.normal(0.0, self._sigma, size=dist.shape)
+            dist = (np.array(dist) + self._rng.normal(0.0, self._sigma, size=len(dist))).tolist()
         lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
-        front, left, right = (float(dist[k]) if lo <= dist[k] <= hi else None for k in self._order)
-        footprint = self._corners(self._x, self._y, self._yaw)
-        gate = bool(rect_overlaps(self._world.gate_box, footprint)[0])
+        front, left, right = (dist[k] if lo <= dist[k] <= hi else None for k in self._order)
+        gate = overlaps_any(self._gate_rows, self._world.gate_box, self._corners(x, y, yaw))
         return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(self._yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
@@ -87,7 +81,7 @@ class KinematicSim(ControlClock):
         y = self._y + chord * math.sin(self._yaw + half)
         yaw = math.remainder(self._yaw + w * dt, math.tau)
         self._periods += 1
-        if rect_overlaps(self._near, self._corners(x, y, yaw)).any():
+        if overlaps_any(self._near_rows, self._near, self._corners(x, y, yaw)):
             if not self._in_contact:
                 self._contacts += 1
             self._in_contact = True
@@ -106,9 +100,10 @@ class KinematicSim(ControlClock):
     def close(self) -> None:
         """Nothing to release (the BodyCore protocol of actors.body.registry)."""
 
-    def _corners(self, x: float, y: float, yaw: float) -> np.ndarray:
-        return footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
+    def _corners(self, x: float, y: float, yaw: float) -> list[Point]:
+        return footprint_points(x, y, yaw, self._model.length_m, self._model.width_m)
 
     def _refresh_boxes(self) -> None:
         self._near_at = (self._x, self._y)
         self._near = boxes_near(self._world.wall_boxes, self._x, self._y, self._near_radius_m)
+        self._near_rows = box_rows(self._near)

@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
+from world.raycast import (box_rows, boxes_near, cast_rays, footprint_corners, footprint_points, overlaps_any,
+                           ray_distance, rect_overlaps)
 
 BOX = np.array([[1.0, -0.5, 2.0, 0.5]])
 
@@ -59,3 +60,21 @@ def test_boxes_near_keeps_only_the_neighbourhood() -> None:
     near = boxes_near(boxes, 1.5, 0.5, 0.6)
     assert near.tolist() == [[0, 0, 1, 1]]
     assert len(boxes_near(boxes, 1.5, 0.5, 1.5)) == 3
+
+
+def test_float_forms_give_numpys_results_bit_for_bit() -> None:
+    rng = np.random.default_rng(9)
+    lo = rng.uniform(-2, 2, size=(12, 2))
+    boxes = np.hstack((lo, lo + rng.uniform(0.05, 0.5, size=(12, 2))))
+    rows = box_rows(boxes)
+    origins = np.vstack((rng.uniform(-2.5, 2.5, size=(300, 2)), [[1.2, 0.0], [-3.0, 0.0]]))
+    angles = np.concatenate((rng.uniform(-math.pi, math.pi, size=300), [0.0, 0.0]))  # and rays parallel to x
+    expected = cast_rays(boxes, origins, angles, 2.0)
+    got = [ray_distance(rows, x, y, a, 2.0) for (x, y), a in zip(origins.tolist(), angles.tolist())]
+    assert [float(d).hex() for d in expected] == [d.hex() for d in got]
+    assert ray_distance([], 0.0, 0.0, 0.3, 2.0) == math.inf
+    for x, y, yaw in rng.uniform(-2.5, 2.5, size=(300, 3)).tolist():
+        points = footprint_points(x, y, yaw, 0.25, 0.15)
+        corners = footprint_corners(x, y, yaw, 0.25, 0.15)
+        assert corners.tolist() == [list(p) for p in points]
+        assert overlaps_any(rows, boxes, points) == bool(rect_overlaps(boxes, corners).any())
