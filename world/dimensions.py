@@ -7,10 +7,15 @@ here. Nothing imported, so that the wire schema (bridge.messages) takes its defa
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeAlias
 
 if TYPE_CHECKING:
     import argparse
+
+Cell: TypeAlias = tuple[int, int]
+"""(column, row); column 0 = west, row 0 = south (the bottom line of a maze file)."""
+MAX_SIDE = 64
+"""The most cells a maze may have along a side."""
 
 CORRIDOR_M = 0.47
 """Free corridor width between two walls (the report's maze)."""

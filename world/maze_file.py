@@ -17,13 +17,11 @@ from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 
+from world.dimensions import MAX_SIDE as MAX_SIDE, Cell as Cell  # here for the maze's users; numpy-free there
 from world.enums import CLOCKWISE
 
 if TYPE_CHECKING:
     import networkx as nx
-
-Cell: TypeAlias = tuple[int, int]
-"""(column, row); column 0 = west, row 0 = south (the bottom line of the file)."""
 
 SIDES = tuple(c.letter for c in CLOCKWISE)
 """The sides of a cell as the file names them: N, E, S, W (world.enums.Compass's initials)."""
@@ -32,7 +30,6 @@ HEADING_DEG = {c.letter: c.value for c in CLOCKWISE}
 STEP: dict[str, Cell] = {c.letter: c.step for c in CLOCKWISE}
 _Fail: TypeAlias = "Callable[[int, int | None, str], MazeError]"
 """fail(line, column, what): the error of a file at that place."""
-MAX_SIDE = 64
 MAX_FILE_BYTES = 1024 * 1024
 """The largest maze file read: a 64 x 64 maze is 33 KB (more with comments); a bigger file is refused unread."""
 

@@ -32,7 +32,7 @@ from actors.controller.motion import STOP, Motion
 from actors.controller.tree import Tree
 from bridge.logs import TRACE
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
-from world.maze_file import MAX_SIDE
+from world.dimensions import MAX_SIDE
 
 log = logging.getLogger("controller")
 

@@ -34,7 +34,7 @@ from actors.controller.motion import STOP
 from actors.controller.base import ControllerBase, snapshot_due
 from actors.controller.strategies.registry import CellDecider, make_strategy, strategy_class
 from actors.controller.strategies.visit_tree import VisitTree
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 log = logging.getLogger("controller")
 

@@ -10,10 +10,13 @@ micromouse text layout, and checks itself against a real maze on the cells the r
 from __future__ import annotations
 
 from enum import Enum
-from typing import Any, TypedDict
+from typing import TYPE_CHECKING, Any, TypedDict
 
+from world.dimensions import Cell
 from world.enums import CLOCKWISE, Compass
-from world.maze_file import Cell, Maze
+
+if TYPE_CHECKING:
+    from world.maze_file import Maze
 
 SIDES = CLOCKWISE
 """The four sides of a cell, in the maze files' N, E, S, W order."""

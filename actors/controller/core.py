@@ -22,7 +22,7 @@ from actors.controller.motion import STOP
 from actors.controller.policy import DecisionMaker, Route, Status, control_policy
 from actors.controller.base import ControllerBase
 from actors.controller.tree import Tree
-from world.maze_file import MAX_SIDE
+from world.dimensions import MAX_SIDE
 
 log = logging.getLogger("controller")
 

@@ -35,7 +35,7 @@ from world.robot_model import RobotModel
 from actors.controller.enums import ControllerFailure
 from world.enums import angle_diff_deg
 from bridge.messages import Frame
-from world.maze_file import MAX_SIDE
+from world.dimensions import MAX_SIDE
 
 MAX_DISTANCE_M = 10.0
 """No proximity sensor of a body reads farther: a larger distance is a fault."""

@@ -18,7 +18,7 @@ import math
 from world.robot_model import FREENOVE_4WD, RobotModel, Wheels
 from actors.controller.cellmap import STEP
 from world.enums import Compass, angle_diff_deg
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 LOOP_FAILURE = "maze has loops; use tremaux or floodfill"
 """The failure reason of a tree run that explored into a cell it had already visited."""

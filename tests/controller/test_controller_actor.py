@@ -91,3 +91,13 @@ def test_a_strategy_no_module_registers_is_refused_at_start_and_on_reload(spawn,
     logger_token.undeclare()
     for sub in subs:
         sub.undeclare()
+
+
+def test_the_controller_starts_without_numpy() -> None:
+    """numpy is a tenth of a second of every controller's start-up, and it uses none."""
+    import subprocess
+    import sys
+
+    check = "import sys, actors.controller.__main__; print('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -13,7 +13,7 @@ from actors.controller.cellmap import CellMap
 from world.enums import Compass
 from actors.controller.strategies.registry import CellDecider, ControllerFactory, Strategy
 from bridge.messages import ControllerConfig
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 
 class CellStrategy(Strategy):

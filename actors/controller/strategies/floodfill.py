@@ -24,7 +24,7 @@ from actors.controller.enums import ControllerFailure
 from actors.controller.strategies.cell import CellStrategy
 from bridge.messages import ControllerConfig
 from world.enums import Compass
-from world.maze_file import MAX_SIDE, Cell
+from world.dimensions import MAX_SIDE, Cell
 
 log = logging.getLogger("controller")
 

@@ -23,7 +23,7 @@ from actors.controller.cellmap import CellMap, neighbour
 from actors.controller.enums import ControllerFailure
 from actors.controller.strategies.floodfill import RETURN, SEARCH, SPEED_RUN, Floodfill, flood, shortest_known_path
 from world.enums import Compass
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 log = logging.getLogger("controller")
 

@@ -17,7 +17,7 @@ from actors.controller.cellmap import CellMap
 from world.enums import Compass
 from actors.registry import register
 from bridge.messages import CellMapSnapshot, ControllerConfig, Decision, Frame, RunResult, TreeSnapshot
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 _REGISTRY: dict[str, type[Strategy]] = {}
 _discovery = "not started"

@@ -17,7 +17,7 @@ from actors.controller.cellmap import CellMap, neighbour
 from actors.controller.enums import ControllerFailure
 from actors.controller.strategies.cell import CellStrategy, by_priority
 from world.enums import Compass
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 log = logging.getLogger("controller")
 

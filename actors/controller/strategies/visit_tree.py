@@ -24,7 +24,7 @@ from actors.controller.cellmap import CellMap, neighbour
 from actors.controller.enums import NodeType
 from world.enums import Compass
 from actors.controller.tree import Node, Tree
-from world.maze_file import Cell
+from world.dimensions import Cell
 
 
 class VisitTree:
