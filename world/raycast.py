@@ -112,28 +112,36 @@ def box_rows(boxes: np.ndarray) -> list[Box]:
 def ray_distance(rows: Sequence[Box], x_m: float, y_m: float, angle_rad: float, max_range_m: float) -> float:
     """``cast_rays`` of one ray from (x_m, y_m), by the same operations on Python floats."""
     dx, dy = math.cos(angle_rad), math.sin(angle_rad)
+    inf = math.inf
     inv_x = 1.0 / dx if dx != 0.0 else 1.0
     inv_y = 1.0 / dy if dy != 0.0 else 1.0
-    best = math.inf
+    best = inf
     for x0, y0, x1, y1 in rows:
-        x_near, x_far = _slab_1(x0, x1, x_m, dx, inv_x)
-        y_near, y_far = _slab_1(y0, y1, y_m, dy, inv_y)
-        t_near = x_near if x_near >= y_near else y_near
-        t_far = x_far if x_far <= y_far else y_far
+        # The slabs of each axis (``_slab``): a ray parallel to them is inside for all t or never.
+        if dx != 0.0:
+            t1, t2 = (x0 - x_m) * inv_x, (x1 - x_m) * inv_x
+            t_near, t_far = (t1, t2) if t1 <= t2 else (t2, t1)
+        elif x0 <= x_m <= x1:
+            t_near, t_far = -inf, inf
+        else:
+            continue
+        if dy != 0.0:
+            t1, t2 = (y0 - y_m) * inv_y, (y1 - y_m) * inv_y
+            if t1 > t2:
+                t1, t2 = t2, t1
+        elif y0 <= y_m <= y1:
+            t1, t2 = -inf, inf
+        else:
+            continue
+        if t1 > t_near:
+            t_near = t1
+        if t2 < t_far:
+            t_far = t2
         if t_near <= t_far and t_far >= 0.0:
             t = t_near if t_near >= 0.0 else 0.0
             if t < best:
                 best = t
-    return math.inf if best > max_range_m else best
-
-
-def _slab_1(lo: float, hi: float, o: float, d: float, inv: float) -> tuple[float, float]:
-    """``_slab`` of one ray and one box (inv: 1 / d, or 1 when d is 0)."""
-    if d == 0.0:
-        return (-math.inf, math.inf) if lo <= o <= hi else (math.inf, -math.inf)
-    t1 = (lo - o) * inv
-    t2 = (hi - o) * inv
-    return (t1, t2) if t1 <= t2 else (t2, t1)
+    return inf if best > max_range_m else best
 
 
 def overlaps_any(rows: Sequence[Box], boxes: np.ndarray, corners: Sequence[Point]) -> bool:
