@@ -60,20 +60,22 @@ def _state(path: str) -> str:
     return stat[stat.rindex(b")") + 2:][:1].decode()
 
 
-def read_threads(pid: int) -> Threads | None:
-    """The threads' times of a process, or None if it is gone (or /proc says nothing)."""
+def read_threads(pid: int, *, runnable: bool = True) -> Threads | None:
+    """The threads' times of a process, or None if it is gone (or /proc says nothing).
+    runnable=False leaves ``others_runnable`` 0 and reads one file a thread, not two: enough
+    for the times a verdict compares with (``judge``'s ``before``)."""
     try:
         state = _state(f"/proc/{pid}/stat")
         others: dict[int, float] = {}
-        runnable = 0
+        running = 0
         main_cpu = main_wait = queued = 0.0
         for tid_text in os.listdir(f"/proc/{pid}/task"):
             tid = int(tid_text)
             try:
                 with open(f"/proc/{pid}/task/{tid}/schedstat", "rb") as f:
                     cpu_ns, wait_ns, _ = f.read().split()
-                if tid != pid:
-                    runnable += _state(f"/proc/{pid}/task/{tid}/stat") == "R"
+                if runnable and tid != pid:
+                    running += _state(f"/proc/{pid}/task/{tid}/stat") == "R"
             except (OSError, ValueError):
                 continue  # a thread that has just ended
             queued += int(wait_ns) / 1e9
@@ -83,7 +85,7 @@ def read_threads(pid: int) -> Threads | None:
                 others[tid] = (int(cpu_ns) + int(wait_ns)) / 1e9
     except (OSError, ValueError):
         return None
-    return Threads(state=state, main_cpu_s=main_cpu, main_wait_s=main_wait, others_s=others, others_runnable=runnable,
+    return Threads(state=state, main_cpu_s=main_cpu, main_wait_s=main_wait, others_s=others, others_runnable=running,
                    queued_s=queued)
 
 
@@ -144,7 +146,7 @@ class Watch:
                 return f"silent (no heartbeat for {now - last:.0f} s: hung, or its link is down)"
             return None
         if self._drain(watched):
-            watched.seen_at, watched.threads = now, read_threads(watched.pid)
+            watched.seen_at, watched.threads = now, read_threads(watched.pid, runnable=False)
             return None
         window_s = now - watched.seen_at
         if watched.beats == 0 or window_s < self.timeout_s or watched.threads is None:

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 
@@ -125,3 +126,17 @@ def test_read_threads_sees_this_process() -> None:
     threads = read_threads(os.getpid())
     assert threads is not None and threads.state == "R" and threads.main_cpu_s > 0.0
     assert read_threads(2**22 + 7) is None  # no such process
+
+
+def test_read_threads_without_states_keeps_every_time() -> None:
+    done = threading.Event()
+    waiter = threading.Thread(target=done.wait)
+    waiter.start()
+    try:
+        full, times = read_threads(os.getpid()), read_threads(os.getpid(), runnable=False)
+    finally:
+        done.set()
+        waiter.join()
+    assert full is not None and times is not None
+    assert waiter.native_id in full.others_s and waiter.native_id in times.others_s and times.others_runnable == 0
+    assert times.state == full.state and times.main_cpu_s >= full.main_cpu_s and times.queued_s >= full.queued_s
