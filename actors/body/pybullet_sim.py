@@ -35,7 +35,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import footprint_corners, rect_overlaps
+from world.raycast import box_rows, footprint_points, overlaps_any
 
 URDF_PATH = Path(__file__).with_name("freenove_4wd.urdf")
 LEFT_WHEELS = ("front_left_wheel_joint", "rear_left_wheel_joint")
@@ -110,6 +110,7 @@ class PyBulletSim(ControlClock):
             raise RuntimeError("gui=True needs a display, but DISPLAY is not set (run headless or under Xvfb)")
         self._model = model
         self._world = world
+        self._gate_rows = box_rows(world.gate_box)
         self._gui = gui
         self._sigma = noise_sigma_m
         self._rng = np.random.default_rng(seed)
@@ -190,8 +191,8 @@ class PyBulletSim(ControlClock):
         lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
         front, left, right = (float(d) if lo <= d <= hi else None for d in dist)
         x, y, yaw = self._pose()
-        corners = footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
-        gate = bool(rect_overlaps(self._world.gate_box, corners)[0])
+        corners = footprint_points(x, y, yaw, self._model.length_m, self._model.width_m)
+        gate = overlaps_any(self._gate_rows, self._world.gate_box, corners)
         return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
