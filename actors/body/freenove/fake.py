@@ -31,7 +31,7 @@ from actors.body.kinematic_sim import KinematicSim
 from actors.body.readings import GroundTruth
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import cast_rays, footprint_corners, rect_overlaps
+from world.raycast import box_rows, cast_rays, footprint_points, overlaps_any
 
 
 class FakeDevice:
@@ -182,6 +182,7 @@ class FakeCar:
         from gpiozero.pins.mock import MockFactory
 
         self.world = world
+        self._gate_rows = box_rows(world.gate_box)
         self.wiring = wiring
         self._true = true_wheels
         self._model = model
@@ -228,9 +229,9 @@ class FakeCar:
 
     def _update_tape(self) -> None:
         pose = self.sim.truth()
-        corners = footprint_corners(pose.x_m, pose.y_m, math.radians(pose.yaw_deg), self._model.length_m,
-                                    self._model.width_m)
-        on = bool(rect_overlaps(self.world.gate_box, corners)[0])
+        corners = footprint_points(pose.x_m, pose.y_m, math.radians(pose.yaw_deg), self._model.length_m,
+                                   self._model.width_m)
+        on = overlaps_any(self._gate_rows, self.world.gate_box, corners)
         if on != self._on_tape:
             self._on_tape = on
             for pin in self._ir_pins:
