@@ -2,7 +2,8 @@
 
 The one definition of the corridor and wall defaults and ranges: the config loader, the actors'
 command lines, the world's geometry and the controller's default configuration all read them
-here. Nothing imported, so that the wire schema (bridge.messages) takes its defaults from it.
+here. Nothing imported, so that the wire schema (bridge.messages) takes its defaults from it,
+and the controller its cells and the largest maze side without loading numpy with the maze files.
 """
 
 from __future__ import annotations

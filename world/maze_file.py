@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 
-from world.dimensions import MAX_SIDE as MAX_SIDE, Cell as Cell  # here for the maze's users; numpy-free there
+from world.dimensions import MAX_SIDE as MAX_SIDE, Cell as Cell  # re-exported for the maze's users
 from world.enums import CLOCKWISE
 
 if TYPE_CHECKING:
