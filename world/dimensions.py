@@ -2,15 +2,21 @@
 
 The one definition of the corridor and wall defaults and ranges: the config loader, the actors'
 command lines, the world's geometry and the controller's default configuration all read them
-here. Nothing imported, so that the wire schema (bridge.messages) takes its defaults from it.
+here. Nothing imported, so that the wire schema (bridge.messages) takes its defaults from it,
+and the controller its cells and the largest maze side without loading numpy with the maze files.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeAlias
 
 if TYPE_CHECKING:
     import argparse
+
+Cell: TypeAlias = tuple[int, int]
+"""(column, row); column 0 = west, row 0 = south (the bottom line of a maze file)."""
+MAX_SIDE = 64
+"""The most cells a maze may have along a side."""
 
 CORRIDOR_M = 0.47
 """Free corridor width between two walls (the report's maze)."""
