@@ -1,13 +1,24 @@
-"""Vectorised geometry against axis-aligned boxes: ray casting and footprint overlap.
+"""Geometry against axis-aligned boxes: ray casting and footprint overlap.
 
-The hot path of the kinematic body, so everything is numpy over all boxes at once (linear in
-the number of boxes); :func:`boxes_near` lets a caller keep a small neighbourhood of boxes.
+The numpy functions work over all boxes at once (linear in the number of boxes);
+:func:`boxes_near` lets a caller keep a small neighbourhood of boxes. Over such a handful,
+numpy's cost per call outweighs the arithmetic, so the kinematic body's hot path uses the plain
+float forms (:func:`ray_distance`, :func:`footprint_floats`, :func:`bounds_overlap`): the same
+operations in the same order, hence the same results bit for bit.
 Boxes are rows [xmin, ymin, xmax, ymax].
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
+
+Box = tuple[float, float, float, float]
+"""One box as plain floats: (xmin, ymin, xmax, ymax)."""
+Corners = tuple[tuple[float, float], tuple[float, float], tuple[float, float], tuple[float, float]]
+"""The 4 corners of a footprint, in order around it, as plain floats."""
 
 
 def cast_rays(
@@ -89,3 +100,55 @@ def footprint_corners(
     return np.column_stack(
         (x_m + local[:, 0] * c - local[:, 1] * s, y_m + local[:, 0] * s + local[:, 1] * c)
     )
+
+
+def ray_distance(boxes: Sequence[Box], x_m: float, y_m: float, cos_a: float, sin_a: float,
+                 max_range_m: float) -> float:
+    """:func:`cast_rays` for one ray (origin, direction cosines) over a few boxes, in plain floats.
+
+    The same result bit for bit: the slab parameters are the same products, and the nearest hit
+    is a minimum (exact in any order). math.inf beyond max_range_m; 0.0 from inside a box.
+    """
+    inf = math.inf
+    inv_x = 1.0 / cos_a if cos_a != 0.0 else 0.0
+    inv_y = 1.0 / sin_a if sin_a != 0.0 else 0.0
+    best = inf
+    for x0, y0, x1, y1 in boxes:
+        if cos_a == 0.0:
+            if not x0 <= x_m <= x1:
+                continue
+            x_near, x_far = -inf, inf
+        else:
+            t1, t2 = (x0 - x_m) * inv_x, (x1 - x_m) * inv_x
+            x_near, x_far = (t1, t2) if t1 < t2 else (t2, t1)
+        if sin_a == 0.0:
+            if not y0 <= y_m <= y1:
+                continue
+            y_near, y_far = -inf, inf
+        else:
+            t1, t2 = (y0 - y_m) * inv_y, (y1 - y_m) * inv_y
+            y_near, y_far = (t1, t2) if t1 < t2 else (t2, t1)
+        t_near = x_near if x_near > y_near else y_near
+        t_far = x_far if x_far < y_far else y_far
+        if t_near <= t_far and t_far >= 0.0:
+            if t_near < 0.0:
+                t_near = 0.0
+            if t_near < best:
+                best = t_near
+    return inf if best > max_range_m else best
+
+
+def footprint_floats(x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float) -> Corners:
+    """:func:`footprint_corners` as plain floats, bit for bit (numpy's cosine and sine of yaw)."""
+    c, s = float(np.cos(yaw_rad)), float(np.sin(yaw_rad))
+    a, b = length_m / 2.0, width_m / 2.0
+    return ((x_m + a * c - b * s, y_m + a * s + b * c), (x_m + -a * c - b * s, y_m + -a * s + b * c),
+            (x_m + -a * c - -b * s, y_m + -a * s + -b * c), (x_m + a * c - -b * s, y_m + a * s + -b * c))
+
+
+def bounds_overlap(boxes: Sequence[Box], corners: Corners) -> bool:
+    """Whether any box overlaps the corners' bounding box: the first test of :func:`rect_overlaps`,
+    so where this is False no box overlaps the footprint."""
+    xs, ys = [x for x, _ in corners], [y for _, y in corners]
+    lo_x, lo_y, hi_x, hi_y = min(xs), min(ys), max(xs), max(ys)
+    return any(lo_x < x1 and hi_x > x0 and lo_y < y1 and hi_y > y0 for x0, y0, x1, y1 in boxes)

@@ -18,7 +18,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
+from world.raycast import Box, bounds_overlap, boxes_near, footprint_corners, footprint_floats, ray_distance, rect_overlaps
 
 _CACHE_MOVE_M = 0.5
 """The neighbourhood of wall boxes is refreshed once the robot has moved this far from where
@@ -50,9 +50,13 @@ class KinematicSim(ControlClock):
         mounts = model.sensors
         names = [m.name for m in mounts]
         self._order = [names.index(n) for n in ("front", "left", "right")]
-        self._mount_x = np.array([m.x_m for m in mounts])
-        self._mount_y = np.array([m.y_m for m in mounts])
+        self._mount_x = [float(m.x_m) for m in mounts]
+        self._mount_y = [float(m.y_m) for m in mounts]
         self._mount_yaw = np.array([m.yaw_rad for m in mounts])
+        gx0, gy0, gx1, gy1 = np.asarray(world.gate_box, dtype=np.float64).reshape(4).tolist()
+        self._gate: list[Box] = [(gx0, gy0, gx1, gy1)]
+        self._footprint = footprint_floats(self._x, self._y, self._yaw, model.length_m, model.width_m)
+        """The corners at the current pose (those of the last move let through)."""
         self._cast_range_m = model.sensor_max_m + 6.0 * noise_sigma_m
         reach = max(math.hypot(m.x_m, m.y_m) for m in mounts) + self._cast_range_m
         body_radius_m = math.hypot(model.length_m, model.width_m) / 2.0
@@ -62,19 +66,17 @@ class KinematicSim(ControlClock):
     def sense(self) -> SensorReading:
         """The sensors at the current pose."""
         c, s = math.cos(self._yaw), math.sin(self._yaw)
-        origins = np.column_stack(
-            (
-                self._x + self._mount_x * c - self._mount_y * s,
-                self._y + self._mount_x * s + self._mount_y * c,
-            )
-        )
-        dist = cast_rays(self._near, origins, self._yaw + self._mount_yaw, self._cast_range_m)
+        angles = self._yaw + self._mount_yaw
+        cosines, sines = np.cos(angles).tolist(), np.sin(angles).tolist()
+        x, y, near, cast_m = self._x, self._y, self._near_rows, self._cast_range_m
+        dist = [ray_distance(near, x + mx * c - my * s, y + mx * s + my * c, ca, sa, cast_m)
+                for mx, my, ca, sa in zip(self._mount_x, self._mount_y, cosines, sines)]
         if self._sigma > 0.0:
-            dist = dist + self._rng.normal(0.0, self._sigma, size=dist.shape)
+            dist = [d + n for d, n in zip(dist, self._rng.normal(0.0, self._sigma, size=len(dist)).tolist())]
         lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
-        front, left, right = (float(dist[k]) if lo <= dist[k] <= hi else None for k in self._order)
-        footprint = self._corners(self._x, self._y, self._yaw)
-        gate = bool(rect_overlaps(self._world.gate_box, footprint)[0])
+        front, left, right = (dist[k] if lo <= dist[k] <= hi else None for k in self._order)
+        gate = bounds_overlap(self._gate, self._footprint) and bool(
+            rect_overlaps(self._world.gate_box, self._corners(self._x, self._y, self._yaw))[0])
         return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(self._yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
@@ -87,13 +89,15 @@ class KinematicSim(ControlClock):
         y = self._y + chord * math.sin(self._yaw + half)
         yaw = math.remainder(self._yaw + w * dt, math.tau)
         self._periods += 1
-        if rect_overlaps(self._near, self._corners(x, y, yaw)).any():
+        footprint = footprint_floats(x, y, yaw, self._model.length_m, self._model.width_m)
+        if bounds_overlap(self._near_rows, footprint) and rect_overlaps(self._near, self._corners(x, y, yaw)).any():
             if not self._in_contact:
                 self._contacts += 1
             self._in_contact = True
             return
         self._in_contact = False
         self._x, self._y, self._yaw = x, y, yaw
+        self._footprint = footprint
         self._distance_m += abs(v) * dt
         if math.hypot(x - self._near_at[0], y - self._near_at[1]) > _CACHE_MOVE_M:
             self._refresh_boxes()
@@ -112,3 +116,4 @@ class KinematicSim(ControlClock):
     def _refresh_boxes(self) -> None:
         self._near_at = (self._x, self._y)
         self._near = boxes_near(self._world.wall_boxes, self._x, self._y, self._near_radius_m)
+        self._near_rows: list[Box] = [(x0, y0, x1, y1) for x0, y0, x1, y1 in self._near.tolist()]

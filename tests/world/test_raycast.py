@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from world.raycast import boxes_near, cast_rays, footprint_corners, rect_overlaps
+from world.raycast import (bounds_overlap, boxes_near, cast_rays, footprint_corners, footprint_floats, ray_distance,
+                           rect_overlaps)
 
 BOX = np.array([[1.0, -0.5, 2.0, 0.5]])
 
@@ -59,3 +60,25 @@ def test_boxes_near_keeps_only_the_neighbourhood() -> None:
     near = boxes_near(boxes, 1.5, 0.5, 0.6)
     assert near.tolist() == [[0, 0, 1, 1]]
     assert len(boxes_near(boxes, 1.5, 0.5, 1.5)) == 3
+
+
+def test_plain_float_forms_give_the_numpy_results_bit_for_bit() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(400):
+        n = int(rng.integers(0, 10))
+        lo = rng.uniform(-1.0, 1.0, size=(n, 2))
+        boxes = np.hstack((lo, lo + rng.uniform(0.0, 0.5, size=(n, 2))))
+        origins = rng.uniform(-1.2, 1.2, size=(3, 2))
+        if trial % 4 == 0:  # on box edges, and rays along the axes
+            boxes, origins = np.round(boxes, 1), np.round(origins, 1)
+        angles = rng.uniform(-4.0, 4.0, size=3)
+        angles[trial % 3] = (0.0, math.pi / 2, -math.pi / 2, math.pi, angles[0])[trial % 5]
+        rows = [(x0, y0, x1, y1) for x0, y0, x1, y1 in boxes.tolist()]
+        plain = [ray_distance(rows, x, y, c, s, 0.7)
+                 for (x, y), c, s in zip(origins.tolist(), np.cos(angles).tolist(), np.sin(angles).tolist())]
+        assert plain == cast_rays(boxes, origins, angles, 0.7).tolist()
+        x, y, yaw = float(origins[0, 0]), float(origins[0, 1]), float(angles[1])
+        corners = footprint_corners(x, y, yaw, 0.25, 0.15)
+        assert [list(c) for c in footprint_floats(x, y, yaw, 0.25, 0.15)] == corners.tolist()
+        if rect_overlaps(boxes, corners).any():
+            assert bounds_overlap(rows, footprint_floats(x, y, yaw, 0.25, 0.15))
