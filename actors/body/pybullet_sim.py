@@ -73,6 +73,10 @@ _DROP_M = 0.0005
 _WALL_RGBA = (0.55, 0.55, 0.6, 1.0)
 _FLOOR_RGBA = (0.85, 0.85, 0.8, 1.0)
 _GATE_RGBA = (0.1, 0.8, 0.2, 0.4)
+_GUI_FRAME_US = 50_000
+"""The window draws at most one frame per control period (20 Hz): left to itself it draws every
+4 ms, and with software rendering each frame takes the whole of a core. PyBullet's option is
+called ``minGraphicsUpdateTimeMs`` but counts microseconds (and above 100000 never draws)."""
 _CAMERA_DISTANCE_M = 1.0
 _CAMERA_PITCH_DEG = -55.0
 
@@ -113,12 +117,14 @@ class PyBulletSim(ControlClock):
         self._gui = gui
         self._sigma = noise_sigma_m
         self._rng = np.random.default_rng(seed)
-        self._cid: int = p.connect(p.GUI if gui else p.DIRECT)
+        self._cid: int = (p.connect(p.GUI, options=f"--minGraphicsUpdateTimeMs={_GUI_FRAME_US}") if gui
+                          else p.connect(p.DIRECT))
         if self._cid < 0:
             raise RuntimeError("pybullet could not connect (only one GUI connection per process)")
         try:
             if gui:
                 p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
+                p.configureDebugVisualizer(p.COV_ENABLE_SHADOWS, 0, physicsClientId=self._cid)
             p.setGravity(0.0, 0.0, -9.81, physicsClientId=self._cid)
             # the default residual threshold (1e-7) stops the solver early enough that wheels
             # held at 0 rad/s creep (0.2 mm in 50 s); 1e-10 leaves 7 um
