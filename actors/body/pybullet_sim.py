@@ -35,7 +35,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import footprint_corners, rect_overlaps
+from world.raycast import Box, bounds_overlap, footprint_corners, footprint_floats, rect_overlaps
 
 URDF_PATH = Path(__file__).with_name("freenove_4wd.urdf")
 LEFT_WHEELS = ("front_left_wheel_joint", "rear_left_wheel_joint")
@@ -145,7 +145,10 @@ class PyBulletSim(ControlClock):
         self._cast_m = model.sensor_max_m + 6.0 * noise_sigma_m
         rays = int(rays_per_sensor)
         offsets = np.linspace(-CONE_HALF_ANGLE_RAD, CONE_HALF_ANGLE_RAD, rays) if rays > 1 else np.zeros(1)
-        self._ray_dirs_local = np.column_stack((np.cos(offsets), np.sin(offsets), np.zeros_like(offsets)))
+        self._ray_offsets = list(zip(np.cos(offsets).tolist(), np.sin(offsets).tolist()))
+        """(cos, sin) of each ray's angle off its sensor's axis."""
+        gx0, gy0, gx1, gy1 = np.asarray(world.gate_box, dtype=np.float64).reshape(4).tolist()
+        self._gate: list[Box] = [(gx0, gy0, gx1, gy1)]
         self._periods = 0
         self._settle()
         self._x, self._y, self._yaw = self._pose()
@@ -181,23 +184,27 @@ class PyBulletSim(ControlClock):
         # computeForwardKinematics: the cached link frames lag the base by one physics step
         states = p.getLinkStates(self._robot, self._sensor_links, computeForwardKinematics=1, physicsClientId=self._cid)
         froms, tos = [], []
+        cast_m = self._cast_m
         for state in states:
-            origin = np.array(state[4])
-            rot = np.array(p.getMatrixFromQuaternion(state[5], physicsClientId=self._cid)).reshape(3, 3)
-            for d in self._ray_dirs_local @ rot.T:
+            origin = ox, oy, oz = state[4]
+            m = p.getMatrixFromQuaternion(state[5], physicsClientId=self._cid)
+            # each ray's direction: the link's rotation applied to (cos, sin, 0) of its offset
+            for c, s in self._ray_offsets:
                 froms.append(origin)
-                tos.append(origin + d * self._cast_m)
+                tos.append((ox + (m[0] * c + m[1] * s) * cast_m, oy + (m[3] * c + m[4] * s) * cast_m,
+                            oz + (m[6] * c + m[7] * s) * cast_m))
         hits = p.rayTestBatch(froms, tos, collisionFilterMask=WALL_COLLISION_GROUP, physicsClientId=self._cid)
-        n = len(self._ray_dirs_local)
-        fractions = np.array([h[2] if h[0] >= 0 else np.inf for h in hits]).reshape(len(states), n)
-        dist = fractions.min(axis=1) * self._cast_m
+        n = len(self._ray_offsets)
+        fractions = [h[2] if h[0] >= 0 else math.inf for h in hits]
+        dist = [min(fractions[k:k + n]) * cast_m for k in range(0, len(fractions), n)]
         if self._sigma > 0.0:
-            dist = dist + self._rng.normal(0.0, self._sigma, size=dist.shape)
+            dist = [d + e for d, e in zip(dist, self._rng.normal(0.0, self._sigma, size=len(dist)).tolist())]
         lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
-        front, left, right = (float(d) if lo <= d <= hi else None for d in dist)
-        x, y, yaw = self._pose()
-        corners = footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
-        gate = bool(rect_overlaps(self._world.gate_box, corners)[0])
+        front, left, right = (d if lo <= d <= hi else None for d in dist)
+        x, y, yaw = self._x, self._y, self._yaw  # the pose the last apply (or the settling) left
+        corners = footprint_floats(x, y, yaw, self._model.length_m, self._model.width_m)
+        gate = bounds_overlap(self._gate, corners) and bool(
+            rect_overlaps(self._world.gate_box, footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m))[0])
         return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
@@ -422,14 +429,14 @@ class PyBulletSim(ControlClock):
         the slip, with the longitudinal and lateral coefficients along the wheel's own axes. The
         normal force is the one Bullet solved in the previous step.
         """
-        cid = self._cid
+        cid, robot = self._cid, self._robot
         normal: dict[int, float] = {}
-        for c in p.getContactPoints(bodyA=self._robot, bodyB=self._floor, physicsClientId=cid):
+        for c in p.getContactPoints(bodyA=robot, bodyB=self._floor, physicsClientId=cid):
             normal[c[3]] = normal.get(c[3], 0.0) + c[9]
         if not normal:
             return
-        r = self._model.wheel_radius_m
-        states = p.getLinkStates(self._robot, self._wheels, computeLinkVelocity=1, physicsClientId=cid)
+        r, mu_long, mu_lat = self._model.wheel_radius_m, self._mu_long, self._mu_lat
+        states = p.getLinkStates(robot, self._wheels, computeLinkVelocity=1, physicsClientId=cid)
         for link, state in zip(self._wheels, states):
             n = normal.get(link, 0.0)
             if n <= 0.0:
@@ -444,9 +451,9 @@ class PyBulletSim(ControlClock):
             s_long = sx * fx + sy * fy
             s_lat = -sx * fy + sy * fx
             k = n / max(math.hypot(s_long, s_lat), TYRE_SLIP_EPS_M_S)
-            f_long, f_lat = -self._mu_long * s_long * k, -self._mu_lat * s_lat * k
-            force = (f_long * fx - f_lat * fy, f_long * fy + f_lat * fx, 0.0)
-            p.applyExternalForce(self._robot, link, force, (px, py, pz - r), p.WORLD_FRAME, physicsClientId=cid)
+            f_long, f_lat = -mu_long * s_long * k, -mu_lat * s_lat * k
+            p.applyExternalForce(robot, link, (f_long * fx - f_lat * fy, f_long * fy + f_lat * fx, 0.0),
+                                 (px, py, pz - r), p.WORLD_FRAME, physicsClientId=cid)
 
     def _pose(self) -> tuple[float, float, float]:
         """(x_m, y_m, yaw_rad) of base_link (the chassis centre), not of its centre of mass."""
