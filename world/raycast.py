@@ -107,27 +107,39 @@ def ray_distance(boxes: Sequence[Box], x_m: float, y_m: float, cos_a: float, sin
     """:func:`cast_rays` for one ray (origin, direction cosines) over a few boxes, in plain floats.
 
     The same result bit for bit: the slab parameters are the same products, and the nearest hit
-    is a minimum (exact in any order). math.inf beyond max_range_m; 0.0 from inside a box.
+    is a minimum (exact in any order); a box wholly behind the origin is passed over (each row
+    has min <= max, as everywhere here). math.inf beyond max_range_m; 0.0 from inside a box.
     """
     inf = math.inf
     inv_x = 1.0 / cos_a if cos_a != 0.0 else 0.0
     inv_y = 1.0 / sin_a if sin_a != 0.0 else 0.0
     best = inf
     for x0, y0, x1, y1 in boxes:
-        if cos_a == 0.0:
-            if not x0 <= x_m <= x1:
+        # per axis: a box wholly behind the origin leaves the ray (its exit before 0) at once
+        if cos_a > 0.0:
+            if x1 < x_m:
                 continue
+            x_near, x_far = (x0 - x_m) * inv_x, (x1 - x_m) * inv_x
+        elif cos_a < 0.0:
+            if x0 > x_m:
+                continue
+            x_near, x_far = (x1 - x_m) * inv_x, (x0 - x_m) * inv_x
+        elif x0 <= x_m <= x1:
             x_near, x_far = -inf, inf
         else:
-            t1, t2 = (x0 - x_m) * inv_x, (x1 - x_m) * inv_x
-            x_near, x_far = (t1, t2) if t1 < t2 else (t2, t1)
-        if sin_a == 0.0:
-            if not y0 <= y_m <= y1:
+            continue
+        if sin_a > 0.0:
+            if y1 < y_m:
                 continue
+            y_near, y_far = (y0 - y_m) * inv_y, (y1 - y_m) * inv_y
+        elif sin_a < 0.0:
+            if y0 > y_m:
+                continue
+            y_near, y_far = (y1 - y_m) * inv_y, (y0 - y_m) * inv_y
+        elif y0 <= y_m <= y1:
             y_near, y_far = -inf, inf
         else:
-            t1, t2 = (y0 - y_m) * inv_y, (y1 - y_m) * inv_y
-            y_near, y_far = (t1, t2) if t1 < t2 else (t2, t1)
+            continue
         t_near = x_near if x_near > y_near else y_near
         t_far = x_far if x_far < y_far else y_far
         if t_near <= t_far and t_far >= 0.0:
@@ -149,6 +161,9 @@ def footprint_floats(x_m: float, y_m: float, yaw_rad: float, length_m: float, wi
 def bounds_overlap(boxes: Sequence[Box], corners: Corners) -> bool:
     """Whether any box overlaps the corners' bounding box: the first test of :func:`rect_overlaps`,
     so where this is False no box overlaps the footprint."""
-    xs, ys = [x for x, _ in corners], [y for _, y in corners]
-    lo_x, lo_y, hi_x, hi_y = min(xs), min(ys), max(xs), max(ys)
-    return any(lo_x < x1 and hi_x > x0 and lo_y < y1 and hi_y > y0 for x0, y0, x1, y1 in boxes)
+    (ax, ay), (bx, by), (cx, cy), (dx, dy) = corners
+    lo_x, lo_y, hi_x, hi_y = min(ax, bx, cx, dx), min(ay, by, cy, dy), max(ax, bx, cx, dx), max(ay, by, cy, dy)
+    for x0, y0, x1, y1 in boxes:
+        if lo_x < x1 and hi_x > x0 and lo_y < y1 and hi_y > y0:
+            return True
+    return False

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Any
 
 import msgspec
 
@@ -37,6 +38,8 @@ from world.enums import angle_diff_deg
 from bridge.messages import Frame
 from world.maze_file import MAX_SIDE
 
+_SENSORS = ("front_m", "left_m", "right_m")
+"""The distance fields of a Frame."""
 MAX_DISTANCE_M = 10.0
 """No proximity sensor of a body reads farther: a larger distance is a fault."""
 STUCK_WINDOW_S = 0.5
@@ -57,7 +60,7 @@ heading's wobble within RECKON_MAX_TURN_DEG (cos 10 deg = 0.985)."""
 
 def frame_fault(frame: Frame) -> str | None:
     """Why a frame cannot be a reading of a body (one line, kind first), or None if it can."""
-    for name in ("front_m", "left_m", "right_m"):
+    for name in _SENSORS:
         d = getattr(frame, name)
         if d is not None and not (math.isfinite(d) and 0.0 <= d <= MAX_DISTANCE_M):
             return f"out of range {name}: {d!r} (a distance 0..{MAX_DISTANCE_M:g} m, or None)"
@@ -87,6 +90,8 @@ class SensorGuard:
         self._window = window
         self._recent: deque[tuple[Frame, float]] = deque(maxlen=window)
         """(frame, speed_m_s commanded after it) of the last frames."""
+        self._series: dict[str, deque[Any]] = {name: deque(maxlen=window) for name in _SENSORS}
+        """Each sensor's readings in the last frames (those of ``_recent``)."""
 
     def check(self, frame: Frame) -> Frame:
         """The frame the algorithm acts on; ControllerFailure if the front sensor is stuck."""
@@ -133,14 +138,16 @@ class SensorGuard:
         the front while driving, any sensor while turning and another one moved. Every frame
         goes through here, so the costlier tests run only when some sensor held still."""
         self._recent.append((frame, 0.0))
+        for name, readings in self._series.items():
+            readings.append(getattr(frame, name))
         if len(self._recent) < self._window:
             return
-        frames = [f for f, _ in self._recent]
-        series = {name: [getattr(f, name) for f in frames] for name in ("front_m", "left_m", "right_m")}
-        still = {name: None not in values and max(values) - min(values) < STUCK_SPREAD_M
-                 for name, values in series.items()}
+        still = {name: None not in readings and max(readings) - min(readings) < STUCK_SPREAD_M
+                 for name, readings in self._series.items()}
         if not any(still.values()):
             return
+        frames = [f for f, _ in self._recent]
+        series = {name: list(values) for name, values in self._series.items()}
         if still["front_m"] and all(abs(speed) >= MIN_DRIVE_M_S for _, speed in list(self._recent)[:-1]):
             raise self._stuck("front_m", series["front_m"][-1], "driving")
         first_yaw = frames[0].yaw_deg
