@@ -1,9 +1,10 @@
 """The PyBullet body's core: the Freenove 4WD URDF driving in a physics maze.
 
 Same interface as :class:`actors.body.kinematic_sim.KinematicSim`, so the body actor drives
-either. Headless (``p.DIRECT``) unless ``gui``; every call names its ``physicsClientId``, so
-several simulations can live in one process. Deterministic: the same inputs give the same
-outputs bit for bit.
+either. The physics is always headless (``p.DIRECT``); ``gui`` opens a window on a copy of the
+scene that follows the car. Every call names its ``physicsClientId``, so several simulations
+can live in one process. Deterministic: the same inputs give the same outputs bit for bit,
+with a window or without.
 
 Wheels: the four joints run in velocity control at the commanded rad/s with a torque limit.
 Wheel-floor friction is a tyre model applied here, not Bullet's: Bullet's Featherstone
@@ -114,17 +115,17 @@ class PyBulletSim(ControlClock):
             raise RuntimeError("gui=True needs a display, but DISPLAY is not set (run headless or under Xvfb)")
         self._model = model
         self._world = world
-        self._gui = gui
         self._sigma = noise_sigma_m
         self._rng = np.random.default_rng(seed)
-        self._cid: int = (p.connect(p.GUI, options=f"--minGraphicsUpdateTimeMs={_GUI_FRAME_US}") if gui
-                          else p.connect(p.DIRECT))
+        # the window first: a GUI client connected after a DIRECT one ignores camera resets
+        self._window: int = p.connect(p.GUI, options=f"--minGraphicsUpdateTimeMs={_GUI_FRAME_US}") if gui else -1
+        if gui and self._window < 0:
+            raise RuntimeError("pybullet could not open its window (only one GUI connection per process)")
+        self._cid: int = p.connect(p.DIRECT)
         if self._cid < 0:
-            raise RuntimeError("pybullet could not connect (only one GUI connection per process)")
+            self.close()
+            raise RuntimeError("pybullet could not connect")
         try:
-            if gui:
-                p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
-                p.configureDebugVisualizer(p.COV_ENABLE_SHADOWS, 0, physicsClientId=self._cid)
             p.setGravity(0.0, 0.0, -9.81, physicsClientId=self._cid)
             # the default residual threshold (1e-7) stops the solver early enough that wheels
             # held at 0 rad/s creep (0.2 mm in 50 s); 1e-10 leaves 7 um
@@ -132,15 +133,17 @@ class PyBulletSim(ControlClock):
                 fixedTimeStep=1.0 / model.physics_hz, numSubSteps=0, deterministicOverlappingPairs=1,
                 solverResidualThreshold=1e-10, physicsClientId=self._cid,
             )
-            self._floor = self._make_floor()
+            self._floor = self._make_floor(self._cid)
             self._load_robot(wall_height_m)
-            self._walls, self._wall_rows = self._make_walls(
-                np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4), wall_height_m
-            )
+            boxes = np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4)
+            self._walls, self._wall_rows = self._make_walls(boxes, wall_height_m, self._cid)
+            self._check_walls(boxes, list(self._wall_rows), list(self._walls), wall_height_m)
             self._wall_set = frozenset(self._walls)
-            self._make_gate()
+            self._make_gate(self._cid)
+            if gui:
+                self._show_scene(boxes, wall_height_m)
         except BaseException:
-            p.disconnect(physicsClientId=self._cid)
+            self.close()
             raise
         self._cast_m = model.sensor_max_m + 6.0 * noise_sigma_m
         rays = int(rays_per_sensor)
@@ -155,6 +158,8 @@ class PyBulletSim(ControlClock):
         self._distance_m = 0.0
         self._contacts = 0
         self._in_contact = False
+        if self._window >= 0:
+            self._show()
 
     # --- the BodyCore interface -----------------------------------------------------------
 
@@ -162,6 +167,11 @@ class PyBulletSim(ControlClock):
     def client_id(self) -> int:
         """The PyBullet physics client of this simulation (for inspection tools and tests)."""
         return self._cid
+
+    @property
+    def window_client_id(self) -> int | None:
+        """The PyBullet GUI client that shows the simulation (``gui``), else None."""
+        return self._window if self._window >= 0 else None
 
     @property
     def wall_body_ids(self) -> tuple[int, ...]:
@@ -220,11 +230,8 @@ class PyBulletSim(ControlClock):
         if touching and not self._in_contact:
             self._contacts += 1
         self._in_contact = touching
-        if self._gui:
-            p.resetDebugVisualizerCamera(
-                _CAMERA_DISTANCE_M, math.degrees(yaw) - 90.0, _CAMERA_PITCH_DEG, (x, y, 0.0),
-                physicsClientId=self._cid,
-            )
+        if self._window >= 0:
+            self._show()
 
     def truth(self) -> GroundTruth:
         """The pose now, the distance travelled and the wall contacts."""
@@ -232,10 +239,11 @@ class PyBulletSim(ControlClock):
                            contacts=self._contacts, in_contact=self._in_contact)
 
     def close(self) -> None:
-        """Disconnect from the physics server (idempotent)."""
-        if self._cid >= 0:
-            p.disconnect(physicsClientId=self._cid)
-            self._cid = -1
+        """Disconnect from the physics server and close the window (idempotent)."""
+        for cid in (self._window, self._cid):
+            if cid >= 0:
+                p.disconnect(physicsClientId=cid)
+        self._window = self._cid = -1
 
     def render(self, *, width_px: int = 320, height_px: int = 240) -> np.ndarray:
         """An RGB image (height, width, 3) uint8 from a camera behind the robot; no display needed."""
@@ -252,34 +260,32 @@ class PyBulletSim(ControlClock):
 
     # --- building the world ---------------------------------------------------------------
 
-    def _make_floor(self) -> int:
+    def _make_floor(self, cid: int) -> int:
         """An infinite plane at z = 0 (frictionless for Bullet: the tyre model is the friction)."""
         boxes = np.asarray(self._world.wall_boxes, dtype=np.float64).reshape(-1, 4)
         lo = boxes[:, :2].min(axis=0) if len(boxes) else np.zeros(2)
         hi = boxes[:, 2:].max(axis=0) if len(boxes) else np.ones(2)
         half = (hi - lo) / 2.0 + 0.5
         centre = (hi + lo) / 2.0
-        col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=self._cid)
+        col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
         vis = p.createVisualShape(
             p.GEOM_BOX, halfExtents=(half[0], half[1], 0.001), rgbaColor=_FLOOR_RGBA,
-            visualFramePosition=(centre[0], centre[1], -0.001), physicsClientId=self._cid,
+            visualFramePosition=(centre[0], centre[1], -0.001), physicsClientId=cid,
         )
-        floor: int = p.createMultiBody(0.0, col, vis, physicsClientId=self._cid)
+        floor: int = p.createMultiBody(0.0, col, vis, physicsClientId=cid)
         p.changeDynamics(floor, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
-                         physicsClientId=self._cid)
-        p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
+                         physicsClientId=cid)
+        p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=cid)
         return floor
 
     def _make_walls(
-        self, boxes: np.ndarray, height_m: float
+        self, boxes: np.ndarray, height_m: float, cid: int
     ) -> tuple[tuple[int, ...], tuple[tuple[int, ...], ...]]:
-        """One static compound body per tile of boxes; (body ids, rows of each), verified.
+        """One static compound body per tile of boxes in client cid; (body ids, rows of each).
 
         Each body stands at (0, 0, height_m / 2) with its boxes at their own centres as
-        children, so a child's world frame is the box's exact centre. The check after creation
-        catches a body PyBullet did not build as asked: each body's visual children are its
-        boxes, its AABB is their union, and a vertical ray onto each box's centre hits a wall top
-        there.
+        children, so a child's world frame is the box's exact centre. ``_check_walls`` then
+        catches a body PyBullet did not build as asked.
         """
         tiles = wall_tiles(boxes)
         centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
@@ -294,24 +300,25 @@ class PyBulletSim(ControlClock):
             half = [(halves[k, 0], halves[k, 1], z) for k in rows]
             frames = [(centres[k, 0], centres[k, 1], 0.0) for k in rows]
             col = p.createCollisionShapeArray(
-                [p.GEOM_BOX] * n, halfExtents=half, collisionFramePositions=frames, physicsClientId=self._cid
+                [p.GEOM_BOX] * n, halfExtents=half, collisionFramePositions=frames, physicsClientId=cid
             )
             vis = p.createVisualShapeArray(
                 [p.GEOM_BOX] * n, halfExtents=half, visualFramePositions=frames, rgbaColors=[_WALL_RGBA] * n,
-                physicsClientId=self._cid,
+                physicsClientId=cid,
             )
             if col < 0 or vis < 0:
                 raise RuntimeError(f"pybullet could not create the shapes of wall boxes {list(rows)}")
             body = p.createMultiBody(0.0, col, vis, basePosition=(0.0, 0.0, z), useMaximalCoordinates=True,
-                                     physicsClientId=self._cid)
-            p.setCollisionFilterGroupMask(body, -1, WALL_COLLISION_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
+                                     physicsClientId=cid)
+            p.setCollisionFilterGroupMask(body, -1, WALL_COLLISION_GROUP, _DYNAMIC_GROUP, physicsClientId=cid)
             bodies.append(body)
-        p.syncBodyInfo(physicsClientId=self._cid)
-        self._check_walls(boxes, tiles, bodies, height_m)
+        p.syncBodyInfo(physicsClientId=cid)
         return tuple(bodies), tuple(tiles)
 
     def _check_walls(self, boxes: np.ndarray, tiles: list[tuple[int, ...]], bodies: list[int], height_m: float) -> None:
-        """Refuse walls PyBullet did not build as asked (see ``_make_walls``); one line naming the box."""
+        """Refuse walls PyBullet did not build as asked, one line naming the box: each body's visual
+        children are its boxes, its AABB is their union, and a vertical ray onto each box's centre
+        hits a wall top there."""
         cid = self._cid
         owner = np.empty(len(boxes), dtype=np.int64)
         for rows, body in zip(tiles, bodies):
@@ -340,15 +347,37 @@ class PyBulletSim(ControlClock):
                 if hit[0] not in owner[around] or abs(hit[3][2] - height_m) > 1e-9:
                     raise RuntimeError(f"wall box {k} {boxes[k].tolist()} cannot be hit by a ray")
 
-    def _make_gate(self) -> None:
+    def _make_gate(self, cid: int) -> None:
         """A translucent marker of the exit gate (visual only: the gate is tested on the pose)."""
         g = np.asarray(self._world.gate_box, dtype=np.float64)
         vis = p.createVisualShape(
             p.GEOM_BOX, halfExtents=((g[2] - g[0]) / 2.0, (g[3] - g[1]) / 2.0, 0.002), rgbaColor=_GATE_RGBA,
-            physicsClientId=self._cid,
+            physicsClientId=cid,
         )
         p.createMultiBody(0.0, -1, vis, basePosition=((g[0] + g[2]) / 2.0, (g[1] + g[3]) / 2.0, 0.002),
-                          physicsClientId=self._cid)
+                          physicsClientId=cid)
+
+    def _show_scene(self, boxes: np.ndarray, wall_height_m: float) -> None:
+        """The window's scene: a copy of the physics' that is only drawn, never stepped; the car in it
+        takes the pose of the simulated one after every period. The physics stays in the DIRECT
+        client (a window costs it nothing and changes nothing), as each call to a GUI client
+        waits on the window's thread."""
+        view = self._window
+        p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 0, physicsClientId=view)
+        p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=view)
+        p.configureDebugVisualizer(p.COV_ENABLE_SHADOWS, 0, physicsClientId=view)
+        self._make_floor(view)
+        self._make_walls(boxes, wall_height_m, view)
+        self._make_gate(view)
+        self._window_robot = p.loadURDF(str(URDF_PATH), physicsClientId=view)
+        p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 1, physicsClientId=view)
+
+    def _show(self) -> None:
+        """Put the window's car where the simulated one is, the camera behind it."""
+        position, orientation = p.getBasePositionAndOrientation(self._robot, physicsClientId=self._cid)
+        p.resetBasePositionAndOrientation(self._window_robot, position, orientation, physicsClientId=self._window)
+        p.resetDebugVisualizerCamera(_CAMERA_DISTANCE_M, math.degrees(self._yaw) - 90.0, _CAMERA_PITCH_DEG,
+                                     (self._x, self._y, 0.0), physicsClientId=self._window)
 
     def _load_robot(self, wall_height_m: float) -> None:
         """Load the URDF, check it against the model, place it exactly at the start pose."""

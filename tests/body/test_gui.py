@@ -42,11 +42,11 @@ for _ in range(10):
     sim.apply(5.0, 5.0)
 end = dataclasses.asdict(sim.truth())
 for _ in range(200):  # the window's own thread takes the camera update when it gets to it
-    camera = p.getDebugVisualizerCamera(physicsClientId=sim.client_id)
+    camera = p.getDebugVisualizerCamera(physicsClientId=sim.window_client_id)
     if math.hypot(camera[11][0] - end["x_m"], camera[11][1] - end["y_m"]) < 1e-3:
         break
     time.sleep(0.05)
-info = p.getConnectionInfo(physicsClientId=sim.client_id)
+info = p.getConnectionInfo(physicsClientId=sim.window_client_id)
 print(json.dumps({"method": info["connectionMethod"], "start": start, "end": end,
                   "target": camera[11]}), flush=True)
 sim.close()
