@@ -150,12 +150,19 @@ def ray_distance(boxes: Sequence[Box], x_m: float, y_m: float, cos_a: float, sin
     return inf if best > max_range_m else best
 
 
-def footprint_floats(x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float) -> Corners:
-    """:func:`footprint_corners` as plain floats, bit for bit (numpy's cosine and sine of yaw)."""
-    c, s = float(np.cos(yaw_rad)), float(np.sin(yaw_rad))
+def footprint_floats(x_m: float, y_m: float, cos_yaw: float, sin_yaw: float, length_m: float,
+                     width_m: float) -> Corners:
+    """:func:`footprint_corners` as plain floats, bit for bit given numpy's cosine and sine of the
+    yaw (:func:`yaw_cos_sin`)."""
+    c, s = cos_yaw, sin_yaw
     a, b = length_m / 2.0, width_m / 2.0
     return ((x_m + a * c - b * s, y_m + a * s + b * c), (x_m + -a * c - b * s, y_m + -a * s + b * c),
             (x_m + -a * c - -b * s, y_m + -a * s + -b * c), (x_m + a * c - -b * s, y_m + a * s + -b * c))
+
+
+def yaw_cos_sin(yaw_rad: float) -> tuple[float, float]:
+    """numpy's cosine and sine of yaw_rad (those :func:`footprint_corners` uses), as floats."""
+    return float(np.cos(yaw_rad)), float(np.sin(yaw_rad))
 
 
 def bounds_overlap(boxes: Sequence[Box], corners: Corners) -> bool:

@@ -18,7 +18,8 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import Box, bounds_overlap, boxes_near, footprint_corners, footprint_floats, ray_distance, rect_overlaps
+from world.raycast import (Box, Corners, bounds_overlap, boxes_near, footprint_corners, footprint_floats, ray_distance,
+                           rect_overlaps, yaw_cos_sin)
 
 _CACHE_MOVE_M = 0.5
 """The neighbourhood of wall boxes is refreshed once the robot has moved this far from where
@@ -55,7 +56,10 @@ class KinematicSim(ControlClock):
         self._mount_yaw = np.array([m.yaw_rad for m in mounts])
         gx0, gy0, gx1, gy1 = np.asarray(world.gate_box, dtype=np.float64).reshape(4).tolist()
         self._gate: list[Box] = [(gx0, gy0, gx1, gy1)]
-        self._footprint = footprint_floats(self._x, self._y, self._yaw, model.length_m, model.width_m)
+        self._trig_yaw = math.nan
+        self._trig_rays: tuple[list[float], list[float]] = ([], [])
+        self._trig_yaw_cos_sin = (math.nan, math.nan)
+        self._footprint = self._footprint_at(self._x, self._y, self._yaw)
         """The corners at the current pose (those of the last move let through)."""
         self._cast_range_m = model.sensor_max_m + 6.0 * noise_sigma_m
         reach = max(math.hypot(m.x_m, m.y_m) for m in mounts) + self._cast_range_m
@@ -66,8 +70,7 @@ class KinematicSim(ControlClock):
     def sense(self) -> SensorReading:
         """The sensors at the current pose."""
         c, s = math.cos(self._yaw), math.sin(self._yaw)
-        angles = self._yaw + self._mount_yaw
-        cosines, sines = np.cos(angles).tolist(), np.sin(angles).tolist()
+        cosines, sines = self._trig(self._yaw)[0]
         x, y, near, cast_m = self._x, self._y, self._near_rows, self._cast_range_m
         dist = [ray_distance(near, x + mx * c - my * s, y + mx * s + my * c, ca, sa, cast_m)
                 for mx, my, ca, sa in zip(self._mount_x, self._mount_y, cosines, sines)]
@@ -89,7 +92,7 @@ class KinematicSim(ControlClock):
         y = self._y + chord * math.sin(self._yaw + half)
         yaw = math.remainder(self._yaw + w * dt, math.tau)
         self._periods += 1
-        footprint = footprint_floats(x, y, yaw, self._model.length_m, self._model.width_m)
+        footprint = self._footprint_at(x, y, yaw)
         if bounds_overlap(self._near_rows, footprint) and rect_overlaps(self._near, self._corners(x, y, yaw)).any():
             if not self._in_contact:
                 self._contacts += 1
@@ -112,6 +115,21 @@ class KinematicSim(ControlClock):
 
     def _corners(self, x: float, y: float, yaw: float) -> np.ndarray:
         return footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m)
+
+    def _trig(self, yaw: float) -> tuple[tuple[list[float], list[float]], tuple[float, float]]:
+        """numpy's cosines and sines of the rays' angles and of the yaw, kept while the yaw holds
+        (driving straight on): the same floats as computed anew. A zero yaw is never kept (its
+        sign matters to the sine)."""
+        if yaw != self._trig_yaw or yaw == 0.0:
+            angles = yaw + self._mount_yaw
+            self._trig_rays = (np.cos(angles).tolist(), np.sin(angles).tolist())
+            self._trig_yaw_cos_sin = yaw_cos_sin(yaw)
+            self._trig_yaw = yaw
+        return self._trig_rays, self._trig_yaw_cos_sin
+
+    def _footprint_at(self, x: float, y: float, yaw: float) -> Corners:
+        c, s = self._trig(yaw)[1]
+        return footprint_floats(x, y, c, s, self._model.length_m, self._model.width_m)
 
     def _refresh_boxes(self) -> None:
         self._near_at = (self._x, self._y)

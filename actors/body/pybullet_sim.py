@@ -36,7 +36,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import Box, bounds_overlap, footprint_corners, footprint_floats, rect_overlaps
+from world.raycast import Box, bounds_overlap, footprint_corners, footprint_floats, rect_overlaps, yaw_cos_sin
 
 URDF_PATH = Path(__file__).with_name("freenove_4wd.urdf")
 LEFT_WHEELS = ("front_left_wheel_joint", "rear_left_wheel_joint")
@@ -212,7 +212,7 @@ class PyBulletSim(ControlClock):
         lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
         front, left, right = (d if lo <= d <= hi else None for d in dist)
         x, y, yaw = self._x, self._y, self._yaw  # the pose the last apply (or the settling) left
-        corners = footprint_floats(x, y, yaw, self._model.length_m, self._model.width_m)
+        corners = footprint_floats(x, y, *yaw_cos_sin(yaw), self._model.length_m, self._model.width_m)
         gate = bounds_overlap(self._gate, corners) and bool(
             rect_overlaps(self._world.gate_box, footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m))[0])
         return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(yaw)), gate=gate)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from world.raycast import (bounds_overlap, boxes_near, cast_rays, footprint_corners, footprint_floats, ray_distance,
-                           rect_overlaps)
+                           rect_overlaps, yaw_cos_sin)
 
 BOX = np.array([[1.0, -0.5, 2.0, 0.5]])
 
@@ -79,6 +79,6 @@ def test_plain_float_forms_give_the_numpy_results_bit_for_bit() -> None:
         assert plain == cast_rays(boxes, origins, angles, 0.7).tolist()
         x, y, yaw = float(origins[0, 0]), float(origins[0, 1]), float(angles[1])
         corners = footprint_corners(x, y, yaw, 0.25, 0.15)
-        assert [list(c) for c in footprint_floats(x, y, yaw, 0.25, 0.15)] == corners.tolist()
+        assert [list(c) for c in footprint_floats(x, y, *yaw_cos_sin(yaw), 0.25, 0.15)] == corners.tolist()
         if rect_overlaps(boxes, corners).any():
-            assert bounds_overlap(rows, footprint_floats(x, y, yaw, 0.25, 0.15))
+            assert bounds_overlap(rows, footprint_floats(x, y, *yaw_cos_sin(yaw), 0.25, 0.15))
