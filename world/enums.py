@@ -89,8 +89,8 @@ class Compass(Enum):
 
     @classmethod
     def nearest(cls, yaw_deg: float) -> Compass:
-        """The compass point within 45 degrees of yaw_deg."""
-        return min(cls, key=lambda c: abs(angle_diff_deg(c.value, yaw_deg)))
+        """The compass point within 45 degrees of yaw_deg (of two as near, the first declared)."""
+        return min(_BY_VALUE, key=lambda pair: abs(angle_diff_deg(pair[0], yaw_deg)))[1]
 
     @classmethod
     def parse(cls, text: str) -> Compass:
@@ -107,6 +107,8 @@ _LEFT = {Compass.NORTH: Compass.WEST, Compass.WEST: Compass.SOUTH,
 _RIGHT = {v: k for k, v in _LEFT.items()}
 _STEP = {Compass.NORTH: (0, 1), Compass.EAST: (1, 0), Compass.SOUTH: (0, -1), Compass.WEST: (-1, 0)}
 CLOCKWISE = (Compass.NORTH, Compass.EAST, Compass.SOUTH, Compass.WEST)
+_BY_VALUE = tuple((float(c.value), c) for c in Compass)
+"""(degrees, point) in the order of declaration (iterating an Enum class is slow)."""
 """The four points clockwise from north: the order of a maze file's cell sides."""
 
 

@@ -73,6 +73,15 @@ def frame_fault(frame: Frame) -> str | None:
     return None
 
 
+def _held(readings: deque[Any]) -> bool:
+    """Readings all distances, spread less than STUCK_SPREAD_M. The last two alone decide most
+    frames: their difference can only be as large as the spread (rounding is monotonic)."""
+    last, before = readings[-1], readings[-2]
+    if last is None or before is None or abs(last - before) >= STUCK_SPREAD_M:
+        return False
+    return None not in readings and bool(max(readings) - min(readings) < STUCK_SPREAD_M)
+
+
 class SensorGuard:
     """Reckons a wall the front sensor lost and detects a front sensor stuck while driving."""
 
@@ -142,8 +151,7 @@ class SensorGuard:
             readings.append(getattr(frame, name))
         if len(self._recent) < self._window:
             return
-        still = {name: None not in readings and max(readings) - min(readings) < STUCK_SPREAD_M
-                 for name, readings in self._series.items()}
+        still = {name: _held(readings) for name, readings in self._series.items()}
         if not any(still.values()):
             return
         frames = [f for f, _ in self._recent]
