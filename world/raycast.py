@@ -1,10 +1,11 @@
 """Geometry against axis-aligned boxes: ray casting and footprint overlap.
 
-``cast_rays`` and ``rect_overlaps`` are numpy over all boxes at once (linear in the number of
-boxes); :func:`boxes_near` lets a caller keep a small neighbourhood of boxes. For a handful of
-boxes and rays, numpy's per-call cost dwarfs the arithmetic: ``ray_distance`` and
-``overlaps_any`` do the same float operations on Python floats, giving the same results bit
-for bit, for the kinematic body's hot path. Boxes are rows [xmin, ymin, xmax, ymax].
+The numpy functions work over all boxes at once (linear in the number of boxes);
+:func:`boxes_near` lets a caller keep a small neighbourhood of boxes. Over such a handful,
+numpy's cost per call outweighs the arithmetic, so the kinematic body's hot path uses the plain
+float forms (:func:`ray_distance`, :func:`footprint_floats`, :func:`bounds_overlap`): the same
+operations in the same order, hence the same results bit for bit.
+Boxes are rows [xmin, ymin, xmax, ymax].
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ from collections.abc import Sequence
 import numpy as np
 
 Box = tuple[float, float, float, float]
-"""One box as Python floats: (xmin, ymin, xmax, ymax)."""
-Point = tuple[float, float]
+"""One box as plain floats: (xmin, ymin, xmax, ymax)."""
+Corners = tuple[tuple[float, float], tuple[float, float], tuple[float, float], tuple[float, float]]
+"""The 4 corners of a footprint, in order around it, as plain floats."""
 
 
 def cast_rays(
@@ -92,65 +94,83 @@ def footprint_corners(
     x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float
 ) -> np.ndarray:
     """The 4 corners (in order around it) of a length x width rectangle centred at the pose."""
-    return np.array(footprint_points(x_m, y_m, yaw_rad, length_m, width_m))
-
-
-def footprint_points(
-    x_m: float, y_m: float, yaw_rad: float, length_m: float, width_m: float
-) -> list[Point]:
-    """``footprint_corners`` as Python floats."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     a, b = length_m / 2.0, width_m / 2.0
-    return [(x_m + u * c - v * s, y_m + u * s + v * c) for u, v in ((a, b), (-a, b), (-a, -b), (a, -b))]
+    local = np.array(((a, b), (-a, b), (-a, -b), (a, -b)))
+    return np.column_stack(
+        (x_m + local[:, 0] * c - local[:, 1] * s, y_m + local[:, 0] * s + local[:, 1] * c)
+    )
 
 
-def box_rows(boxes: np.ndarray) -> list[Box]:
-    """The boxes as Python floats, for ``ray_distance`` and ``overlaps_any``."""
-    return [(x0, y0, x1, y1) for x0, y0, x1, y1 in np.asarray(boxes, dtype=np.float64).reshape(-1, 4).tolist()]
+def ray_distance(boxes: Sequence[Box], x_m: float, y_m: float, cos_a: float, sin_a: float,
+                 max_range_m: float) -> float:
+    """:func:`cast_rays` for one ray (origin, direction cosines) over a few boxes, in plain floats.
 
-
-def ray_distance(rows: Sequence[Box], x_m: float, y_m: float, angle_rad: float, max_range_m: float) -> float:
-    """``cast_rays`` of one ray from (x_m, y_m), by the same operations on Python floats."""
-    dx, dy = math.cos(angle_rad), math.sin(angle_rad)
+    The same result bit for bit: the slab parameters are the same products, and the nearest hit
+    is a minimum (exact in any order); a box wholly behind the origin is passed over (each row
+    has min <= max, as everywhere here). math.inf beyond max_range_m; 0.0 from inside a box.
+    """
     inf = math.inf
-    inv_x = 1.0 / dx if dx != 0.0 else 1.0
-    inv_y = 1.0 / dy if dy != 0.0 else 1.0
+    inv_x = 1.0 / cos_a if cos_a != 0.0 else 0.0
+    inv_y = 1.0 / sin_a if sin_a != 0.0 else 0.0
     best = inf
-    for x0, y0, x1, y1 in rows:
-        # The slabs of each axis (``_slab``): a ray parallel to them is inside for all t or never.
-        if dx != 0.0:
-            t1, t2 = (x0 - x_m) * inv_x, (x1 - x_m) * inv_x
-            t_near, t_far = (t1, t2) if t1 <= t2 else (t2, t1)
+    for x0, y0, x1, y1 in boxes:
+        # per axis: a box wholly behind the origin leaves the ray (its exit before 0) at once
+        if cos_a > 0.0:
+            if x1 < x_m:
+                continue
+            x_near, x_far = (x0 - x_m) * inv_x, (x1 - x_m) * inv_x
+        elif cos_a < 0.0:
+            if x0 > x_m:
+                continue
+            x_near, x_far = (x1 - x_m) * inv_x, (x0 - x_m) * inv_x
         elif x0 <= x_m <= x1:
-            t_near, t_far = -inf, inf
+            x_near, x_far = -inf, inf
         else:
             continue
-        if dy != 0.0:
-            t1, t2 = (y0 - y_m) * inv_y, (y1 - y_m) * inv_y
-            if t1 > t2:
-                t1, t2 = t2, t1
+        if sin_a > 0.0:
+            if y1 < y_m:
+                continue
+            y_near, y_far = (y0 - y_m) * inv_y, (y1 - y_m) * inv_y
+        elif sin_a < 0.0:
+            if y0 > y_m:
+                continue
+            y_near, y_far = (y1 - y_m) * inv_y, (y0 - y_m) * inv_y
         elif y0 <= y_m <= y1:
-            t1, t2 = -inf, inf
+            y_near, y_far = -inf, inf
         else:
             continue
-        if t1 > t_near:
-            t_near = t1
-        if t2 < t_far:
-            t_far = t2
+        t_near = x_near if x_near > y_near else y_near
+        t_far = x_far if x_far < y_far else y_far
         if t_near <= t_far and t_far >= 0.0:
-            t = t_near if t_near >= 0.0 else 0.0
-            if t < best:
-                best = t
+            if t_near < 0.0:
+                t_near = 0.0
+            if t_near < best:
+                best = t_near
     return inf if best > max_range_m else best
 
 
-def overlaps_any(rows: Sequence[Box], boxes: np.ndarray, corners: Sequence[Point]) -> bool:
-    """``rect_overlaps(boxes, corners).any()``: rows are the boxes as Python floats. The
-    bounding-box test runs on floats; the separating axis test, if a box passes it, is numpy's."""
-    xs = [p[0] for p in corners]
-    ys = [p[1] for p in corners]
-    lo_x, hi_x, lo_y, hi_y = min(xs), max(xs), min(ys), max(ys)
-    for x0, y0, x1, y1 in rows:
+def footprint_floats(x_m: float, y_m: float, cos_yaw: float, sin_yaw: float, length_m: float,
+                     width_m: float) -> Corners:
+    """:func:`footprint_corners` as plain floats, bit for bit given numpy's cosine and sine of the
+    yaw (:func:`yaw_cos_sin`)."""
+    c, s = cos_yaw, sin_yaw
+    a, b = length_m / 2.0, width_m / 2.0
+    return ((x_m + a * c - b * s, y_m + a * s + b * c), (x_m + -a * c - b * s, y_m + -a * s + b * c),
+            (x_m + -a * c - -b * s, y_m + -a * s + -b * c), (x_m + a * c - -b * s, y_m + a * s + -b * c))
+
+
+def yaw_cos_sin(yaw_rad: float) -> tuple[float, float]:
+    """numpy's cosine and sine of yaw_rad (those :func:`footprint_corners` uses), as floats."""
+    return float(np.cos(yaw_rad)), float(np.sin(yaw_rad))
+
+
+def bounds_overlap(boxes: Sequence[Box], corners: Corners) -> bool:
+    """Whether any box overlaps the corners' bounding box: the first test of :func:`rect_overlaps`,
+    so where this is False no box overlaps the footprint."""
+    (ax, ay), (bx, by), (cx, cy), (dx, dy) = corners
+    lo_x, lo_y, hi_x, hi_y = min(ax, bx, cx, dx), min(ay, by, cy, dy), max(ax, bx, cx, dx), max(ay, by, cy, dy)
+    for x0, y0, x1, y1 in boxes:
         if lo_x < x1 and hi_x > x0 and lo_y < y1 and hi_y > y0:
-            return bool(rect_overlaps(boxes, np.array(corners)).any())
+            return True
     return False

@@ -1,9 +1,10 @@
 """The PyBullet body's core: the Freenove 4WD URDF driving in a physics maze.
 
 Same interface as :class:`actors.body.kinematic_sim.KinematicSim`, so the body actor drives
-either. Headless (``p.DIRECT``) unless ``gui``; every call names its ``physicsClientId``, so
-several simulations can live in one process. Deterministic: the same inputs give the same
-outputs bit for bit.
+either. The physics is always headless (``p.DIRECT``); ``gui`` opens a window on a copy of the
+scene that follows the car. Every call names its ``physicsClientId``, so several simulations
+can live in one process. Deterministic: the same inputs give the same outputs bit for bit,
+with a window or without.
 
 Wheels: the four joints run in velocity control at the commanded rad/s with a torque limit.
 Wheel-floor friction is a tyre model applied here, not Bullet's: Bullet's Featherstone
@@ -35,7 +36,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import box_rows, footprint_points, overlaps_any
+from world.raycast import Box, bounds_overlap, footprint_corners, footprint_floats, rect_overlaps, yaw_cos_sin
 
 URDF_PATH = Path(__file__).with_name("freenove_4wd.urdf")
 LEFT_WHEELS = ("front_left_wheel_joint", "rear_left_wheel_joint")
@@ -73,6 +74,10 @@ _DROP_M = 0.0005
 _WALL_RGBA = (0.55, 0.55, 0.6, 1.0)
 _FLOOR_RGBA = (0.85, 0.85, 0.8, 1.0)
 _GATE_RGBA = (0.1, 0.8, 0.2, 0.4)
+_GUI_FRAME_US = 50_000
+"""The window draws at most one frame per control period (20 Hz): left to itself it draws every
+4 ms, and with software rendering each frame takes the whole of a core. PyBullet's option is
+called ``minGraphicsUpdateTimeMs`` but counts microseconds (and above 100000 never draws)."""
 _CAMERA_DISTANCE_M = 1.0
 _CAMERA_PITCH_DEG = -55.0
 
@@ -110,16 +115,17 @@ class PyBulletSim(ControlClock):
             raise RuntimeError("gui=True needs a display, but DISPLAY is not set (run headless or under Xvfb)")
         self._model = model
         self._world = world
-        self._gate_rows = box_rows(world.gate_box)
-        self._gui = gui
         self._sigma = noise_sigma_m
         self._rng = np.random.default_rng(seed)
-        self._cid: int = p.connect(p.GUI if gui else p.DIRECT)
+        # the window first: a GUI client connected after a DIRECT one ignores camera resets
+        self._window: int = p.connect(p.GUI, options=f"--minGraphicsUpdateTimeMs={_GUI_FRAME_US}") if gui else -1
+        if gui and self._window < 0:
+            raise RuntimeError("pybullet could not open its window (only one GUI connection per process)")
+        self._cid: int = p.connect(p.DIRECT)
         if self._cid < 0:
-            raise RuntimeError("pybullet could not connect (only one GUI connection per process)")
+            self.close()
+            raise RuntimeError("pybullet could not connect")
         try:
-            if gui:
-                p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=self._cid)
             p.setGravity(0.0, 0.0, -9.81, physicsClientId=self._cid)
             # the default residual threshold (1e-7) stops the solver early enough that wheels
             # held at 0 rad/s creep (0.2 mm in 50 s); 1e-10 leaves 7 um
@@ -127,26 +133,33 @@ class PyBulletSim(ControlClock):
                 fixedTimeStep=1.0 / model.physics_hz, numSubSteps=0, deterministicOverlappingPairs=1,
                 solverResidualThreshold=1e-10, physicsClientId=self._cid,
             )
-            self._floor = self._make_floor()
+            self._floor = self._make_floor(self._cid)
             self._load_robot(wall_height_m)
-            self._walls, self._wall_rows = self._make_walls(
-                np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4), wall_height_m
-            )
+            boxes = np.asarray(world.wall_boxes, dtype=np.float64).reshape(-1, 4)
+            self._walls, self._wall_rows = self._make_walls(boxes, wall_height_m, self._cid)
+            self._check_walls(boxes, list(self._wall_rows), list(self._walls), wall_height_m)
             self._wall_set = frozenset(self._walls)
-            self._make_gate()
+            self._make_gate(self._cid)
+            if gui:
+                self._show_scene(boxes, wall_height_m)
         except BaseException:
-            p.disconnect(physicsClientId=self._cid)
+            self.close()
             raise
         self._cast_m = model.sensor_max_m + 6.0 * noise_sigma_m
         rays = int(rays_per_sensor)
         offsets = np.linspace(-CONE_HALF_ANGLE_RAD, CONE_HALF_ANGLE_RAD, rays) if rays > 1 else np.zeros(1)
-        self._ray_dirs_local = np.column_stack((np.cos(offsets), np.sin(offsets), np.zeros_like(offsets)))
+        self._ray_offsets = list(zip(np.cos(offsets).tolist(), np.sin(offsets).tolist()))
+        """(cos, sin) of each ray's angle off its sensor's axis."""
+        gx0, gy0, gx1, gy1 = np.asarray(world.gate_box, dtype=np.float64).reshape(4).tolist()
+        self._gate: list[Box] = [(gx0, gy0, gx1, gy1)]
         self._periods = 0
         self._settle()
         self._x, self._y, self._yaw = self._pose()
         self._distance_m = 0.0
         self._contacts = 0
         self._in_contact = False
+        if self._window >= 0:
+            self._show()
 
     # --- the BodyCore interface -----------------------------------------------------------
 
@@ -154,6 +167,11 @@ class PyBulletSim(ControlClock):
     def client_id(self) -> int:
         """The PyBullet physics client of this simulation (for inspection tools and tests)."""
         return self._cid
+
+    @property
+    def window_client_id(self) -> int | None:
+        """The PyBullet GUI client that shows the simulation (``gui``), else None."""
+        return self._window if self._window >= 0 else None
 
     @property
     def wall_body_ids(self) -> tuple[int, ...]:
@@ -176,23 +194,27 @@ class PyBulletSim(ControlClock):
         # computeForwardKinematics: the cached link frames lag the base by one physics step
         states = p.getLinkStates(self._robot, self._sensor_links, computeForwardKinematics=1, physicsClientId=self._cid)
         froms, tos = [], []
+        cast_m = self._cast_m
         for state in states:
-            origin = np.array(state[4])
-            rot = np.array(p.getMatrixFromQuaternion(state[5], physicsClientId=self._cid)).reshape(3, 3)
-            for d in self._ray_dirs_local @ rot.T:
+            origin = ox, oy, oz = state[4]
+            m = p.getMatrixFromQuaternion(state[5], physicsClientId=self._cid)
+            # each ray's direction: the link's rotation applied to (cos, sin, 0) of its offset
+            for c, s in self._ray_offsets:
                 froms.append(origin)
-                tos.append(origin + d * self._cast_m)
+                tos.append((ox + (m[0] * c + m[1] * s) * cast_m, oy + (m[3] * c + m[4] * s) * cast_m,
+                            oz + (m[6] * c + m[7] * s) * cast_m))
         hits = p.rayTestBatch(froms, tos, collisionFilterMask=WALL_COLLISION_GROUP, physicsClientId=self._cid)
-        n = len(self._ray_dirs_local)
-        fractions = np.array([h[2] if h[0] >= 0 else np.inf for h in hits]).reshape(len(states), n)
-        dist = fractions.min(axis=1) * self._cast_m
+        n = len(self._ray_offsets)
+        fractions = [h[2] if h[0] >= 0 else math.inf for h in hits]
+        dist = [min(fractions[k:k + n]) * cast_m for k in range(0, len(fractions), n)]
         if self._sigma > 0.0:
-            dist = dist + self._rng.normal(0.0, self._sigma, size=dist.shape)
+            dist = [d + e for d, e in zip(dist, self._rng.normal(0.0, self._sigma, size=len(dist)).tolist())]
         lo, hi = self._model.sensor_min_m, self._model.sensor_max_m
-        front, left, right = (float(d) if lo <= d <= hi else None for d in dist)
-        x, y, yaw = self._pose()
-        corners = footprint_points(x, y, yaw, self._model.length_m, self._model.width_m)
-        gate = overlaps_any(self._gate_rows, self._world.gate_box, corners)
+        front, left, right = (d if lo <= d <= hi else None for d in dist)
+        x, y, yaw = self._x, self._y, self._yaw  # the pose the last apply (or the settling) left
+        corners = footprint_floats(x, y, *yaw_cos_sin(yaw), self._model.length_m, self._model.width_m)
+        gate = bounds_overlap(self._gate, corners) and bool(
+            rect_overlaps(self._world.gate_box, footprint_corners(x, y, yaw, self._model.length_m, self._model.width_m))[0])
         return SensorReading(front_m=front, left_m=left, right_m=right, yaw_deg=wrap_deg(math.degrees(yaw)), gate=gate)
 
     def apply(self, left_rad_s: float, right_rad_s: float) -> None:
@@ -208,11 +230,8 @@ class PyBulletSim(ControlClock):
         if touching and not self._in_contact:
             self._contacts += 1
         self._in_contact = touching
-        if self._gui:
-            p.resetDebugVisualizerCamera(
-                _CAMERA_DISTANCE_M, math.degrees(yaw) - 90.0, _CAMERA_PITCH_DEG, (x, y, 0.0),
-                physicsClientId=self._cid,
-            )
+        if self._window >= 0:
+            self._show()
 
     def truth(self) -> GroundTruth:
         """The pose now, the distance travelled and the wall contacts."""
@@ -220,10 +239,11 @@ class PyBulletSim(ControlClock):
                            contacts=self._contacts, in_contact=self._in_contact)
 
     def close(self) -> None:
-        """Disconnect from the physics server (idempotent)."""
-        if self._cid >= 0:
-            p.disconnect(physicsClientId=self._cid)
-            self._cid = -1
+        """Disconnect from the physics server and close the window (idempotent)."""
+        for cid in (self._window, self._cid):
+            if cid >= 0:
+                p.disconnect(physicsClientId=cid)
+        self._window = self._cid = -1
 
     def render(self, *, width_px: int = 320, height_px: int = 240) -> np.ndarray:
         """An RGB image (height, width, 3) uint8 from a camera behind the robot; no display needed."""
@@ -240,34 +260,32 @@ class PyBulletSim(ControlClock):
 
     # --- building the world ---------------------------------------------------------------
 
-    def _make_floor(self) -> int:
+    def _make_floor(self, cid: int) -> int:
         """An infinite plane at z = 0 (frictionless for Bullet: the tyre model is the friction)."""
         boxes = np.asarray(self._world.wall_boxes, dtype=np.float64).reshape(-1, 4)
         lo = boxes[:, :2].min(axis=0) if len(boxes) else np.zeros(2)
         hi = boxes[:, 2:].max(axis=0) if len(boxes) else np.ones(2)
         half = (hi - lo) / 2.0 + 0.5
         centre = (hi + lo) / 2.0
-        col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=self._cid)
+        col = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid)
         vis = p.createVisualShape(
             p.GEOM_BOX, halfExtents=(half[0], half[1], 0.001), rgbaColor=_FLOOR_RGBA,
-            visualFramePosition=(centre[0], centre[1], -0.001), physicsClientId=self._cid,
+            visualFramePosition=(centre[0], centre[1], -0.001), physicsClientId=cid,
         )
-        floor: int = p.createMultiBody(0.0, col, vis, physicsClientId=self._cid)
+        floor: int = p.createMultiBody(0.0, col, vis, physicsClientId=cid)
         p.changeDynamics(floor, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
-                         physicsClientId=self._cid)
-        p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
+                         physicsClientId=cid)
+        p.setCollisionFilterGroupMask(floor, -1, _FLOOR_GROUP, _DYNAMIC_GROUP, physicsClientId=cid)
         return floor
 
     def _make_walls(
-        self, boxes: np.ndarray, height_m: float
+        self, boxes: np.ndarray, height_m: float, cid: int
     ) -> tuple[tuple[int, ...], tuple[tuple[int, ...], ...]]:
-        """One static compound body per tile of boxes; (body ids, rows of each), verified.
+        """One static compound body per tile of boxes in client cid; (body ids, rows of each).
 
         Each body stands at (0, 0, height_m / 2) with its boxes at their own centres as
-        children, so a child's world frame is the box's exact centre. The check after creation
-        catches a body PyBullet did not build as asked: each body's visual children are its
-        boxes, its AABB is their union, and a vertical ray onto each box's centre hits a wall top
-        there.
+        children, so a child's world frame is the box's exact centre. ``_check_walls`` then
+        catches a body PyBullet did not build as asked.
         """
         tiles = wall_tiles(boxes)
         centres = (boxes[:, :2] + boxes[:, 2:]) / 2.0
@@ -282,24 +300,25 @@ class PyBulletSim(ControlClock):
             half = [(halves[k, 0], halves[k, 1], z) for k in rows]
             frames = [(centres[k, 0], centres[k, 1], 0.0) for k in rows]
             col = p.createCollisionShapeArray(
-                [p.GEOM_BOX] * n, halfExtents=half, collisionFramePositions=frames, physicsClientId=self._cid
+                [p.GEOM_BOX] * n, halfExtents=half, collisionFramePositions=frames, physicsClientId=cid
             )
             vis = p.createVisualShapeArray(
                 [p.GEOM_BOX] * n, halfExtents=half, visualFramePositions=frames, rgbaColors=[_WALL_RGBA] * n,
-                physicsClientId=self._cid,
+                physicsClientId=cid,
             )
             if col < 0 or vis < 0:
                 raise RuntimeError(f"pybullet could not create the shapes of wall boxes {list(rows)}")
             body = p.createMultiBody(0.0, col, vis, basePosition=(0.0, 0.0, z), useMaximalCoordinates=True,
-                                     physicsClientId=self._cid)
-            p.setCollisionFilterGroupMask(body, -1, WALL_COLLISION_GROUP, _DYNAMIC_GROUP, physicsClientId=self._cid)
+                                     physicsClientId=cid)
+            p.setCollisionFilterGroupMask(body, -1, WALL_COLLISION_GROUP, _DYNAMIC_GROUP, physicsClientId=cid)
             bodies.append(body)
-        p.syncBodyInfo(physicsClientId=self._cid)
-        self._check_walls(boxes, tiles, bodies, height_m)
+        p.syncBodyInfo(physicsClientId=cid)
         return tuple(bodies), tuple(tiles)
 
     def _check_walls(self, boxes: np.ndarray, tiles: list[tuple[int, ...]], bodies: list[int], height_m: float) -> None:
-        """Refuse walls PyBullet did not build as asked (see ``_make_walls``); one line naming the box."""
+        """Refuse walls PyBullet did not build as asked, one line naming the box: each body's visual
+        children are its boxes, its AABB is their union, and a vertical ray onto each box's centre
+        hits a wall top there."""
         cid = self._cid
         owner = np.empty(len(boxes), dtype=np.int64)
         for rows, body in zip(tiles, bodies):
@@ -328,15 +347,37 @@ class PyBulletSim(ControlClock):
                 if hit[0] not in owner[around] or abs(hit[3][2] - height_m) > 1e-9:
                     raise RuntimeError(f"wall box {k} {boxes[k].tolist()} cannot be hit by a ray")
 
-    def _make_gate(self) -> None:
+    def _make_gate(self, cid: int) -> None:
         """A translucent marker of the exit gate (visual only: the gate is tested on the pose)."""
         g = np.asarray(self._world.gate_box, dtype=np.float64)
         vis = p.createVisualShape(
             p.GEOM_BOX, halfExtents=((g[2] - g[0]) / 2.0, (g[3] - g[1]) / 2.0, 0.002), rgbaColor=_GATE_RGBA,
-            physicsClientId=self._cid,
+            physicsClientId=cid,
         )
         p.createMultiBody(0.0, -1, vis, basePosition=((g[0] + g[2]) / 2.0, (g[1] + g[3]) / 2.0, 0.002),
-                          physicsClientId=self._cid)
+                          physicsClientId=cid)
+
+    def _show_scene(self, boxes: np.ndarray, wall_height_m: float) -> None:
+        """The window's scene: a copy of the physics' that is only drawn, never stepped; the car in it
+        takes the pose of the simulated one after every period. The physics stays in the DIRECT
+        client (a window costs it nothing and changes nothing), as each call to a GUI client
+        waits on the window's thread."""
+        view = self._window
+        p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 0, physicsClientId=view)
+        p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=view)
+        p.configureDebugVisualizer(p.COV_ENABLE_SHADOWS, 0, physicsClientId=view)
+        self._make_floor(view)
+        self._make_walls(boxes, wall_height_m, view)
+        self._make_gate(view)
+        self._window_robot = p.loadURDF(str(URDF_PATH), physicsClientId=view)
+        p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 1, physicsClientId=view)
+
+    def _show(self) -> None:
+        """Put the window's car where the simulated one is, the camera behind it."""
+        position, orientation = p.getBasePositionAndOrientation(self._robot, physicsClientId=self._cid)
+        p.resetBasePositionAndOrientation(self._window_robot, position, orientation, physicsClientId=self._window)
+        p.resetDebugVisualizerCamera(_CAMERA_DISTANCE_M, math.degrees(self._yaw) - 90.0, _CAMERA_PITCH_DEG,
+                                     (self._x, self._y, 0.0), physicsClientId=self._window)
 
     def _load_robot(self, wall_height_m: float) -> None:
         """Load the URDF, check it against the model, place it exactly at the start pose."""
@@ -417,14 +458,14 @@ class PyBulletSim(ControlClock):
         the slip, with the longitudinal and lateral coefficients along the wheel's own axes. The
         normal force is the one Bullet solved in the previous step.
         """
-        cid = self._cid
+        cid, robot = self._cid, self._robot
         normal: dict[int, float] = {}
-        for c in p.getContactPoints(bodyA=self._robot, bodyB=self._floor, physicsClientId=cid):
+        for c in p.getContactPoints(bodyA=robot, bodyB=self._floor, physicsClientId=cid):
             normal[c[3]] = normal.get(c[3], 0.0) + c[9]
         if not normal:
             return
-        r = self._model.wheel_radius_m
-        states = p.getLinkStates(self._robot, self._wheels, computeLinkVelocity=1, physicsClientId=cid)
+        r, mu_long, mu_lat = self._model.wheel_radius_m, self._mu_long, self._mu_lat
+        states = p.getLinkStates(robot, self._wheels, computeLinkVelocity=1, physicsClientId=cid)
         for link, state in zip(self._wheels, states):
             n = normal.get(link, 0.0)
             if n <= 0.0:
@@ -439,9 +480,9 @@ class PyBulletSim(ControlClock):
             s_long = sx * fx + sy * fy
             s_lat = -sx * fy + sy * fx
             k = n / max(math.hypot(s_long, s_lat), TYRE_SLIP_EPS_M_S)
-            f_long, f_lat = -self._mu_long * s_long * k, -self._mu_lat * s_lat * k
-            force = (f_long * fx - f_lat * fy, f_long * fy + f_lat * fx, 0.0)
-            p.applyExternalForce(self._robot, link, force, (px, py, pz - r), p.WORLD_FRAME, physicsClientId=cid)
+            f_long, f_lat = -mu_long * s_long * k, -mu_lat * s_lat * k
+            p.applyExternalForce(robot, link, (f_long * fx - f_lat * fy, f_long * fy + f_lat * fx, 0.0),
+                                 (px, py, pz - r), p.WORLD_FRAME, physicsClientId=cid)
 
     def _pose(self) -> tuple[float, float, float]:
         """(x_m, y_m, yaw_rad) of base_link (the chassis centre), not of its centre of mass."""
