@@ -2,7 +2,7 @@
 
 Zenoh's callbacks run on Zenoh's threads. A sample is decoded there, so that a flood of junk is
 counted and dropped without ever queueing on the event loop; a valid message is handed to the
-loop in order, behind one ``call_soon_threadsafe`` wake-up a burst, or handled on the calling thread (``here``). A malformed
+loop with ``call_soon_threadsafe``, or handled on the calling thread (``here``). A malformed
 payload, or a handler that raises, is counted and logged by the actor's ``RejectCounter``
 (rate limited, once per key and kind of fault), never raised into the actor.
 """
@@ -39,37 +39,16 @@ class Dispatcher:
         self.closing = False
         self._handling = threading.Lock()
         """Held by handlers running on Zenoh's threads, so that ``close()`` waits for them."""
-        self._queue: list[tuple[Callable[..., None], tuple[object, ...]]] = []
-        self._queue_lock = threading.Lock()
-        self._wake_pending = False
 
     def to_loop(self, callback: Callable[[Unpack[Ts]], None], *args: Unpack[Ts]) -> None:
-        """From any thread: run callback(*args) on the event loop, in the order handed over,
-        unless closing (a sample or a liveliness change can still arrive while, or after, the
-        loop closes). What arrives while the loop is behind waits in one queue behind one
-        wake-up, not one wake-up each: a burst costs one write to the loop's wake-up socket."""
+        """From any thread: run callback(*args) on the event loop, unless closing (a sample or a
+        liveliness change can still arrive while, or after, the loop closes)."""
         if self.closing or self.loop is None:
             return
-        with self._queue_lock:
-            self._queue.append((callback, args))
-            if self._wake_pending:
-                return
-            self._wake_pending = True
         try:
-            self.loop.call_soon_threadsafe(self._run_queued)
+            self.loop.call_soon_threadsafe(callback, *args)
         except RuntimeError:  # the loop closed meanwhile
             pass
-
-    def _run_queued(self) -> None:
-        with self._queue_lock:
-            batch, self._queue = self._queue, []
-            self._wake_pending = False
-        for callback, args in batch:
-            try:
-                callback(*args)
-            except Exception as exc:  # as the loop reports a failed callback; the rest still run
-                assert self.loop is not None
-                self.loop.call_exception_handler({"message": f"exception in {callback!r}", "exception": exc})
 
     def on_loop(self, key: str, payload: bytes, kinds: tuple[type[M], ...], handler: Callable[[M], None]) -> None:
         """Decode here, handle on the event loop."""
