@@ -107,9 +107,9 @@ _LEFT = {Compass.NORTH: Compass.WEST, Compass.WEST: Compass.SOUTH,
 _RIGHT = {v: k for k, v in _LEFT.items()}
 _STEP = {Compass.NORTH: (0, 1), Compass.EAST: (1, 0), Compass.SOUTH: (0, -1), Compass.WEST: (-1, 0)}
 CLOCKWISE = (Compass.NORTH, Compass.EAST, Compass.SOUTH, Compass.WEST)
+"""The four points clockwise from north: the order of a maze file's cell sides."""
 _BY_VALUE = tuple((float(c.value), c) for c in Compass)
 """(degrees, point) in the order of declaration (iterating an Enum class is slow)."""
-"""The four points clockwise from north: the order of a maze file's cell sides."""
 
 
 def angle_diff_deg(target_deg: float, current_deg: float) -> float:

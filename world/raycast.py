@@ -102,6 +102,11 @@ def footprint_corners(
     )
 
 
+def box_rows(boxes: np.ndarray) -> list[Box]:
+    """Boxes (an array of rows, or one box) as plain floats, for the plain-float functions below."""
+    return [(x0, y0, x1, y1) for x0, y0, x1, y1 in np.asarray(boxes, dtype=np.float64).reshape(-1, 4).tolist()]
+
+
 def ray_distance(boxes: Sequence[Box], x_m: float, y_m: float, cos_a: float, sin_a: float,
                  max_range_m: float) -> float:
     """:func:`cast_rays` for one ray (origin, direction cosines) over a few boxes, in plain floats.

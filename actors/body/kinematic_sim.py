@@ -18,7 +18,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import (Box, Corners, bounds_overlap, boxes_near, footprint_corners, footprint_floats, ray_distance,
+from world.raycast import (Box, Corners, bounds_overlap, box_rows, boxes_near, footprint_corners, footprint_floats, ray_distance,
                            rect_overlaps, yaw_cos_sin)
 
 _CACHE_MOVE_M = 0.5
@@ -54,8 +54,7 @@ class KinematicSim(ControlClock):
         self._mount_x = [float(m.x_m) for m in mounts]
         self._mount_y = [float(m.y_m) for m in mounts]
         self._mount_yaw = np.array([m.yaw_rad for m in mounts])
-        gx0, gy0, gx1, gy1 = np.asarray(world.gate_box, dtype=np.float64).reshape(4).tolist()
-        self._gate: list[Box] = [(gx0, gy0, gx1, gy1)]
+        self._gate = box_rows(world.gate_box)
         self._trig_yaw = math.nan
         self._trig_rays: tuple[list[float], list[float]] = ([], [])
         self._trig_yaw_cos_sin = (math.nan, math.nan)
@@ -134,4 +133,4 @@ class KinematicSim(ControlClock):
     def _refresh_boxes(self) -> None:
         self._near_at = (self._x, self._y)
         self._near = boxes_near(self._world.wall_boxes, self._x, self._y, self._near_radius_m)
-        self._near_rows: list[Box] = [(x0, y0, x1, y1) for x0, y0, x1, y1 in self._near.tolist()]
+        self._near_rows: list[Box] = box_rows(self._near)

@@ -36,7 +36,7 @@ from actors.body.readings import ControlClock, GroundTruth, SensorReading
 from world.enums import wrap_deg
 from world.robot_model import FREENOVE_4WD, RobotModel
 from world.geometry import World
-from world.raycast import Box, bounds_overlap, footprint_corners, footprint_floats, rect_overlaps, yaw_cos_sin
+from world.raycast import bounds_overlap, box_rows, footprint_corners, footprint_floats, rect_overlaps, yaw_cos_sin
 
 URDF_PATH = Path(__file__).with_name("freenove_4wd.urdf")
 LEFT_WHEELS = ("front_left_wheel_joint", "rear_left_wheel_joint")
@@ -150,8 +150,7 @@ class PyBulletSim(ControlClock):
         offsets = np.linspace(-CONE_HALF_ANGLE_RAD, CONE_HALF_ANGLE_RAD, rays) if rays > 1 else np.zeros(1)
         self._ray_offsets = list(zip(np.cos(offsets).tolist(), np.sin(offsets).tolist()))
         """(cos, sin) of each ray's angle off its sensor's axis."""
-        gx0, gy0, gx1, gy1 = np.asarray(world.gate_box, dtype=np.float64).reshape(4).tolist()
-        self._gate: list[Box] = [(gx0, gy0, gx1, gy1)]
+        self._gate = box_rows(world.gate_box)
         self._periods = 0
         self._settle()
         self._x, self._y, self._yaw = self._pose()

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from world.raycast import (bounds_overlap, boxes_near, cast_rays, footprint_corners, footprint_floats, ray_distance,
+from world.raycast import (bounds_overlap, box_rows, boxes_near, cast_rays, footprint_corners, footprint_floats, ray_distance,
                            rect_overlaps, yaw_cos_sin)
 
 BOX = np.array([[1.0, -0.5, 2.0, 0.5]])
@@ -82,3 +82,9 @@ def test_plain_float_forms_give_the_numpy_results_bit_for_bit() -> None:
         assert [list(c) for c in footprint_floats(x, y, *yaw_cos_sin(yaw), 0.25, 0.15)] == corners.tolist()
         if rect_overlaps(boxes, corners).any():
             assert bounds_overlap(rows, footprint_floats(x, y, *yaw_cos_sin(yaw), 0.25, 0.15))
+
+
+def test_box_rows_are_the_boxes_as_the_same_floats() -> None:
+    boxes = np.array([[0.0, 0.1, 0.57, 0.2], [1.0 / 3.0, -0.25, 0.5, 2.0]])
+    assert box_rows(boxes) == [tuple(row) for row in boxes.tolist()]
+    assert box_rows(boxes[1]) == [tuple(boxes[1].tolist())]
