@@ -16,13 +16,14 @@ from __future__ import annotations
 import argparse
 import configparser
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import networkx as nx
 import numpy as np
-from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.collections import LineCollection, PatchCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
@@ -44,6 +45,10 @@ _X_IN, _Y_IN = 1.05, 0.72
 """Inches per leaf column and per tree level: the tree figure grows with width and depth."""
 _NODE_PT = 30.0
 """Node circle diameter in points; names (5 characters at 7 pt) fit inside."""
+_RADIUS_PT = _NODE_PT / 2
+_HEAD_LENGTH_PT, _HEAD_HALF_WIDTH_PT = 3.6, 1.8
+"""An edge's arrow head, as matplotlib's ``-|>`` at a mutation scale of 9."""
+_EDGE_COLOUR = "#616161"
 _MAX_PX = 30000
 """Largest side of a PNG; the dpi drops for huge trees rather than hitting Agg's limit."""
 _MAX_PIXELS = 40e6
@@ -144,16 +149,7 @@ def draw_tree(tree_dict: Mapping[str, Mapping[str, str]], path: Path, *, title: 
     ax.set_axis_off()
 
     node_size = _NODE_PT**2
-    nx.draw_networkx_edges(graph, pos, ax=ax, arrows=True, arrowstyle="-|>", arrowsize=9,
-                           node_size=node_size, edge_color="#616161", width=1.0)
-    labels = nx.get_edge_attributes(graph, "label")
-    for branching in (False, True):  # siblings' labels sit nearer the children, where edges part
-        nx.draw_networkx_edge_labels(
-            graph, pos, ax=ax, rotate=False, font_size=6.5, font_color="#263238",
-            edge_labels={e: t for e, t in labels.items() if (graph.out_degree(e[0]) > 1) == branching},
-            label_pos=0.58 if branching else 0.5,
-            bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.9},
-        )
+    _draw_edges(ax, graph, pos, pt_per_unit=(_X_IN * 72.0, _Y_IN * 72.0))
     types = nx.get_node_attributes(graph, "type")
     counts = {t: 0 for t in TYPE_NAMES}
     for node_type in types.values():
@@ -176,7 +172,36 @@ def draw_tree(tree_dict: Mapping[str, Mapping[str, str]], path: Path, *, title: 
     heading = f"{title}  —  " if title else ""
     fig.suptitle(f"{heading}{graph.number_of_nodes()} nodes, {dead_ends} dead ends",
                  y=1.0 - 0.12 / height_in, va="top", fontsize=11, fontweight="bold")
-    _save(fig, Path(path))
+    _save(fig, Path(path), tight=False)
+
+
+def _draw_edges(ax: Any, graph: nx.DiGraph[str], pos: Mapping[str, tuple[float, float]], *,
+                pt_per_unit: tuple[float, float]) -> None:
+    """Each edge as an arrow from circle to circle with its label on a white box: one line
+    collection and one polygon collection for all the arrows, laid out in points from the
+    axes' fixed scale (per-edge arrow patches clip their paths against the circles at every
+    draw, which cost most of a drawing)."""
+    sx, sy = pt_per_unit
+    shafts: list[tuple[tuple[float, float], tuple[float, float]]] = []
+    heads: list[list[tuple[float, float]]] = []
+    for parent, child in graph.edges:
+        (x0, y0), (x1, y1) = pos[parent], pos[child]
+        dx, dy = (x1 - x0) * sx, (y1 - y0) * sy
+        length = math.hypot(dx, dy)
+        ux, uy = dx / length, dy / length
+        start = (x0 + ux * _RADIUS_PT / sx, y0 + uy * _RADIUS_PT / sy)
+        tip = (x1 - ux * _RADIUS_PT / sx, y1 - uy * _RADIUS_PT / sy)
+        bx, by = tip[0] - ux * _HEAD_LENGTH_PT / sx, tip[1] - uy * _HEAD_LENGTH_PT / sy
+        wx, wy = -uy * _HEAD_HALF_WIDTH_PT / sx, ux * _HEAD_HALF_WIDTH_PT / sy
+        shafts.append((start, (bx, by)))
+        heads.append([tip, (bx + wx, by + wy), (bx - wx, by - wy)])
+        at = 0.58 if graph.out_degree(parent) > 1 else 0.5  # siblings' labels sit nearer the parent, where edges part
+        ax.text(at * start[0] + (1 - at) * tip[0], at * start[1] + (1 - at) * tip[1], graph.edges[parent, child]["label"],
+                ha="center", va="center", fontsize=6.5, color="#263238", zorder=2,
+                bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.9})
+    ax.add_collection(LineCollection(shafts, colors=_EDGE_COLOUR, linewidths=1.0, zorder=1))
+    ax.add_collection(PolyCollection(heads, facecolors=_EDGE_COLOUR, edgecolors=_EDGE_COLOUR, linewidths=1.0,
+                                     zorder=1))
 
 
 def draw_trajectory(
@@ -347,12 +372,12 @@ def _legend_dot(node_type: str, label: str, *, marker: bool = False) -> Line2D:
                   markerfacecolor=_COLOURS[node_type], markeredgecolor="#212121", markeredgewidth=0.8)
 
 
-def _save(fig: Figure, path: Path) -> None:
+def _save(fig: Figure, path: Path, *, tight: bool = True) -> None:
+    """The PNG, cropped to what is drawn (tight) or at the figure's own size (laid out to fit)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     width_in, height_in = fig.get_size_inches()
     dpi = min(110.0, _MAX_PX / max(width_in, height_in), (_MAX_PIXELS / (width_in * height_in)) ** 0.5)
-    fig.savefig(path, dpi=dpi, facecolor="white",
-                bbox_inches="tight", pad_inches=0.15)
+    fig.savefig(path, dpi=dpi, facecolor="white", bbox_inches="tight" if tight else None, pad_inches=0.15)
 
 
 def _one_line(exc: BaseException) -> str:
