@@ -23,6 +23,7 @@ from typing import Any
 
 import networkx as nx
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PatchCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -172,7 +173,7 @@ def draw_tree(tree_dict: Mapping[str, Mapping[str, str]], path: Path, *, title: 
     heading = f"{title}  —  " if title else ""
     fig.suptitle(f"{heading}{graph.number_of_nodes()} nodes, {dead_ends} dead ends",
                  y=1.0 - 0.12 / height_in, va="top", fontsize=11, fontweight="bold")
-    _save(fig, Path(path), tight=False)
+    _save(fig, Path(path))
 
 
 def _draw_edges(ax: Any, graph: nx.DiGraph[str], pos: Mapping[str, tuple[float, float]], *,
@@ -372,12 +373,15 @@ def _legend_dot(node_type: str, label: str, *, marker: bool = False) -> Line2D:
                   markerfacecolor=_COLOURS[node_type], markeredgecolor="#212121", markeredgewidth=0.8)
 
 
-def _save(fig: Figure, path: Path, *, tight: bool = True) -> None:
-    """The PNG, cropped to what is drawn (tight) or at the figure's own size (laid out to fit)."""
+def _save(fig: Figure, path: Path) -> None:
+    """The PNG, cropped to what is drawn. The crop is measured on a renderer without drawing:
+    ``bbox_inches="tight"`` would draw the whole figure once more to find it, for the same box."""
     path.parent.mkdir(parents=True, exist_ok=True)
     width_in, height_in = fig.get_size_inches()
     dpi = min(110.0, _MAX_PX / max(width_in, height_in), (_MAX_PIXELS / (width_in * height_in)) ** 0.5)
-    fig.savefig(path, dpi=dpi, facecolor="white", bbox_inches="tight" if tight else None, pad_inches=0.15)
+    fig.set_dpi(dpi)
+    crop = fig.get_tightbbox(FigureCanvasAgg(fig).get_renderer()).padded(0.15)
+    fig.savefig(path, dpi=dpi, facecolor="white", bbox_inches=crop)
 
 
 def _one_line(exc: BaseException) -> str:
