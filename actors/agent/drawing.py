@@ -380,7 +380,7 @@ def _save(fig: Figure, path: Path) -> None:
     width_in, height_in = fig.get_size_inches()
     dpi = min(110.0, _MAX_PX / max(width_in, height_in), (_MAX_PIXELS / (width_in * height_in)) ** 0.5)
     fig.set_dpi(dpi)
-    crop = fig.get_tightbbox(FigureCanvasAgg(fig).get_renderer()).padded(0.15)
+    crop = fig.get_tightbbox(FigureCanvasAgg(fig).get_renderer()).padded(0.15)  # type: ignore[no-untyped-call]  # matplotlib leaves it unannotated
     fig.savefig(path, dpi=dpi, facecolor="white", bbox_inches=crop)
 
 
