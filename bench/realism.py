@@ -1,13 +1,14 @@
 """Robustness under a realism profile: does the controller hold on the car as its parts behave?
 
 The grid: Maze_1 SWEN at speed 10 and Maze_1 NWES at speed 8 (the published runs), five
-generated 8x8 and three generated 12x12 mazes at speed 8, each run once on the ideal pybullet
-body (its tree is the reference) and then once per seed under the profile, in process
-(Controller + body in lockstep, no Zenoh). Prints the share of runs solved, of runs with exactly
+generated 8x8 and three generated 12x12 mazes at speed 8, each run once on the ideal body
+(pybullet, or ``--body kinematic``; its tree is the reference) and then once per seed under the
+profile, in process (Controller + body in lockstep, no Zenoh). Prints the share of runs solved, of runs with exactly
 the ideal tree, of runs that ended cleanly with a reason, wall contacts (and the longest, in
 control periods), balance events, and the failures by cause. Asserts nothing.
 
-    python -m bench.realism [--realism car] [--seeds 20] [--jobs 2] [--only maze_1_SWEN] [--seed 3]
+    python -m bench.realism [--realism car] [--body pybullet] [--seeds 20] [--jobs 2]
+                            [--only maze_1_SWEN] [--seed 3]
 
 Each run is printed as it ends (seed by seed over the cases), and the runs that failed are
 listed again at the end by case and seed; ``--only CASE --seed SEED`` replays one.
@@ -92,12 +93,12 @@ class Outcome:
     wall_s: float
 
 
-def run_case(case: Case, realism_text: str, seed: int, limit_s: float = float("inf")) -> Outcome:
-    """One run of case under the profile with this seed, to its end or the time limit."""
+def run_case(case: Case, realism_text: str, seed: int, limit_s: float = float("inf"), body: str = "pybullet") -> Outcome:
+    """One run of case on the body under the profile with this seed, to its end or the time limit."""
     maze = case.maze()
     world = build_world(maze)
     realism = parse_realism(realism_text)
-    core = make_realistic("pybullet", world=world, realism=realism, seed=seed)
+    core = make_realistic(body, world=world, realism=realism, seed=seed)
     ctl = Controller(config=case.config(world, realism))
     wheels = DelayedWheels(core=core)
     longest = touching = seq = 0
@@ -122,20 +123,20 @@ def run_case(case: Case, realism_text: str, seed: int, limit_s: float = float("i
                    wall_s=time.perf_counter() - t0)
 
 
-def _job(args: tuple[Case, str, int, float]) -> Outcome:
+def _job(args: tuple[Case, str, int, float, str]) -> Outcome:
     return run_case(*args)
 
 
-def measure(*, realism: str, seeds: int | list[int], jobs: int, cases: tuple[Case, ...] = CASES,
+def measure(*, realism: str, seeds: int | list[int], jobs: int, cases: tuple[Case, ...] = CASES, body: str = "pybullet",
             on_run: Callable[[Outcome, Outcome], None] | None = None) -> tuple[dict[str, Outcome], list[Outcome]]:
     """The ideal run of every case, then every case x seed under the profile (seeds: a count
-    from 0, or the seeds themselves), seed by seed over the cases; on_run(run, its ideal run)
-    hears each run as it ends."""
+    from 0, or the seeds themselves), seed by seed over the cases, all on the body; on_run(run,
+    its ideal run) hears each run as it ends."""
     seed_list = list(range(seeds)) if isinstance(seeds, int) else seeds
     by_name = {c.name: c for c in cases}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        ideal = dict(zip(by_name, pool.map(_job, [(c, "ideal", 0, float("inf")) for c in cases])))
-        work = [(c, realism, s, TIME_LIMIT_FACTOR * ideal[c.name].robot_s + TIME_LIMIT_EXTRA_S)
+        ideal = dict(zip(by_name, pool.map(_job, [(c, "ideal", 0, float("inf"), body) for c in cases])))
+        work = [(c, realism, s, TIME_LIMIT_FACTOR * ideal[c.name].robot_s + TIME_LIMIT_EXTRA_S, body)
                 for s in seed_list for c in cases]
         runs = []
         for run in pool.map(_job, work):
@@ -154,9 +155,9 @@ def print_run(run: Outcome, ideal: Outcome) -> None:
           flush=True)
 
 
-def report(realism: str, ideal: dict[str, Outcome], runs: list[Outcome]) -> None:
+def report(realism: str, ideal: dict[str, Outcome], runs: list[Outcome], *, body: str = "pybullet") -> None:
     """Print the figures, per case and over the grid."""
-    print(f"realism {realism}: {len(runs)} runs on the pybullet body "
+    print(f"realism {realism}: {len(runs)} runs on the {body} body "
           f"({len(runs) // max(1, len(ideal))} seeds x {len(ideal)} cases)")
     print(f"{'case':14} {'ideal':>7} {'solved':>7} {'exact':>6} {'contacts':>8} {'>touch':>6} {'balance':>7} "
           f"{'robot s':>8}")
@@ -195,6 +196,8 @@ def report(realism: str, ideal: dict[str, Outcome], runs: list[Outcome]) -> None
 def main(argv: list[str] | None = None) -> int:
     parser = prologue.parser("python -m bench.realism", __doc__)
     parser.add_argument("--realism", default="car", help=f"profile (default %(default)s; {', '.join(PROFILES)})")
+    parser.add_argument("--body", default="pybullet", choices=("pybullet", "kinematic"),
+                        help="the simulated body (default %(default)s)")
     parser.add_argument("--seeds", type=int, default=20, help="seeds per case (default %(default)s)")
     parser.add_argument("--seed", type=int, action="append", default=[], metavar="SEED",
                         help="only this realism seed (repeatable; replaces --seeds)")
@@ -215,8 +218,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--only {unknown[0]}: no such case")
     cases = tuple(c for c in CASES if not args.only or c.name in args.only)
     ideal, runs = measure(realism=args.realism, seeds=args.seed or args.seeds, jobs=args.jobs, cases=cases,
-                          on_run=print_run)
-    report(args.realism, ideal, runs)
+                          body=args.body, on_run=print_run)
+    report(args.realism, ideal, runs, body=args.body)
     return 0
 
 
