@@ -1,14 +1,16 @@
 """What the Python API buys: warm robots against one launch per run, two jobs, the Gymnasium env.
 
-1. ``--count`` generated 8x8 mazes (seeds 1 on) with the PyBullet body, SWEN, one at a time,
-   in blocks of ``--block``: each block as its own ``launch.py`` per maze and then on one warm
-   ``metalphoenix.Robot`` (its start counted; its drawings made while its next run goes on, the
-   block's last waited for), in turn so that a shared machine's load weighs on both alike: runs
-   per minute of each and their ratio (target >= 1.8x), and whether every run has the same
-   tree, node counts, trajectory and distance in both (and in 2.).
-2. The same mazes on two warm robots at a time: the speed-up over one, beside the bound
-   2 / (the cores one warm run uses: CPU time of this process and the robot's actors during its
-   runs over their wall time), and the share of the bound reached (target >= 85 %).
+1. ``--count`` generated 8x8 mazes (seeds 1 on) with the PyBullet body, SWEN, in blocks of
+   ``--block``, each block run three ways in turn (the order turning from block to block, so
+   that a shared machine's changing load weighs on each alike): every maze as its own
+   ``launch.py``, one after another on one warm ``metalphoenix.Robot``, and on two warm robots
+   at once (robots' starts counted; drawings made while the next run goes on, a block's last
+   waited for). Runs per minute of the launches and of the one robot, and their ratio (target
+   >= 1.8x); whether every run has the same tree, node counts, trajectory and distance in all
+   three.
+2. Two warm robots against one: the speed-up, beside the bound 2 / (the cores one warm run
+   uses: CPU time of this process and the robot's actors during its runs over their wall
+   time), and the share of the bound reached (target >= 85 %).
 3. ``MetalPhoenix/Maze-v0`` steps per second: wheels on the kinematic and PyBullet bodies, the
    report's policy on the primitives (Maze_1).
 
@@ -22,12 +24,13 @@ import json
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import psutil
 
-from bench.suite import ROOT, RunSpec, WarmJobs, robot_name, run_batch, run_one, run_warm, suite_mazes
+from bench.suite import ROOT, RunSpec, WarmJobs, robot_name, run_one, run_warm, suite_mazes
 
 SAME = ("solved", "tree_dict", "number_of_nodes", "number_of_dead_end", "trajectory", "performed_com_actions",
         "distance_m", "sim_time_s", "collisions")
@@ -54,45 +57,63 @@ def drawn(folder: Path, *, timeout_s: float = 60.0) -> None:
 
 
 def interleaved(specs: list[RunSpec], *, out: Path, draw: bool, block: int) -> dict[str, Any]:
-    """The mazes in blocks of ``block``: each block's mazes as their own launches, then on one
-    warm robot, block about (a shared machine's load then weighs on both alike). A warm run's
-    drawings are made while its next run goes on, as in mp-bench; the block's time ends once
-    the last of them is written, so none is made during a launch. The robot's start counts to
-    its time, and its CPU (this process and its actors, during its runs) gives the cores one
-    run uses."""
-    robots = WarmJobs(jobs=1, out=out)
-    cold_rows: list[dict[str, Any]] = []
-    warm_rows: list[dict[str, Any]] = []
-    cold_s = warm_s = warm_cpu_s = warm_runs_s = 0.0
-    try:
+    """The mazes in blocks of ``block``, each block run three ways in turn: every maze as its own
+    launch, on one warm robot, and on two warm robots at once; the order of the three turns
+    from block to block, so that a shared machine's changing load weighs on each alike. A warm
+    run's drawings are made while its next run goes on, as in mp-bench; a block's time ends once
+    the last of them is written, so none is made during another mode's runs. The robots' starts
+    count to their times, and the one robot's CPU (this process and its actors, during its runs)
+    gives the cores one run uses."""
+    one, two = WarmJobs(jobs=1, out=out / "warm"), WarmJobs(jobs=2, out=out / "warm2")
+    rows: dict[str, list[dict[str, Any]]] = {"cold": [], "warm": [], "warm2": []}
+    wall_s = dict.fromkeys(rows, 0.0)
+    warm_cpu_s = warm_runs_s = 0.0
+    pids: list[int] = []
+
+    def start(robots: WarmJobs, mode: str) -> None:
         started = time.monotonic()
         with robots.lend("pybullet") as robot:
-            pids = [psutil.Process().pid, *robot.pids.values()]
-        warm_s += time.monotonic() - started
-        for first in range(0, len(specs), block):
-            chunk = specs[first:first + block]
-            for spec in chunk:
-                started = time.monotonic()
-                cold_rows.append(run_one(spec, out=out / "cold" / "runs" / spec.run_id, robot=robot_name(),
-                                         store=out / "cold" / "store.jsonl"))
-                cold_s += time.monotonic() - started
-            cpu_before, started = cpu_s(pids), time.monotonic()
-            for spec in chunk:
-                warm_rows.append(run_warm(spec, robots=robots, out=out / "warm" / "runs" / spec.run_id,
-                                          store=out / "warm" / "store.jsonl", draw=draw))
-            if draw:
-                for spec in chunk:
-                    drawn(out / "warm" / "runs" / spec.run_id)
-            warm_s += time.monotonic() - started
-            warm_runs_s += time.monotonic() - started
-            warm_cpu_s += cpu_s(pids) - cpu_before
-            for k, spec in enumerate(chunk, start=first):
-                print(f"  {k + 1}/{len(specs)} {spec.maze.stem}: launch {cold_rows[k]['launch_wall_s']:.1f} s, "
-                      f"warm {warm_rows[k]['launch_wall_s']:.1f} s", flush=True)
+            if mode == "warm":
+                pids.extend([psutil.Process().pid, *robot.pids.values()])
+        wall_s[mode] += time.monotonic() - started
+
+    def warm_run(spec: RunSpec, robots: WarmJobs, mode: str) -> dict[str, Any]:
+        return run_warm(spec, robots=robots, out=out / mode / "runs" / spec.run_id, store=out / mode / "store.jsonl",
+                        draw=draw)
+
+    try:
+        start(one, "warm")
+        start(two, "warm2")
+        start(two, "warm2")  # the second slot: both robots are up before the first block
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            for first in range(0, len(specs), block):
+                chunk = specs[first:first + block]
+                turn = first // block % 3
+                for mode in (("cold", "warm", "warm2")[turn:] + ("cold", "warm", "warm2")[:turn]):
+                    cpu_before, started = cpu_s(pids), time.monotonic()
+                    if mode == "cold":
+                        rows[mode] += [run_one(spec, out=out / "cold" / "runs" / spec.run_id, robot=robot_name(),
+                                               store=out / "cold" / "store.jsonl") for spec in chunk]
+                    elif mode == "warm":
+                        rows[mode] += [warm_run(spec, one, mode) for spec in chunk]
+                    else:
+                        rows[mode] += list(pool.map(lambda spec: warm_run(spec, two, "warm2"), chunk))
+                    if draw and mode != "cold":
+                        for spec in chunk:
+                            drawn(out / mode / "runs" / spec.run_id)
+                    wall_s[mode] += time.monotonic() - started
+                    if mode == "warm":
+                        warm_runs_s += time.monotonic() - started
+                        warm_cpu_s += cpu_s(pids) - cpu_before
+                for k, spec in enumerate(chunk, start=first):
+                    print(f"  {k + 1}/{len(specs)} {spec.maze.stem}: launch {rows['cold'][k]['launch_wall_s']:.1f} s, "
+                          f"warm {rows['warm'][k]['launch_wall_s']:.1f} s, "
+                          f"two warm {rows['warm2'][k]['launch_wall_s']:.1f} s", flush=True)
     finally:
-        robots.close()
-    return {"cold_s": cold_s, "warm_s": warm_s, "warm_cpu_s": warm_cpu_s, "warm_runs_s": warm_runs_s,
-            "cold": cold_rows, "warm": warm_rows}
+        one.close()
+        two.close()
+    return {"cold_s": wall_s["cold"], "warm_s": wall_s["warm"], "warm2_s": wall_s["warm2"], "warm_cpu_s": warm_cpu_s,
+            "warm_runs_s": warm_runs_s, **rows}
 
 
 def record(out: Path, row: dict[str, Any]) -> dict[str, Any]:
@@ -152,13 +173,10 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="mp-bench-api-") as tmp:
         mazes = suite_mazes(folder=Path(tmp), shipped=False, sizes=[(8, 8)], seeds=range(1, args.count + 1))
         specs = [RunSpec(maze=path, width=w, height=h, body="pybullet", priority="SWEN") for path, w, h in mazes]
-        print(f"one launch per run and one warm robot, {args.block} mazes each in turn:", flush=True)
+        print(f"one launch per run, one warm robot and two warm robots, {args.block} mazes each in turn:", flush=True)
         pair = interleaved(specs, out=out, draw=args.draw, block=args.block)
-        started = time.monotonic()
-        two = run_batch(specs, out=out / "warm2", jobs=2, draw=args.draw, label="two warm robots")
-        two_s = time.monotonic() - started
-    cold, warm = pair["cold"], pair["warm"]
-    cold_s, warm_s = pair["cold_s"], pair["warm_s"]
+    cold, warm, two = pair["cold"], pair["warm"], pair["warm2"]
+    cold_s, warm_s, two_s = pair["cold_s"], pair["warm_s"], pair["warm2_s"]
     same = sum(record(out / "cold", a) == record(out / "warm", b) == record(out / "warm2", c)
                for a, b, c in zip(cold, warm, two))
     cores = pair["warm_cpu_s"] / pair["warm_runs_s"]
