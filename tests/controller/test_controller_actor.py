@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import signal
+import subprocess
+import sys
 import threading
 
 import zenoh
@@ -95,9 +97,6 @@ def test_a_strategy_no_module_registers_is_refused_at_start_and_on_reload(spawn,
 
 def test_the_controller_starts_without_numpy() -> None:
     """numpy is a tenth of a second of every controller's start-up, and it uses none."""
-    import subprocess
-    import sys
-
     check = "import sys, actors.controller.__main__; print('numpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

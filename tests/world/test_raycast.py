@@ -73,7 +73,7 @@ def test_plain_float_forms_give_the_numpy_results_bit_for_bit() -> None:
             boxes, origins = np.round(boxes, 1), np.round(origins, 1)
         angles = rng.uniform(-4.0, 4.0, size=3)
         angles[trial % 3] = (0.0, math.pi / 2, -math.pi / 2, math.pi, angles[0])[trial % 5]
-        rows = [(x0, y0, x1, y1) for x0, y0, x1, y1 in boxes.tolist()]
+        rows = box_rows(boxes)
         plain = [ray_distance(rows, x, y, c, s, 0.7)
                  for (x, y), c, s in zip(origins.tolist(), np.cos(angles).tolist(), np.sin(angles).tolist())]
         assert plain == cast_rays(boxes, origins, angles, 0.7).tolist()
